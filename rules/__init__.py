@@ -1,0 +1,1 @@
+"""The shipped rule sets (data package: the YAML files beside this module)."""

@@ -1,0 +1,31 @@
+"""Enumerations at the bottom of the import graph; their values are the YAML spellings."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+
+class Action(StrEnum):
+    """What a rule tells a robot to do this tick."""
+
+    PROCEED = "proceed"
+    """Follow the active waypoint sequence."""
+    YIELD = "yield"
+    """Stop in place (a coordinated stop, not a safety stop)."""
+    WAIT = "wait"
+    """Drive to the scenario's waiting point and hold there."""
+    RECOVER = "recover"
+    """Switch to the scenario's recovery path and follow it."""
+
+
+class ArmState(StrEnum):
+    """Manipulator posture, used as situation state (the paper's A_i)."""
+
+    SAFE_LOCOMOTION = "safe_locomotion"
+    """Arm stowed, robot unloaded and free to drive."""
+    LOADED_TRANSPORT = "loaded_transport"
+    """Arm holding a load in its transport posture."""
+    WAITING = "waiting"
+    """Arm in the waiting posture: the robot signals that it is holding back."""
+    SENSING = "sensing"
+    """Arm extended for sensing; the base should not drive."""

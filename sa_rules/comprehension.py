@@ -1,0 +1,102 @@
+"""Comprehension: score every robot, then let the rule set decide each robot's action.
+
+``evaluate`` is the stage's entry point. It is pure: the latches (which held rule each robot
+is in) come in and go out explicitly, so the caller owns all state across ticks.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from sa_rules.common import Action
+from sa_rules.conditions import WhyNot
+from sa_rules.facts import Score, build_facts, priority_holders, score
+from sa_rules.rules import RuleSet
+from sa_rules.state import SituationState
+
+
+@dataclass(frozen=True, slots=True)
+class Decision:
+    action: Action
+    rule: str | None
+    """The id of the rule that decided, or ``None`` for the rule set's default action."""
+    carried: bool = False
+    """True when a held rule decided because its release condition did not hold yet."""
+
+
+@dataclass(frozen=True, slots=True)
+class RuleResult:
+    id: str
+    fired: bool
+    carried: bool = False
+    why_not: WhyNot | None = None
+    """For a rule that did not fire: the first failing clause and its values."""
+    released: bool = False
+    """The rule was held and its release condition held this tick."""
+
+
+@dataclass(frozen=True, slots=True)
+class Evaluation:
+    """Everything comprehension concluded for one robot this tick."""
+
+    score: Score
+    has_priority: bool
+    decision: Decision
+    latch: str | None
+    """The held rule carried into the next tick, if any."""
+    facts: dict[str, Any]
+    rules: tuple[RuleResult, ...] | None = None
+    """Per-rule results up to the deciding rule (only when explaining)."""
+
+
+def evaluate(
+    ruleset: RuleSet,
+    state: SituationState,
+    latches: dict[str, str | None],
+    *,
+    explain: bool = False,
+) -> dict[str, Evaluation]:
+    """Score the robots and decide an action for each, from the projected state ``state``."""
+    assert state.conflicts is not None, "project() must run before evaluate()"
+    w = ruleset.weights
+    scores = {
+        rid: score(w, r.load, r.urgency, state.zone.distance_m[rid], state.conflicts.robots[rid].cost)
+        for rid, r in state.robots.items()
+    }
+    holders = priority_holders(state, scores, ruleset.tie_margin)
+    all_facts = build_facts(state, scores, holders)
+    out = {}
+    for rid in state.robots:
+        facts = all_facts[rid]
+        decision, results = decide(ruleset, facts, latches.get(rid), explain=explain)
+        rule = next((r for r in ruleset.rules if r.id == decision.rule), None)
+        latch = decision.rule if rule is not None and rule.hold_until is not None else None
+        out[rid] = Evaluation(scores[rid], rid in holders, decision, latch, facts, results)
+    return out
+
+
+def decide(
+    ruleset: RuleSet, facts: dict[str, Any], latched: str | None = None, *, explain: bool = False
+) -> tuple[Decision, tuple[RuleResult, ...] | None]:
+    """Run the ordered rules on one robot's facts; the first that fires decides."""
+    results: list[RuleResult] = []
+    for rule in ruleset.rules:
+        released = False
+        if rule.id == latched and rule.hold_until is not None:
+            if not rule.hold_until(facts):
+                if rule.when(facts):
+                    decision = Decision(rule.action, rule.id)
+                else:
+                    decision = Decision(rule.action, rule.id, carried=True)
+                if explain:
+                    results.append(RuleResult(rule.id, True, carried=decision.carried))
+                return decision, tuple(results) if explain else None
+            released = True
+        if rule.when(facts):
+            if explain:
+                results.append(RuleResult(rule.id, True, released=released))
+            return Decision(rule.action, rule.id), tuple(results) if explain else None
+        if explain:
+            results.append(RuleResult(rule.id, False, why_not=rule.when.why_not(facts), released=released))
+    return Decision(ruleset.default_action, None), tuple(results) if explain else None

@@ -1,0 +1,538 @@
+"""The rule condition language: a tiny typed expression language, compiled once at load.
+
+A condition reads the situation state through dotted field paths and combines them with
+``and``/``or``/``not``, comparisons and arithmetic::
+
+    self.zone.approaching and not self.has_priority and other.zone.distance_m < 1.0
+    self.arm in ['sensing', 'waiting']
+
+There is no ``eval``: text is tokenised and parsed into a small tree, every path and literal is
+type-checked against the declared vocabulary (see :mod:`sa_rules.facts`), and the tree is
+compiled into plain closures. A tree can also explain itself: for a condition that is false it
+names the first clause that failed and the values that made it fail.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any
+
+from sa_rules.errors import did_you_mean
+
+MAX_LENGTH = 2_000
+MAX_DEPTH = 40
+MAX_NUMBER = 1e9
+
+Facts = Mapping[str, Any]
+FieldType = type  # bool, float, int or an Enum subclass
+
+_TOKEN = re.compile(
+    r"""\s*(?:
+        (?P<number>\d+(?:\.\d*)?(?:[eE][+-]?\d+)?|\.\d+(?:[eE][+-]?\d+)?)
+      | (?P<string>'[^'\\]*'|"[^"\\]*")
+      | (?P<name>[A-Za-z_][A-Za-z0-9_]*(?:\.[A-Za-z_][A-Za-z0-9_]*)*)
+      | (?P<op>==|!=|<=|>=|<|>|\+|-|\*|/|\(|\)|\[|\]|,)
+    )""",
+    re.VERBOSE,
+)
+KEYWORDS = {"and", "or", "not", "true", "false", "in"}
+FUNCTIONS: dict[str, Callable[..., float]] = {"abs": abs, "min": min, "max": max}
+
+
+class ConditionError(ValueError):
+    """A condition that cannot be parsed or type-checked; ``column`` is 1-based."""
+
+    def __init__(self, message: str, column: int | None = None) -> None:
+        self.message = message
+        self.column = column
+        super().__init__(message + (f" (at column {column})" if column else ""))
+
+
+@dataclass(frozen=True)
+class Token:
+    kind: str
+    text: str
+    pos: int
+
+
+def tokenize(text: str) -> list[Token]:
+    if len(text) > MAX_LENGTH:
+        raise ConditionError(f"condition is {len(text)} characters long, at most {MAX_LENGTH}")
+    tokens, pos = [], 0
+    while pos < len(text):
+        if text[pos:].strip() == "":
+            break
+        m = _TOKEN.match(text, pos)
+        if not m or m.end() == pos:
+            raise ConditionError(f"unexpected character {text[pos:].lstrip()[0]!r}", pos + 1)
+        kind = m.lastgroup or ""
+        tok = m.group(kind)
+        start = m.start(kind)
+        if kind == "name" and tok in KEYWORDS:
+            kind = tok
+        tokens.append(Token(kind, tok, start))
+        pos = m.end()
+    tokens.append(Token("end", "", len(text)))
+    return tokens
+
+
+# --------------------------------------------------------------------------- the tree
+
+
+@dataclass
+class Node:
+    start: int
+    end: int
+    type: Any = None
+    fn: Callable[[Facts], Any] = field(default=None, repr=False)  # type: ignore[assignment]
+
+    def paths(self) -> list[str]:
+        return []
+
+
+@dataclass
+class Literal(Node):
+    value: Any = None
+
+
+@dataclass
+class ListLiteral(Node):
+    items: list[Literal] = field(default_factory=list)
+
+
+@dataclass
+class PathRef(Node):
+    path: str = ""
+
+    def paths(self) -> list[str]:
+        return [self.path]
+
+
+@dataclass
+class Call(Node):
+    name: str = ""
+    args: list[Node] = field(default_factory=list)
+
+    def paths(self) -> list[str]:
+        return [p for a in self.args for p in a.paths()]
+
+
+@dataclass
+class Unary(Node):
+    op: str = ""
+    operand: Node = None  # type: ignore[assignment]
+
+    def paths(self) -> list[str]:
+        return self.operand.paths()
+
+
+@dataclass
+class Binary(Node):
+    op: str = ""
+    left: Node = None  # type: ignore[assignment]
+    right: Node = None  # type: ignore[assignment]
+
+    def paths(self) -> list[str]:
+        return self.left.paths() + self.right.paths()
+
+
+@dataclass
+class BoolChain(Node):
+    op: str = ""  # 'and' | 'or'
+    items: list[Node] = field(default_factory=list)
+
+    def paths(self) -> list[str]:
+        return [p for i in self.items for p in i.paths()]
+
+
+class _Parser:
+    def __init__(self, text: str) -> None:
+        self.text = text
+        self.tokens = tokenize(text)
+        self.i = 0
+        self.depth = 0
+
+    @property
+    def tok(self) -> Token:
+        return self.tokens[self.i]
+
+    def take(self, kind: str | None = None, text: str | None = None) -> Token:
+        tok = self.tok
+        if (kind and tok.kind != kind) or (text and tok.text != text):
+            want = text or kind
+            found = tok.text or "end of condition"
+            raise ConditionError(f"expected {want!r}, found {found!r}", tok.pos + 1)
+        self.i += 1
+        return tok
+
+    def at(self, *texts: str) -> bool:
+        return self.tok.kind in texts or (self.tok.kind == "op" and self.tok.text in texts)
+
+    def parse(self) -> Node:
+        if self.tok.kind == "end":
+            raise ConditionError("condition is empty")
+        node = self.expr()
+        if self.tok.kind != "end":
+            raise ConditionError(f"unexpected {self.tok.text!r}", self.tok.pos + 1)
+        return node
+
+    def _nest(self) -> None:
+        self.depth += 1
+        if self.depth > MAX_DEPTH:
+            raise ConditionError(f"condition is nested more than {MAX_DEPTH} levels deep")
+
+    def expr(self) -> Node:
+        return self.chain("or", self.and_expr)
+
+    def and_expr(self) -> Node:
+        return self.chain("and", self.not_expr)
+
+    def chain(self, op: str, sub: Callable[[], Node]) -> Node:
+        first = sub()
+        items = [first]
+        while self.at(op):
+            self.take(op)
+            items.append(sub())
+        if len(items) == 1:
+            return first
+        return BoolChain(first.start, items[-1].end, op=op, items=items)
+
+    def not_expr(self) -> Node:
+        if self.at("not"):
+            tok = self.take("not")
+            self._nest()
+            operand = self.not_expr()
+            self.depth -= 1
+            return Unary(tok.pos, operand.end, op="not", operand=operand)
+        return self.comparison()
+
+    def comparison(self) -> Node:
+        left = self.sum()
+        if self.at("==", "!=", "<", "<=", ">", ">="):
+            op = self.take().text
+            right = self.sum()
+            return Binary(left.start, right.end, op=op, left=left, right=right)
+        if self.at("in"):
+            self.take("in")
+            right = self.list_literal()
+            return Binary(left.start, right.end, op="in", left=left, right=right)
+        return left
+
+    def sum(self) -> Node:
+        node = self.term()
+        while self.at("+", "-"):
+            op = self.take().text
+            right = self.term()
+            node = Binary(node.start, right.end, op=op, left=node, right=right)
+        return node
+
+    def term(self) -> Node:
+        node = self.unary()
+        while self.at("*", "/"):
+            op = self.take().text
+            right = self.unary()
+            node = Binary(node.start, right.end, op=op, left=node, right=right)
+        return node
+
+    def unary(self) -> Node:
+        if self.at("-"):
+            tok = self.take()
+            self._nest()
+            operand = self.unary()
+            self.depth -= 1
+            return Unary(tok.pos, operand.end, op="-", operand=operand)
+        return self.atom()
+
+    def list_literal(self) -> ListLiteral:
+        start = self.take("op", "[").pos
+        items: list[Literal] = []
+        while not self.at("]"):
+            atom = self.atom()
+            if not isinstance(atom, Literal):
+                raise ConditionError("a list after 'in' may hold only literals", atom.start + 1)
+            items.append(atom)
+            if not self.at("]"):
+                self.take("op", ",")
+        end = self.take("op", "]").pos + 1
+        if not items:
+            raise ConditionError("the list after 'in' is empty", start + 1)
+        return ListLiteral(start, end, items=items)
+
+    def atom(self) -> Node:
+        tok = self.tok
+        end = tok.pos + len(tok.text)
+        if tok.kind == "number":
+            self.take()
+            value = float(tok.text)
+            if not math.isfinite(value) or abs(value) > MAX_NUMBER:
+                raise ConditionError(f"number {tok.text} is out of range (|x| ≤ {MAX_NUMBER:g})", tok.pos + 1)
+            return Literal(tok.pos, end, value=value)
+        if tok.kind == "string":
+            self.take()
+            return Literal(tok.pos, end, value=tok.text[1:-1])
+        if tok.kind in ("true", "false"):
+            self.take()
+            return Literal(tok.pos, end, value=tok.kind == "true")
+        if tok.kind == "name":
+            self.take()
+            if self.at("("):
+                return self.call(tok)
+            return PathRef(tok.pos, end, path=tok.text)
+        if self.at("("):
+            self.take()
+            self._nest()
+            node = self.expr()
+            self.depth -= 1
+            close = self.take("op", ")")
+            node.start, node.end = tok.pos, close.pos + 1
+            return node
+        found = tok.text or "end of condition"
+        raise ConditionError(f"expected a value, a field or '(' but found {found!r}", tok.pos + 1)
+
+    def call(self, name: Token) -> Node:
+        if name.text not in FUNCTIONS:
+            raise ConditionError(
+                f"unknown function '{name.text}'{did_you_mean(name.text, list(FUNCTIONS))}; "
+                f"available: {', '.join(FUNCTIONS)}",
+                name.pos + 1,
+            )
+        self.take("op", "(")
+        self._nest()
+        args = [self.expr()]
+        while self.at(","):
+            self.take()
+            args.append(self.expr())
+        self.depth -= 1
+        close = self.take("op", ")")
+        return Call(name.pos, close.pos + 1, name=name.text, args=args)
+
+
+# --------------------------------------------------------------------------- type check + compile
+
+
+def _type_name(t: Any) -> str:
+    if isinstance(t, type) and issubclass(t, Enum):
+        return f"one of {[m.value for m in t]}"
+    return {bool: "boolean", float: "number", str: "string"}.get(t, str(t))
+
+
+class _Checker:
+    def __init__(self, text: str, fields: Mapping[str, FieldType]) -> None:
+        self.text = text
+        self.fields = fields
+
+    def fail(self, node: Node, message: str) -> ConditionError:
+        return ConditionError(message, node.start + 1)
+
+    def src(self, node: Node) -> str:
+        return self.text[node.start : node.end]
+
+    def check(self, node: Node) -> Any:  # noqa: C901 - one case per node kind
+        if isinstance(node, Literal):
+            node.type = bool if isinstance(node.value, bool) else (str if isinstance(node.value, str) else float)
+            value = node.value
+            node.fn = lambda f: value
+        elif isinstance(node, PathRef):
+            t = self.fields.get(node.path)
+            if t is None:
+                raise self.fail(node, self.unknown(node.path))
+            node.type = float if t is int else t
+            key = node.path
+            node.fn = lambda f: f[key]
+        elif isinstance(node, Call):
+            for a in node.args:
+                if self.check(a) is not float:
+                    raise self.fail(a, f"{node.name}() takes numbers, '{self.src(a)}' is {_type_name(a.type)}")
+            if node.name == "abs" and len(node.args) != 1:
+                raise self.fail(node, "abs() takes exactly one argument")
+            if node.name in ("min", "max") and len(node.args) < 2:
+                raise self.fail(node, f"{node.name}() takes at least two arguments")
+            fns = [a.fn for a in node.args]
+            impl = FUNCTIONS[node.name]
+            node.type = float
+            node.fn = (lambda f: impl(fns[0](f))) if node.name == "abs" else (lambda f: impl(g(f) for g in fns))
+        elif isinstance(node, Unary):
+            t = self.check(node.operand)
+            inner = node.operand.fn
+            if node.op == "not":
+                self.expect(node.operand, bool, "'not' needs a boolean")
+                node.type, node.fn = bool, (lambda f: not inner(f))
+            else:
+                self.expect(node.operand, float, "'-' needs a number")
+                node.type, node.fn = float, (lambda f: -inner(f))
+            del t
+        elif isinstance(node, BoolChain):
+            for item in node.items:
+                self.check(item)
+                self.expect(item, bool, f"'{node.op}' needs booleans on both sides")
+            fns = [i.fn for i in node.items]
+            node.type = bool
+            node.fn = (lambda f: all(g(f) for g in fns)) if node.op == "and" else (lambda f: any(g(f) for g in fns))
+        elif isinstance(node, Binary):
+            self.binary(node)
+        else:  # pragma: no cover - the parser makes no other nodes
+            raise self.fail(node, "unsupported expression")
+        return node.type
+
+    def binary(self, node: Binary) -> None:
+        lt = self.check(node.left)
+        lf = node.left.fn
+        op = node.op
+        if op == "in":
+            assert isinstance(node.right, ListLiteral)
+            values = [item.value for item in node.right.items]
+            for item in node.right.items:
+                self.literal_against(lt, item, node.left)
+            allowed = frozenset(values)
+            node.type, node.fn = bool, (lambda f: lf(f) in allowed)
+            return
+        rt = self.check(node.right)
+        rf = node.right.fn
+        if op in ("+", "-", "*", "/"):
+            self.expect(node.left, float, f"'{op}' needs numbers")
+            self.expect(node.right, float, f"'{op}' needs numbers")
+            node.type = float
+            node.fn = {
+                "+": lambda f: lf(f) + rf(f),
+                "-": lambda f: lf(f) - rf(f),
+                "*": lambda f: lf(f) * rf(f),
+                "/": lambda f: _div(lf(f), rf(f)),
+            }[op]
+            return
+        if op in ("<", "<=", ">", ">="):
+            self.expect(node.left, float, f"'{op}' compares numbers")
+            self.expect(node.right, float, f"'{op}' compares numbers")
+        else:  # == and !=
+            if isinstance(node.right, Literal) and not isinstance(node.left, Literal):
+                self.literal_against(lt, node.right, node.left)
+            elif isinstance(node.left, Literal) and not isinstance(node.right, Literal):
+                self.literal_against(rt, node.left, node.right)
+            elif not _compatible(lt, rt):
+                raise self.fail(
+                    node,
+                    f"cannot compare '{self.src(node.left)}' ({_type_name(lt)}) "
+                    f"with '{self.src(node.right)}' ({_type_name(rt)})",
+                )
+        node.type = bool
+        node.fn = {
+            "<": lambda f: lf(f) < rf(f),
+            "<=": lambda f: lf(f) <= rf(f),
+            ">": lambda f: lf(f) > rf(f),
+            ">=": lambda f: lf(f) >= rf(f),
+            "==": lambda f: lf(f) == rf(f),
+            "!=": lambda f: lf(f) != rf(f),
+        }[op]
+
+    def literal_against(self, t: Any, lit: Literal, other: Node) -> None:
+        """Check that a literal is a valid value for the type of ``other``."""
+        if isinstance(t, type) and issubclass(t, Enum):
+            choices = [m.value for m in t]
+            if lit.value not in choices:
+                raise self.fail(
+                    lit,
+                    f"'{self.src(other)}' is {_type_name(t)}, not {lit.value!r}"
+                    + did_you_mean(str(lit.value), choices),
+                )
+            return
+        lit_t = bool if isinstance(lit.value, bool) else (str if isinstance(lit.value, str) else float)
+        if lit_t is not t:
+            raise self.fail(
+                lit,
+                f"'{self.src(other)}' is {_type_name(t)}, cannot compare it with {self.src(lit)}",
+            )
+
+    def expect(self, node: Node, t: Any, message: str) -> None:
+        if node.type is not t:
+            raise self.fail(node, f"{message}; '{self.src(node)}' is {_type_name(node.type)}")
+
+    def unknown(self, path: str) -> str:
+        hint = did_you_mean(path, list(self.fields))
+        if not hint:
+            prefix = path.split(".")[0]
+            near = sorted(p for p in self.fields if p.startswith(prefix + "."))
+            if near:
+                hint = f"; fields under '{prefix}': {', '.join(near)}"
+        return f"unknown field '{path}'{hint}"
+
+
+def _div(a: float, b: float) -> float:
+    return a / b if b != 0.0 else math.copysign(math.inf, a) if a else 0.0
+
+
+def _compatible(a: Any, b: Any) -> bool:
+    if a is b:
+        return True
+    enum_like = (str,)
+    return (isinstance(a, type) and issubclass(a, Enum) and b in enum_like) or (
+        isinstance(b, type) and issubclass(b, Enum) and a in enum_like
+    )
+
+
+# --------------------------------------------------------------------------- public API
+
+
+@dataclass(frozen=True)
+class WhyNot:
+    """The first clause of a false condition that failed, with the values it read."""
+
+    clause: str
+    values: dict[str, Any]
+
+    def render(self) -> str:
+        vals = ", ".join(f"{k} = {_fmt(v)}" for k, v in self.values.items())
+        return f"{self.clause}" + (f"  [{vals}]" if vals else "")
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return f"{v:.3f}".rstrip("0").rstrip(".") if math.isfinite(v) else str(v)
+    if isinstance(v, Enum):
+        return repr(v.value)
+    return repr(v)
+
+
+class Condition:
+    """A compiled, type-checked boolean condition."""
+
+    __slots__ = ("text", "tree", "_fn")
+
+    def __init__(self, text: str, fields: Mapping[str, FieldType]) -> None:
+        text = str(text)
+        self.text = text
+        tree = _Parser(text).parse()
+        _Checker(text, fields).check(tree)
+        if tree.type is not bool:
+            raise ConditionError(f"a condition must be true or false, '{text}' is {_type_name(tree.type)}")
+        self.tree = tree
+        self._fn = tree.fn
+
+    def __call__(self, facts: Facts) -> bool:
+        return bool(self._fn(facts))
+
+    @property
+    def paths(self) -> list[str]:
+        return list(dict.fromkeys(self.tree.paths()))
+
+    @property
+    def constant(self) -> bool | None:
+        """The condition's value when it reads no field at all, else ``None``."""
+        return bool(self._fn({})) if not self.tree.paths() else None
+
+    def why_not(self, facts: Facts) -> WhyNot | None:
+        """``None`` when the condition holds; else the first failing clause and its values."""
+        if self(facts):
+            return None
+        node = self.tree
+        while True:
+            if isinstance(node, BoolChain) and node.op == "and":
+                node = next(i for i in node.items if not i.fn(facts))
+                continue
+            break
+        clause = self.text[node.start : node.end]
+        return WhyNot(clause, {p: facts[p] for p in dict.fromkeys(node.paths())})

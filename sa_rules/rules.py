@@ -1,0 +1,149 @@
+"""Rule sets: the YAML file format, its validation, and the compiled form the engine runs.
+
+A rule set declares the priority weights of P_i = αL_i + βQ_i − γD_i − δC_i and an ordered
+list of rules. Each rule has a condition over the facts of :mod:`sa_rules.facts` and an
+action; the first rule whose condition holds decides. A rule with ``hold_until`` latches:
+once it has decided, it keeps deciding (its condition is taken as true) until the release
+condition holds, though earlier rules can still take over.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from sa_rules.common import Action
+from sa_rules.conditions import Condition, ConditionError
+from sa_rules.errors import SaRulesError
+from sa_rules.facts import FIELD_TYPES
+from sa_rules.loading import Located, read_yaml, validate
+
+RULE_ID = r"^[a-z0-9][a-z0-9_-]*$"
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+class Weights(_Strict):
+    """Weights of the priority score P_i = αL_i + βQ_i − γD_i − δC_i."""
+
+    alpha: float = Field(1.0, description="α: weight of the load state L_i (0/1).")
+    beta: float = Field(1.0, description="β: weight of the task urgency Q_i.")
+    gamma: float = Field(1.0, description="γ: weight of the distance D_i to the shared zone (m).")
+    delta: float = Field(1.0, description="δ: weight of the predicted conflict cost C_i.")
+
+
+class Priority(_Strict):
+    weights: Weights = Field(default_factory=Weights)
+    tie_margin: float = Field(
+        0.25,
+        ge=0.0,
+        description="Scores closer than this are a tie; the robot with the lower index wins it.",
+    )
+
+
+class RuleSpec(_Strict):
+    id: str = Field(pattern=RULE_ID, description="Unique id: lower case, digits, '-' and '_'.")
+    description: str = Field(description="One line: what the rule does and why.")
+    when: str = Field(description="Condition over the facts (see `sa-rules schema rules`).")
+    action: Action
+    hold_until: str | None = Field(
+        None, description="Release condition: once fired, the rule keeps deciding until this holds."
+    )
+
+    @field_validator("when", "hold_until", mode="before")
+    @classmethod
+    def _bool_literal(cls, v: object) -> object:
+        # YAML reads a bare `when: true` as a boolean; the language spells it the same.
+        return ("true" if v else "false") if isinstance(v, bool) else v
+
+
+class RuleSetFile(_Strict):
+    """A rule set file (``rules/*.yaml``)."""
+
+    name: str
+    description: str = ""
+    priority: Priority = Field(default_factory=Priority)
+    rules: list[RuleSpec] = Field(min_length=1)
+    default_action: Action = Field(
+        Action.PROCEED, description="The action when no rule fires."
+    )
+
+
+@dataclass(frozen=True)
+class Rule:
+    id: str
+    description: str
+    action: Action
+    when: Condition
+    hold_until: Condition | None
+    line: int | None
+
+
+@dataclass(frozen=True)
+class RuleSet:
+    """A validated, compiled rule set."""
+
+    name: str
+    description: str
+    weights: Weights
+    tie_margin: float
+    rules: tuple[Rule, ...]
+    default_action: Action
+    source: str
+    sha256: str
+
+    @property
+    def ids(self) -> list[str]:
+        return [r.id for r in self.rules]
+
+
+def load_rules(path: str | Path) -> RuleSet:
+    """Load, validate and compile a rule set file; problems raise a located SaRulesError."""
+    doc = read_yaml(path)
+    return compile_rules(doc, Path(path).read_bytes())
+
+
+def parse_rules(text: str, file: str = "<string>") -> RuleSet:
+    from sa_rules.loading import parse_yaml
+
+    return compile_rules(parse_yaml(text, file), text.encode())
+
+
+def compile_rules(doc: Located, raw: bytes) -> RuleSet:
+    spec = validate(RuleSetFile, doc)
+    seen: dict[str, int] = {}
+    rules = []
+    for i, r in enumerate(spec.rules):
+        if r.id in seen:
+            raise doc.error(("rules", i, "id"), f"duplicate rule id '{r.id}' (first used by rules[{seen[r.id]}])")
+        seen[r.id] = i
+        when = _condition(doc, i, r, "when", r.when)
+        hold = _condition(doc, i, r, "hold_until", r.hold_until) if r.hold_until is not None else None
+        rules.append(Rule(r.id, r.description, r.action, when, hold, doc.line(("rules", i))))
+    return RuleSet(
+        name=spec.name,
+        description=spec.description,
+        weights=spec.priority.weights,
+        tie_margin=spec.priority.tie_margin,
+        rules=tuple(rules),
+        default_action=spec.default_action,
+        source=doc.file,
+        sha256=hashlib.sha256(raw).hexdigest(),
+    )
+
+
+def _condition(doc: Located, i: int, rule: RuleSpec, key: str, text: str) -> Condition:
+    try:
+        return Condition(text, FIELD_TYPES)
+    except ConditionError as exc:
+        raise SaRulesError(
+            f"rule '{rule.id}': {exc.message}" + (f" (column {exc.column})" if exc.column else ""),
+            file=doc.file,
+            line=doc.line(("rules", i, key)),
+            field=f"rules[{i}].{key}",
+        ) from None

@@ -1,0 +1,70 @@
+"""The safety filter: the last word on every command, for every method.
+
+It knows nothing of rules: it reads poses, the other robots' last executed commands and the
+site map, and either accepts the requested command or replaces it with zero. A command is
+unsafe when, over the horizon, it would bring the robot closer than d_min to another robot
+*and closer than standing still would* (closing motion only, as Open-RMF counts conflicts, so
+two robots already too close can still separate), or take it into an obstacle box inflated by
+the footprint (or deeper into one it is already in).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from sa_rules.geometry import signed_distance
+from sa_rules.motion import STOP, Command, Pose, rollout
+from sa_rules.state import Site
+
+
+@dataclass(frozen=True, slots=True)
+class Verdict:
+    """The filter's answer for one robot and tick."""
+
+    intervened: bool
+    command: Command
+    reason: str | None = None
+    """'robot' or 'obstacle' when intervened."""
+    against: str | None = None
+    """The other robot's id, or 'obstacle[i]'."""
+    predicted_m: float | None = None
+    """Predicted distance (robot) or signed clearance (obstacle) that violated the limit."""
+    in_s: float | None = None
+    """When, within the horizon, the violation was predicted."""
+
+    def render(self) -> str:
+        if not self.intervened:
+            return "accepted"
+        what = "distance" if self.reason == "robot" else "clearance"
+        return f"replaced by stop: {self.against} {what} {self.predicted_m:.2f} m in {self.in_s:.1f} s"
+
+
+
+
+def filter_command(
+    pose: Pose,
+    requested: Command,
+    others: list[tuple[str, Pose, Command]],
+    site: Site,
+) -> Verdict:
+    """Accept ``requested`` or replace it with a stop; see the module docstring."""
+    if requested.v == 0.0 and requested.omega == 0.0:
+        return Verdict(False, requested)
+    n, dt, d_min = site.horizon_steps, site.dt_s, site.d_min_m
+    mine = rollout(pose, requested, dt, n)
+    for oid, opose, ocmd in others:
+        theirs = rollout(opose, ocmd, dt, n)
+        for k, (a, b) in enumerate(zip(mine, theirs, strict=True)):
+            d = math.hypot(a.x - b.x, a.y - b.y)
+            if d < d_min:
+                d_still = math.hypot(pose.x - b.x, pose.y - b.y)
+                if d < d_still - 1e-12:
+                    return Verdict(True, STOP, "robot", oid, d, (k + 1) * dt)
+    for i, box in enumerate(site.inflated_obstacles):
+        s0 = signed_distance(pose.x, pose.y, box)
+        for k, p in enumerate(mine):
+            s = signed_distance(p.x, p.y, box)
+            if s < 0.0 and s < s0 - 1e-12:
+                return Verdict(True, STOP, "obstacle", f"obstacle[{i}]", s, (k + 1) * dt)
+    return Verdict(False, requested)

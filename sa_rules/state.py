@@ -1,0 +1,111 @@
+"""The situation state S_t = {R, V, L, A, Z, O, C} and the observation O_i, as pydantic models.
+
+Perception fills these every tick (with ``model_construct``: the inputs were validated when
+the scenario loaded), projection adds C, comprehension reads them through :mod:`sa_rules.facts`.
+Robots are keyed by id; nothing here assumes there are exactly two.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from sa_rules.common import Action, ArmState
+from sa_rules.geometry import Rect
+from sa_rules.motion import Command, Pose
+
+Point = tuple[float, float]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class RobotObservation(_Model):
+    """O_i = {R_i, V_i, L_i, A_i, G_i, P_i} plus the task facts a rule needs."""
+
+    id: str
+    index: int = Field(description="1-based order of the robot in the scenario ('robot 1').")
+    pose: Pose = Field(description="R_i = (x, y, θ) in metres and radians.")
+    velocity: Command = Field(description="V_i = (v, ω): the command executed last tick.")
+    load: int = Field(description="L_i: 1 if loaded, else 0.")
+    arm: ArmState = Field(description="A_i: manipulator state.")
+    urgency: float = Field(description="Q_i: task urgency, from the scenario.")
+    goal: Point = Field(description="G_i: the current goal.")
+    waypoints: list[Point] = Field(description="P_i: the remaining active waypoint sequence.")
+    on_recovery: bool = Field(description="Whether the active sequence is the recovery path.")
+    has_recovery: bool = Field(description="Whether the scenario gives this robot a recovery path.")
+    at_goal: bool
+    action: Action = Field(description="The action the robot executed last tick.")
+
+
+class ZoneState(_Model):
+    """Z: the shared zone, from the robots' poses and routes (the paper's rectangle test)."""
+
+    occupied: bool
+    inside: list[str] = Field(description="Ids of the robots inside the zone.")
+    approaching: list[str] = Field(
+        description="Ids of robots outside the zone, within its approach distance, whose "
+        "remaining route enters it."
+    )
+    on_route: list[str] = Field(description="Ids of robots whose remaining route enters the zone.")
+    distance_m: dict[str, float] = Field(description="D_i: distance of each robot to the zone.")
+
+
+class ObstacleState(_Model):
+    """O: which obstacle boxes (inflated by the footprint) lie on each robot's remaining route."""
+
+    on_route: dict[str, list[int]]
+
+
+class RobotProjection(_Model):
+    """What the short-horizon prediction of one robot's requested motion found."""
+
+    robot_conflict: bool = Field(description="Predicted distance to another robot below d_min, closing.")
+    min_distance_m: float = Field(description="Smallest predicted distance to another robot.")
+    obstacle_conflict: bool = Field(description="Predicted entry into an inflated obstacle box.")
+    zone_conflict: bool = Field(description="Predicted simultaneous occupancy of the shared zone.")
+    cost: float = Field(description="C_i: the number of predicted conflicts (0–3).")
+
+
+class ConflictState(_Model):
+    """C: the projection of every robot over the horizon."""
+
+    horizon_s: float
+    robots: dict[str, RobotProjection]
+
+
+class SituationState(_Model):
+    """S_t."""
+
+    t_s: float
+    robots: dict[str, RobotObservation]
+    zone: ZoneState
+    obstacles: ObstacleState
+    conflicts: ConflictState | None = None
+
+
+@dataclass(frozen=True)
+class Site:
+    """What every robot knows of the workspace: the map the engine reasons over.
+
+    Built by the scenario loader; validated there.
+    """
+
+    zone: Rect
+    approach_m: float
+    obstacles: tuple[Rect, ...]
+    footprint_radius_m: float
+    d_min_m: float
+    horizon_s: float
+    dt_s: float
+
+    @cached_property
+    def inflated_obstacles(self) -> tuple[Rect, ...]:
+        return tuple(o.inflated(self.footprint_radius_m) for o in self.obstacles)
+
+    @cached_property
+    def horizon_steps(self) -> int:
+        return max(1, round(self.horizon_s / self.dt_s))

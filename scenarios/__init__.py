@@ -1,0 +1,1 @@
+"""The shipped scenarios (data package: the YAML files beside this module)."""

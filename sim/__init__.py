@@ -1,0 +1,1 @@
+"""The kinematic world around the engine: scenarios, controller, simulator, trials, metrics."""

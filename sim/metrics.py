@@ -1,0 +1,92 @@
+"""Per-trial metrics, accumulated tick by tick.
+
+Definitions (also in the README):
+
+* **success** — every robot reached its goal before the timeout.
+* **time_s** — the last robot's arrival time, or the timeout when the trial failed.
+* **min_distance_m** — the smallest centre-to-centre distance between any two robots over the
+  trial (initial poses included).
+* **stops** — safety stops: the number of times the safety filter *began* replacing a robot's
+  non-zero requested command with zero (one event per uninterrupted run of interventions, per
+  robot). ``stopped_s`` is the total robot-time spent under such interventions. A coordinated
+  yield or wait requests zero itself and is never a safety stop.
+* **conflict** — 1 if at any tick two robots were inside the shared zone at once, or two robots
+  were *admitted* to it at once (inside or approaching it while proceeding or recovering, i.e.
+  without a yield or wait decision); else 0.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+from sa_rules.common import Action
+from sa_rules.comprehension import Evaluation
+from sa_rules.safety import Verdict
+from sa_rules.state import SituationState
+
+ADMITTING = (Action.PROCEED, Action.RECOVER)
+
+
+@dataclass
+class RobotTally:
+    stops: int = 0
+    stopped_ticks: int = 0
+    first_stop: dict[str, Any] | None = None
+    stopping: bool = False
+    action_ticks: Counter = field(default_factory=Counter)
+    rule_ticks: Counter = field(default_factory=Counter)
+    last_action: str = "proceed"
+    last_rule: str | None = None
+
+
+class Metrics:
+    def __init__(self, robot_ids: list[str], dt: float) -> None:
+        self.dt = dt
+        self.robots = {rid: RobotTally() for rid in robot_ids}
+        self.min_distance = math.inf
+        self.conflict_at: float | None = None
+        self.conflict_reason: str | None = None
+
+    def distance(self, poses: list[tuple[float, float]]) -> None:
+        for i in range(len(poses)):
+            for j in range(i):
+                d = math.dist(poses[i], poses[j])
+                if d < self.min_distance:
+                    self.min_distance = d
+
+    def update(
+        self,
+        state: SituationState,
+        evals: dict[str, Evaluation],
+        verdicts: dict[str, Verdict],
+    ) -> None:
+        for rid, tally in self.robots.items():
+            if state.robots[rid].at_goal:
+                continue
+            d = evals[rid].decision
+            tally.action_ticks[d.action.value] += 1
+            tally.rule_ticks[d.rule or "(default)"] += 1
+            tally.last_action, tally.last_rule = d.action.value, d.rule
+            v = verdicts[rid]
+            if v.intervened:
+                tally.stopped_ticks += 1
+                if not tally.stopping:
+                    tally.stops += 1
+                    if tally.first_stop is None:
+                        tally.first_stop = {"t_s": round(state.t_s, 6), "reason": v.render()}
+            tally.stopping = v.intervened
+        if self.conflict_at is None:
+            z = state.zone
+            admitted = [
+                rid
+                for rid in state.robots
+                if (rid in z.inside or rid in z.approaching) and evals[rid].decision.action in ADMITTING
+            ]
+            if len(z.inside) >= 2:
+                self.conflict_at, self.conflict_reason = state.t_s, f"both inside the zone: {', '.join(z.inside)}"
+            elif len(admitted) >= 2:
+                self.conflict_at = state.t_s
+                self.conflict_reason = f"admitted to the zone without a yield: {', '.join(admitted)}"

@@ -1,0 +1,126 @@
+"""One trial: the tick pipeline, in the one place that knows the order of the stages."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sa_rules.comprehension import Evaluation, evaluate
+from sa_rules.motion import Command
+from sa_rules.perception import perceive
+from sa_rules.projection import project
+from sa_rules.rules import RuleSet
+from sa_rules.safety import Verdict, filter_command
+from sa_rules.state import SituationState
+from sim.metrics import Metrics
+from sim.scenario import Scenario
+from sim.world import World
+
+
+def trial_rng(seed: int, trial: int) -> np.random.Generator:
+    """The trial's own generator, derived from (base seed, trial index) and nothing else."""
+    return np.random.default_rng([seed, trial])
+
+
+@dataclass(frozen=True)
+class Tick:
+    """Everything one tick computed, handed to an observer (tracing, plotting)."""
+
+    tick: int
+    state: SituationState
+    nominal: dict[str, Command]
+    evaluations: dict[str, Evaluation]
+    requested: dict[str, Command]
+    verdicts: dict[str, Verdict]
+    world: World
+
+
+def run_trial(
+    scenario: Scenario,
+    rules: RuleSet,
+    seed: int = 0,
+    trial: int = 0,
+    *,
+    observer: Callable[[Tick], None] | None = None,
+) -> dict[str, Any]:
+    """Run one trial to completion or timeout and return its record."""
+    spec, site = scenario.spec, scenario.site
+    world = World(scenario, trial_rng(seed, trial))
+    initial = {b.id: [round(b.pose.x, 6), round(b.pose.y, 6), round(b.pose.theta, 6)] for b in world.bodies}
+    ids = [b.id for b in world.bodies]
+    metrics = Metrics(ids, spec.dt_s)
+    metrics.distance([(b.pose.x, b.pose.y) for b in world.bodies])
+    latches: dict[str, str | None] = {}
+    n_ticks = round(spec.timeout_s / spec.dt_s)
+    explain = observer is not None
+    tick = 0
+    while tick < n_ticks and not all(b.at_goal for b in world.bodies):
+        t = tick * spec.dt_s
+        state = perceive(t, [b.observe() for b in world.bodies], site)
+        nominal = {b.id: b.nominal() for b in world.bodies}
+        state = project(state, nominal, site)
+        evals = evaluate(rules, state, latches, explain=explain)
+        latches = {rid: e.latch for rid, e in evals.items()}
+        requested = {b.id: b.command_for(evals[b.id].decision.action) for b in world.bodies}
+        verdicts = {
+            b.id: filter_command(
+                b.pose,
+                requested[b.id],
+                [(o.id, o.pose, o.command) for o in world.bodies if o is not b],
+                site,
+            )
+            for b in world.bodies
+        }
+        metrics.update(state, evals, verdicts)
+        if observer is not None:
+            observer(Tick(tick, state, nominal, evals, requested, verdicts, world))
+        world.step(
+            {rid: v.command for rid, v in verdicts.items()},
+            {rid: e.decision.action for rid, e in evals.items()},
+            (tick + 1) * spec.dt_s,
+        )
+        metrics.distance([(b.pose.x, b.pose.y) for b in world.bodies])
+        tick += 1
+    return _record(scenario, rules, seed, trial, world, metrics, initial, tick)
+
+
+def _record(scenario, rules, seed, trial, world, metrics, initial, ticks) -> dict[str, Any]:
+    spec = scenario.spec
+    success = all(b.at_goal for b in world.bodies)
+    time_s = max(b.arrived_s for b in world.bodies) if success else spec.timeout_s
+    robots = {}
+    for b in world.bodies:
+        t = metrics.robots[b.id]
+        robots[b.id] = {
+            "arrived": b.at_goal,
+            "arrival_s": None if b.arrived_s is None else round(b.arrived_s, 6),
+            "path": "recovery" if b.on_recovery else "default",
+            "final_pose": [round(b.pose.x, 6), round(b.pose.y, 6), round(b.pose.theta, 6)],
+            "initial_pose": initial[b.id],
+            "last_action": t.last_action,
+            "last_rule": t.last_rule,
+            "stops": t.stops,
+            "stopped_s": round(t.stopped_ticks * spec.dt_s, 6),
+            "first_stop": t.first_stop,
+            "action_s": {a: round(n * spec.dt_s, 6) for a, n in sorted(t.action_ticks.items())},
+            "rule_ticks": dict(sorted(t.rule_ticks.items())),
+        }
+    return {
+        "scenario": scenario.name,
+        "method": rules.name,
+        "seed": seed,
+        "trial": trial,
+        "success": success,
+        "time_s": round(time_s, 6),
+        "min_distance_m": round(metrics.min_distance, 6),
+        "stops": sum(r["stops"] for r in robots.values()),
+        "stopped_s": round(sum(r["stopped_s"] for r in robots.values()), 6),
+        "conflict": int(metrics.conflict_at is not None),
+        "conflict_at_s": None if metrics.conflict_at is None else round(metrics.conflict_at, 6),
+        "conflict_reason": metrics.conflict_reason,
+        "ticks": ticks,
+        "robots": robots,
+    }

@@ -1,0 +1,114 @@
+"""The kinematic world: robot bodies, their task state, and unicycle integration."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sa_rules.common import Action, ArmState
+from sa_rules.geometry import wrap_angle
+from sa_rules.motion import STOP, Command, Pose, step
+from sa_rules.state import RobotObservation
+from sim.controller import advance, track
+from sim.scenario import Controller, RobotSpec, Scenario
+
+
+@dataclass
+class Body:
+    """One robot as the simulator sees it: pose, executed command and task progress."""
+
+    spec: RobotSpec
+    index: int
+    pose: Pose
+    gains: Controller
+    command: Command = STOP
+    path: list[tuple[float, float]] = field(default_factory=list)
+    wp: int = 0
+    on_recovery: bool = False
+    action: Action = Action.PROCEED
+    arrived_s: float | None = None
+
+    @property
+    def id(self) -> str:
+        return self.spec.id
+
+    @property
+    def at_goal(self) -> bool:
+        return self.arrived_s is not None
+
+    @property
+    def arm(self) -> ArmState:
+        """The arm signals a coordinated wait; otherwise it shows the task posture."""
+        return ArmState.WAITING if self.action is Action.WAIT else self.spec.arm
+
+    def observe(self) -> RobotObservation:
+        return RobotObservation.model_construct(
+            id=self.spec.id,
+            index=self.index,
+            pose=self.pose,
+            velocity=self.command,
+            load=self.spec.load,
+            arm=self.arm,
+            urgency=self.spec.urgency,
+            goal=self.spec.goal,
+            waypoints=self.path[self.wp :],
+            on_recovery=self.on_recovery,
+            has_recovery=self.spec.recovery is not None,
+            at_goal=self.at_goal,
+            action=self.action,
+        )
+
+    def nominal(self) -> Command:
+        """The command that proceeding along the active path would request."""
+        if self.at_goal:
+            return STOP
+        self.wp = advance(self.pose, self.path, self.wp, self.gains)
+        return track(self.pose, self.path[self.wp], self.gains)
+
+    def command_for(self, action: Action) -> Command:
+        """Turn a decision into a requested command."""
+        if self.at_goal:
+            return STOP
+        if action is Action.YIELD:
+            return STOP
+        if action is Action.WAIT:
+            target = self.spec.waiting_point
+            if target is None or math.dist((self.pose.x, self.pose.y), target) <= self.gains.waypoint_tolerance_m:
+                return STOP
+            return track(self.pose, target, self.gains)
+        if action is Action.RECOVER and not self.on_recovery and self.spec.recovery is not None:
+            self.path, self.wp, self.on_recovery = self.spec.recovery, 0, True
+        return self.nominal()
+
+
+class World:
+    """All bodies of a trial, created from a scenario and a per-trial random generator."""
+
+    def __init__(self, scenario: Scenario, rng: np.random.Generator) -> None:
+        spec = scenario.spec
+        self.scenario = scenario
+        self.dt = spec.dt_s
+        p = spec.perturbation
+        self.bodies: list[Body] = []
+        for i, r in enumerate(spec.robots):
+            dx, dy, dth = rng.uniform(-1.0, 1.0, size=3)
+            pose = Pose(
+                r.start.x_m + float(dx) * p.position_m,
+                r.start.y_m + float(dy) * p.position_m,
+                wrap_angle(math.radians(r.start.heading_deg) + float(dth) * p.heading_rad),
+            )
+            self.bodies.append(Body(r, i + 1, pose, spec.controller, path=r.default_path))
+
+    def step(self, commands: dict[str, Command], actions: dict[str, Action], t_next: float) -> None:
+        goal_tol = self.scenario.spec.controller.goal_tolerance_m
+        for b in self.bodies:
+            cmd = commands[b.id]
+            x, y, th = step(b.pose, cmd, self.dt)
+            b.pose = Pose(x, y, wrap_angle(th))
+            b.command = cmd
+            b.action = actions[b.id]
+            if not b.at_goal and b.wp == len(b.path) - 1 and math.dist((x, y), b.spec.goal) <= goal_tol:
+                b.arrived_s = t_next
+                b.command = STOP
