@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 
@@ -25,13 +26,26 @@ STOP = Command(0.0, 0.0)
 def step(pose: Pose, cmd: Command, dt: float) -> Pose:
     """One explicit-Euler unicycle step: x += v cos θ Δt, y += v sin θ Δt, θ += ω Δt."""
     x, y, th = pose
-    return Pose(x + cmd.v * math.cos(th) * dt, y + cmd.v * math.sin(th) * dt, th + cmd.omega * dt)
+    v, w = cmd
+    return Pose(x + v * math.cos(th) * dt, y + v * math.sin(th) * dt, th + w * dt)
 
 
-def rollout(pose: Pose, cmd: Command, dt: float, n: int) -> list[Pose]:
-    """``n`` future poses under a constant command, by repeated :func:`step` (pose 0 excluded)."""
+@lru_cache(maxsize=512)
+def rollout(pose: Pose, cmd: Command, dt: float, n: int) -> tuple[Pose, ...]:
+    """``n`` future poses under a constant command: :func:`step` applied ``n`` times.
+
+    Projection and the safety filter ask for the same rollouts within a tick (a robot's
+    requested command is usually its nominal one), so results are cached; they are tuples and
+    cannot be changed by a caller.
+    """
+    if cmd.v == 0.0 and cmd.omega == 0.0:
+        return (pose,) * n
+    # step() inlined, with the very same arithmetic (a test checks bit-equality).
+    x, y, th = pose
+    v, w = cmd
+    cos, sin = math.cos, math.sin
     out = []
     for _ in range(n):
-        pose = step(pose, cmd, dt)
-        out.append(pose)
-    return out
+        x, y, th = x + v * cos(th) * dt, y + v * sin(th) * dt, th + w * dt
+        out.append(Pose(x, y, th))
+    return tuple(out)

@@ -34,16 +34,16 @@ def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> Situatio
             if r.at_goal
             else [i for i, box in enumerate(site.inflated_obstacles) if polyline_hits_rect(route, box)]
         )
-    return SituationState.model_construct(
+    return SituationState.build(
         t_s=t_s,
         robots={r.id: r for r in robots},
-        zone=ZoneState.model_construct(
+        zone=ZoneState.build(
             occupied=bool(inside_ids),
             inside=inside_ids,
             approaching=approaching,
             on_route=on_route,
             distance_m=dist,
         ),
-        obstacles=ObstacleState.model_construct(on_route=blocked),
+        obstacles=ObstacleState.build(on_route=blocked),
         conflicts=None,
     )

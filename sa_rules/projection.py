@@ -40,16 +40,25 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
             if any(p and q for p, q in zip(in_zone[rid], in_zone[oid], strict=True)):
                 zone_conflict = True
         obstacle_conflict = False
+        reach = abs(requested[rid].v) * n * dt
         for box in boxes:
             s0 = signed_distance(r.pose.x, r.pose.y, box)
+            if s0 > reach:  # the box is farther than the horizon's travel
+                continue
             if any((s := signed_distance(p.x, p.y, box)) < 0.0 and s < s0 for p in mine):
                 obstacle_conflict = True
                 break
-        out[rid] = RobotProjection.model_construct(
+        out[rid] = RobotProjection.build(
             robot_conflict=robot_conflict,
             min_distance_m=min_d,
             obstacle_conflict=obstacle_conflict,
             zone_conflict=zone_conflict,
             cost=float(robot_conflict + zone_conflict + obstacle_conflict),
         )
-    return state.model_copy(update={"conflicts": ConflictState.model_construct(horizon_s=site.horizon_s, robots=out)})
+    return SituationState.build(
+        t_s=state.t_s,
+        robots=state.robots,
+        zone=state.zone,
+        obstacles=state.obstacles,
+        conflicts=ConflictState.build(horizon_s=site.horizon_s, robots=out),
+    )

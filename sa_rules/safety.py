@@ -1,11 +1,13 @@
 """The safety filter: the last word on every command, for every method.
 
-It knows nothing of rules: it reads poses, the other robots' last executed commands and the
-site map, and either accepts the requested command or replaces it with zero. A command is
-unsafe when, over the horizon, it would bring the robot closer than d_min to another robot
-*and closer than standing still would* (closing motion only, as Open-RMF counts conflicts, so
-two robots already too close can still separate), or take it into an obstacle box inflated by
-the footprint (or deeper into one it is already in).
+It knows nothing of rules: it reads poses, the other robots' requested commands and the site
+map, and either accepts the requested command or replaces it with zero. Another robot's
+command this tick will be either what it requested or zero (its own filter's only two
+answers), so the check covers both. A command is unsafe when, over the horizon, for either
+outcome of the other robot, it would bring the robot closer than d_min to it *and closer
+than standing still would* (closing motion only, as Open-RMF counts conflicts, so two robots
+already too close can still separate), or take it into an obstacle box inflated by the
+footprint (or deeper into one it is already in).
 """
 
 from __future__ import annotations
@@ -48,21 +50,27 @@ def filter_command(
     others: list[tuple[str, Pose, Command]],
     site: Site,
 ) -> Verdict:
-    """Accept ``requested`` or replace it with a stop; see the module docstring."""
+    """Accept ``requested`` or replace it with a stop; see the module docstring.
+
+    ``others`` holds each other robot's id, pose and requested command.
+    """
     if requested.v == 0.0 and requested.omega == 0.0:
         return Verdict(False, requested)
     n, dt, d_min = site.horizon_steps, site.dt_s, site.d_min_m
     mine = rollout(pose, requested, dt, n)
     for oid, opose, ocmd in others:
-        theirs = rollout(opose, ocmd, dt, n)
-        for k, (a, b) in enumerate(zip(mine, theirs, strict=True)):
-            d = math.hypot(a.x - b.x, a.y - b.y)
-            if d < d_min:
-                d_still = math.hypot(pose.x - b.x, pose.y - b.y)
-                if d < d_still - 1e-12:
-                    return Verdict(True, STOP, "robot", oid, d, (k + 1) * dt)
+        for theirs in (rollout(opose, ocmd, dt, n), (opose,) * n):
+            for k, (a, b) in enumerate(zip(mine, theirs, strict=True)):
+                d = math.hypot(a.x - b.x, a.y - b.y)
+                if d < d_min:
+                    d_still = math.hypot(pose.x - b.x, pose.y - b.y)
+                    if d < d_still - 1e-12:
+                        return Verdict(True, STOP, "robot", oid, d, (k + 1) * dt)
+    reach = abs(requested.v) * n * dt
     for i, box in enumerate(site.inflated_obstacles):
         s0 = signed_distance(pose.x, pose.y, box)
+        if s0 > reach:  # the box is farther than the horizon's travel
+            continue
         for k, p in enumerate(mine):
             s = signed_distance(p.x, p.y, box)
             if s < 0.0 and s < s0 - 1e-12:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Self
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -21,6 +22,21 @@ Point = tuple[float, float]
 
 class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    @classmethod
+    def build(cls, **values: object) -> Self:
+        """Make an instance from already-valid values, every field given, without validation.
+
+        The hot path makes several of these per tick from values that were validated when the
+        scenario loaded; ``model_construct`` costs more than the rest of the tick. The result
+        equals ``model_validate`` of the same values (a test keeps it so).
+        """
+        obj = cls.__new__(cls)
+        object.__setattr__(obj, "__dict__", values)
+        object.__setattr__(obj, "__pydantic_fields_set__", set(values))
+        object.__setattr__(obj, "__pydantic_extra__", None)
+        object.__setattr__(obj, "__pydantic_private__", None)
+        return obj
 
 
 class RobotObservation(_Model):

@@ -69,7 +69,7 @@ def run_trial(
             b.id: filter_command(
                 b.pose,
                 requested[b.id],
-                [(o.id, o.pose, o.command) for o in world.bodies if o is not b],
+                [(o.id, o.pose, requested[o.id]) for o in world.bodies if o is not b],
                 site,
             )
             for b in world.bodies

@@ -44,7 +44,7 @@ class Body:
         return ArmState.WAITING if self.action is Action.WAIT else self.spec.arm
 
     def observe(self) -> RobotObservation:
-        return RobotObservation.model_construct(
+        return RobotObservation.build(
             id=self.spec.id,
             index=self.index,
             pose=self.pose,

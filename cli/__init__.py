@@ -1,0 +1,1 @@
+"""The ``sa-rules`` command: parse, call the engine and the simulator, render."""

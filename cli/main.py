@@ -1,0 +1,130 @@
+"""``sa-rules``: run one trial, or a campaign that prints the paper's Table I."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import click
+
+from sa_rules.errors import SaRulesError
+
+
+class _Group(click.Group):
+    """Every user error becomes one line on stderr and exit code 2; never a traceback."""
+
+    def invoke(self, ctx: click.Context):
+        try:
+            return super().invoke(ctx)
+        except SaRulesError as exc:
+            click.echo(f"error: {exc}", err=True)
+            sys.exit(2)
+        except KeyboardInterrupt:
+            click.echo("interrupted", err=True)
+            sys.exit(130)
+
+
+@click.group(cls=_Group, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="sa-rules")
+def main() -> None:
+    """Situation-aware locomotion for dual mobile cobots, as YAML rule sets.
+
+    SCENARIO and METHOD are shipped names (s1_loaded_priority or just s1; independent,
+    fixed_priority, situation_aware) or paths to YAML files.
+
+    \b
+    sa-rules run s1 --rules situation_aware     one trial, with its outcome per robot
+    sa-rules trials                             the paper's 900-trial campaign and Table I
+    """
+
+
+def _scenario(name: str):
+    from sim.catalog import resolve
+    from sim.scenario import load_scenario
+
+    return load_scenario(resolve("scenarios", name))
+
+
+def _rules(name: str):
+    from sa_rules.rules import load_rules
+    from sim.catalog import resolve
+
+    return load_rules(resolve("rules", name))
+
+
+@main.command()
+@click.argument("scenario")
+@click.option("--rules", "-r", "rules", required=True, metavar="METHOD", help="Rule set: shipped name or path.")
+@click.option("--seed", default=0, show_default=True, help="Base seed.")
+@click.option("--trial", default=0, show_default=True, help="Trial index within the seed.")
+@click.option("--json", "as_json", is_flag=True, help="Print the trial record as JSON.")
+def run(scenario: str, rules: str, seed: int, trial: int, as_json: bool) -> None:
+    """Run one trial of SCENARIO under the rule set METHOD."""
+    from sim.trial import run_trial
+
+    sc, rs = _scenario(scenario), _rules(rules)
+    rec = run_trial(sc, rs, seed, trial)
+    if as_json:
+        click.echo(json.dumps(rec, indent=1))
+        return
+    from rich.console import Console
+
+    from cli.render import print_trial
+
+    print_trial(Console(), rec)
+
+
+@main.command()
+@click.option("--scenario", "-s", "scenarios", multiple=True, metavar="S", help="Scenario (repeatable). Default: S1, S2, S3.")
+@click.option("--method", "-m", "methods", multiple=True, metavar="M", help="Rule set (repeatable). Default: the paper's three.")
+@click.option("--trials", default=100, show_default=True, type=click.IntRange(min=1), help="Trials per scenario and method.")
+@click.option("--seeds", default=5, show_default=True, type=click.IntRange(min=1), help="Number of base seeds (0, 1, ...); trials are spread over them.")
+@click.option("--workers", default=None, type=click.IntRange(min=1), help="Worker processes. Default: the machine's cores.")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), help="Write results: .json (cells, overall, trials) or .csv (per-trial rows).")
+@click.option("--paper/--no-paper", default=False, show_default=True, help="Show the paper's Table I values beside ours.")
+@click.option("--format", "fmt", type=click.Choice(["rich", "markdown"]), default="rich", show_default=True, help="Table format.")
+def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt) -> None:
+    """Run a campaign (default: the paper's 3 scenarios × 3 methods × 100 trials over 5 seeds)
+    and print Table I: mean ± std per scenario and method, best values bold, and the overall
+    success per method."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from cli.render import markdown_table, print_table
+    from sim.campaign import aggregate, plan, run_jobs
+    from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS
+    from sim.results import write_results
+
+    if out is not None and out.suffix not in (".json", ".csv"):
+        raise SaRulesError(f"must end in .json or .csv (got '{out.name}')", field="--out")
+    if out is not None and not out.parent.exists():
+        raise SaRulesError(f"directory '{out.parent}' does not exist", field="--out")
+    scs = [_scenario(s) for s in dict.fromkeys(scenarios or PAPER_SCENARIOS)]
+    rss = [_rules(m) for m in dict.fromkeys(methods or PAPER_METHODS)]
+    base_seeds = list(range(seeds))
+    jobs = plan(scs, rss, trials, base_seeds)
+    workers = workers or os.cpu_count() or 1
+    console = Console(stderr=True)
+    with Progress(
+        TextColumn("[bold]trials"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+        console=console, transient=True, disable=not console.is_terminal,
+    ) as bar:
+        task = bar.add_task("trials", total=len(jobs))
+        records = run_jobs(jobs, workers, on_result=lambda _r: bar.advance(task))
+    cells, overall = aggregate(records)
+    if fmt == "markdown":
+        click.echo(markdown_table(cells, overall, paper))
+    else:
+        print_table(Console(), cells, overall, paper)
+    if out is not None:
+        protocol = {
+            "scenarios": [{"name": s.name, "file": Path(s.source).name, "sha256": s.sha256} for s in scs],
+            "methods": [{"name": r.name, "file": Path(r.source).name, "sha256": r.sha256} for r in rss],
+            "trials_per_cell": trials,
+            "base_seeds": base_seeds,
+            "trial_seeding": "trial k of a cell: base seed k % seeds, index k // seeds; numpy default_rng([seed, index])",
+        }
+        write_results(out, protocol, records)
+        click.echo(f"wrote {len(records)} trials to {out}", err=True)

@@ -1,0 +1,118 @@
+"""Rendering of trial records and campaign tables (rich for terminals, markdown for docs)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+from sim.paper import OVERALL, TABLE_I
+
+# metric → (key, better): how "best in the scenario" is decided for bold
+_BEST = {"success": max, "time": min, "stops": min, "conflicts": min, "min_distance": max}
+
+
+def _best(cells: list[dict[str, Any]]) -> dict[str, set[tuple[str, str]]]:
+    """Per metric, the (scenario, method) cells that hold the scenario's best value."""
+    values = {
+        "success": lambda c: c["success_rate"],
+        "time": lambda c: c["time_s"]["mean"],
+        "stops": lambda c: c["stops"]["mean"],
+        "conflicts": lambda c: c["conflicts"]["mean"],
+        "min_distance": lambda c: c["min_distance_m"]["mean"],
+    }
+    out: dict[str, set[tuple[str, str]]] = {m: set() for m in values}
+    for scenario in dict.fromkeys(c["scenario"] for c in cells):
+        group = [c for c in cells if c["scenario"] == scenario]
+        for metric, get in values.items():
+            best = _BEST[metric](get(c) for c in group)
+            out[metric] |= {(c["scenario"], c["method"]) for c in group if abs(get(c) - best) < 1e-9}
+    return out
+
+
+def _ms(d: dict[str, float], digits: int = 2) -> str:
+    return f"{d['mean']:.{digits}f} ± {d['std']:.{digits}f}"
+
+
+def table_rows(cells: list[dict[str, Any]], paper: bool) -> tuple[list[str], list[list[tuple[str, bool]]]]:
+    best = _best(cells)
+    head = ["Scenario", "Method", "Success", "Time (s)", "Stops", "Conflicts", "Min dist (m)"]
+    if paper:
+        head += ["Paper success", "Paper time (s)", "Paper stops", "Paper conflicts"]
+    rows = []
+    for c in cells:
+        key = (c["scenario"], c["method"])
+        row = [
+            (c["scenario"], False),
+            (c["method"], False),
+            (f"{100 * c['success_rate']:.1f}%", key in best["success"]),
+            (_ms(c["time_s"]), key in best["time"]),
+            (_ms(c["stops"]), key in best["stops"]),
+            (_ms(c["conflicts"]), key in best["conflicts"]),
+            (_ms(c["min_distance_m"]), key in best["min_distance"]),
+        ]
+        if paper:
+            p = TABLE_I.get(key)
+            row += (
+                [(f"{100 * p[0]:.1f}%", False), (f"{p[1]:.2f} ± {p[2]:.2f}", False),
+                 (f"{p[3]:.2f} ± {p[4]:.2f}", False), (f"{p[5]:.2f}", False)]
+                if p else [("–", False)] * 4
+            )
+        rows.append(row)
+    return head, rows
+
+
+def print_table(console: Console, cells: list[dict[str, Any]], overall: list[dict[str, Any]], paper: bool) -> None:
+    head, rows = table_rows(cells, paper)
+    t = Table(title="Scenario results (mean ± std over trials; best per scenario in bold)")
+    for h in head:
+        t.add_column(h, justify="left" if h in ("Scenario", "Method") else "right")
+    last = None
+    for row in rows:
+        if last is not None and row[0][0] != last:
+            t.add_section()
+        last = row[0][0]
+        t.add_row(*[f"[bold]{v}[/bold]" if bold else v for v, bold in row])
+    console.print(t)
+    o = Table(title="Overall")
+    for h in ["Method", "Trials", "Success"] + (["Paper success"] if paper else []):
+        o.add_column(h, justify="left" if h == "Method" else "right")
+    for line in overall:
+        extra = [f"{100 * OVERALL[line['method']]:.1f}%"] if paper and line["method"] in OVERALL else ([] if not paper else ["–"])
+        o.add_row(line["method"], str(line["trials"]), f"{100 * line['success_rate']:.1f}%", *extra)
+    console.print(o)
+
+
+def markdown_table(cells: list[dict[str, Any]], overall: list[dict[str, Any]], paper: bool) -> str:
+    head, rows = table_rows(cells, paper)
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for row in rows:
+        lines.append("| " + " | ".join(f"**{v}**" if bold else v for v, bold in row) + " |")
+    lines.append("")
+    lines.append("| Method | Trials | Success |" + (" Paper success |" if paper else ""))
+    lines.append("|---|---|---|" + ("---|" if paper else ""))
+    for line in overall:
+        extra = f" {100 * OVERALL.get(line['method'], float('nan')):.1f}% |" if paper else ""
+        lines.append(f"| {line['method']} | {line['trials']} | {100 * line['success_rate']:.1f}% |{extra}")
+    return "\n".join(lines)
+
+
+def print_trial(console: Console, rec: dict[str, Any]) -> None:
+    ok = "[green]success[/green]" if rec["success"] else "[red]failure[/red]"
+    console.print(
+        f"[bold]{rec['scenario']}[/bold] × [bold]{rec['method']}[/bold]  seed {rec['seed']} trial {rec['trial']}: "
+        f"{ok} in {rec['time_s']:.2f} s, min distance {rec['min_distance_m']:.2f} m, "
+        f"{rec['stops']} safety stops ({rec['stopped_s']:.1f} s stopped), conflict {rec['conflict']}"
+        + (f" at {rec['conflict_at_s']:.1f} s ({rec['conflict_reason']})" if rec["conflict"] else "")
+    )
+    t = Table()
+    for h in ["Robot", "Arrived", "Path", "Stops", "Time per action (s)", "Last decision", "First safety stop"]:
+        t.add_column(h)
+    for rid, r in rec["robots"].items():
+        arrived = f"{r['arrival_s']:.2f} s" if r["arrived"] else "no"
+        acts = ", ".join(f"{a} {s:.1f}" for a, s in r["action_s"].items())
+        last = f"{r['last_action']} ({r['last_rule'] or 'default'})"
+        fs = f"{r['first_stop']['t_s']:.1f} s: {r['first_stop']['reason']}" if r["first_stop"] else "–"
+        t.add_row(rid, arrived, r["path"], str(r["stops"]), acts, last, fs)
+    console.print(t)

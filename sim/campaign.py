@@ -1,0 +1,101 @@
+"""Campaigns: many trials over scenarios × methods × seeds, and their Table I aggregation."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+from sa_rules.rules import RuleSet, load_rules
+from sim.scenario import Scenario, load_scenario
+from sim.trial import run_trial
+
+
+@dataclass(frozen=True)
+class Job:
+    scenario: str  # path
+    rules: str  # path
+    seed: int
+    trial: int
+
+
+def plan(scenarios: list[Scenario], rulesets: list[RuleSet], trials: int, seeds: list[int]) -> list[Job]:
+    """Trial k of a cell uses base seed ``seeds[k % len(seeds)]`` and index ``k // len(seeds)``."""
+    return [
+        Job(s.source, r.source, seeds[k % len(seeds)], k // len(seeds))
+        for s in scenarios
+        for r in rulesets
+        for k in range(trials)
+    ]
+
+
+_CACHE: dict[str, Any] = {}
+
+
+def _load(path: str, loader: Callable[[str], Any]) -> Any:
+    if path not in _CACHE:
+        _CACHE[path] = loader(path)
+    return _CACHE[path]
+
+
+def run_job(job: Job) -> dict[str, Any]:
+    return run_trial(_load(job.scenario, load_scenario), _load(job.rules, load_rules), job.seed, job.trial)
+
+
+def run_jobs(
+    jobs: list[Job], workers: int = 1, on_result: Callable[[dict[str, Any]], None] | None = None
+) -> list[dict[str, Any]]:
+    """Run ``jobs`` (in a process pool when ``workers`` > 1); results come back in job order."""
+    results: list[dict[str, Any]] = []
+    if workers <= 1:
+        for job in jobs:
+            results.append(run_job(job))
+            if on_result:
+                on_result(results[-1])
+        return results
+    chunk = max(1, min(20, len(jobs) // (workers * 8) or 1))
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for rec in pool.map(run_job, jobs, chunksize=chunk):
+            results.append(rec)
+            if on_result:
+                on_result(rec)
+    return results
+
+
+def _mean_std(xs: list[float]) -> dict[str, float]:
+    n = len(xs)
+    mean = sum(xs) / n
+    std = math.sqrt(sum((x - mean) ** 2 for x in xs) / n)
+    return {"mean": round(mean, 6), "std": round(std, 6)}
+
+
+def aggregate(records: Iterable[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Table I cells (mean ± population std per scenario and method) and the overall lines."""
+    cells: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for r in records:
+        cells.setdefault((r["scenario"], r["method"]), []).append(r)
+    out = []
+    for (scenario, method), rs in cells.items():
+        out.append(
+            {
+                "scenario": scenario,
+                "method": method,
+                "trials": len(rs),
+                "success_rate": round(sum(r["success"] for r in rs) / len(rs), 6),
+                "time_s": _mean_std([r["time_s"] for r in rs]),
+                "stops": _mean_std([r["stops"] for r in rs]),
+                "conflicts": _mean_std([r["conflict"] for r in rs]),
+                "min_distance_m": _mean_std([r["min_distance_m"] for r in rs]),
+            }
+        )
+    methods: dict[str, list[dict[str, Any]]] = {}
+    for c in out:
+        methods.setdefault(c["method"], []).append(c)
+    overall = []
+    for method, cs in methods.items():
+        n = sum(c["trials"] for c in cs)
+        wins = sum(c["success_rate"] * c["trials"] for c in cs)
+        overall.append({"method": method, "trials": n, "success_rate": round(wins / n, 6)})
+    return out, overall

@@ -1,0 +1,42 @@
+"""Name resolution for the shipped rule sets and scenarios (works after a plain ``pip install``)."""
+
+from __future__ import annotations
+
+from importlib.resources import files
+from pathlib import Path
+
+from sa_rules.errors import SaRulesError, did_you_mean
+
+PAPER_SCENARIOS = ("s1_loaded_priority", "s2_intersection", "s3_blocked_path")
+PAPER_METHODS = ("independent", "fixed_priority", "situation_aware")
+
+
+def shipped(kind: str) -> dict[str, Path]:
+    """``{'s1_loaded_priority': path, ...}`` for kind ``'scenarios'`` or ``'rules'``."""
+    root = files(kind)
+    return {
+        p.name[: -len(".yaml")]: Path(str(p))
+        for p in root.iterdir()
+        if p.name.endswith(".yaml") and p.is_file()
+    }
+
+
+def resolve(kind: str, name: str) -> Path:
+    """A path as given when it exists, else a shipped file by name or unique prefix (``s1``)."""
+    p = Path(name)
+    if p.suffix in (".yaml", ".yml") or p.exists():
+        if not p.exists():
+            raise SaRulesError("file not found", file=name)
+        return p
+    table = shipped(kind)
+    if name in table:
+        return table[name]
+    matches = [k for k in table if k.startswith(name.lower())]
+    if len(matches) == 1:
+        return table[matches[0]]
+    noun = "scenario" if kind == "scenarios" else "rule set"
+    if len(matches) > 1:
+        raise SaRulesError(f"'{name}' matches several {noun}s: {', '.join(sorted(matches))}")
+    raise SaRulesError(
+        f"unknown {noun} '{name}'{did_you_mean(name, list(table))}; shipped: {', '.join(sorted(table))}"
+    )
