@@ -128,3 +128,14 @@ def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt) -> None:
         }
         write_results(out, protocol, records)
         click.echo(f"wrote {len(records)} trials to {out}", err=True)
+
+
+@main.command()
+@click.argument("kind", type=click.Choice(["rules", "scenario"]))
+def schema(kind: str) -> None:
+    """Print the JSON Schema of a rule set or scenario file (editors use it to check YAML)."""
+    from sa_rules.rules import RuleSetFile
+    from sim.scenario import ScenarioFile
+
+    model = RuleSetFile if kind == "rules" else ScenarioFile
+    click.echo(json.dumps(model.model_json_schema(), indent=2))

@@ -20,6 +20,9 @@ Path_ = tuple[str | int, ...]
 M = TypeVar("M", bound=BaseModel)
 MAX_NODES = 200_000
 MAX_BYTES = 2_000_000
+_PLAIN_TAGS = {
+    f"tag:yaml.org,2002:{t}" for t in ("str", "int", "float", "bool", "null", "seq", "map")
+}
 
 
 class Located:
@@ -100,6 +103,13 @@ def _convert(node: yaml.Node, path: Path_, lines, budget, loader, file) -> Any:
             f"document expands to more than {MAX_NODES} values (alias bomb?)", file=file
         )
     lines.setdefault(path, node.start_mark.line + 1)
+    if node.tag not in _PLAIN_TAGS:
+        raise SaRulesError(
+            f"unsupported YAML tag {node.tag!r} (only plain values, lists and mappings)",
+            file=file,
+            line=node.start_mark.line + 1,
+            field=format_path(path) or None,
+        )
     if isinstance(node, yaml.MappingNode):
         out: dict[Any, Any] = {}
         for key_node, value_node in node.value:
@@ -161,7 +171,9 @@ def validate(model: type[M], doc: Located) -> M:
 
 
 def located_validation_error(exc: ValidationError, doc: Located, model: type[BaseModel]):
-    err = exc.errors(include_url=False)[0]
+    errors = exc.errors(include_url=False)
+    # An unknown key usually explains a "missing" one (a misspelt name): report it first.
+    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
     loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-")))
     kind = err["type"]
     if kind == "extra_forbidden":
