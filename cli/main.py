@@ -56,7 +56,14 @@ def _rules(name: str):
 
 @main.command()
 @click.argument("scenario")
-@click.option("--rules", "-r", "rules", required=True, metavar="METHOD", help="Rule set: shipped name or path.")
+@click.option(
+    "--rules",
+    "-r",
+    "rules",
+    required=True,
+    metavar="METHOD",
+    help="Rule set: shipped name or path.",
+)
 @click.option("--seed", default=0, show_default=True, help="Base seed.")
 @click.option("--trial", default=0, show_default=True, help="Trial index within the seed.")
 @click.option("--json", "as_json", is_flag=True, help="Print the trial record as JSON.")
@@ -77,14 +84,61 @@ def run(scenario: str, rules: str, seed: int, trial: int, as_json: bool) -> None
 
 
 @main.command()
-@click.option("--scenario", "-s", "scenarios", multiple=True, metavar="S", help="Scenario (repeatable). Default: S1, S2, S3.")
-@click.option("--method", "-m", "methods", multiple=True, metavar="M", help="Rule set (repeatable). Default: the paper's three.")
-@click.option("--trials", default=100, show_default=True, type=click.IntRange(min=1), help="Trials per scenario and method.")
-@click.option("--seeds", default=5, show_default=True, type=click.IntRange(min=1), help="Number of base seeds (0, 1, ...); trials are spread over them.")
-@click.option("--workers", default=None, type=click.IntRange(min=1), help="Worker processes. Default: the machine's cores.")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), help="Write results: .json (cells, overall, trials) or .csv (per-trial rows).")
-@click.option("--paper/--no-paper", default=False, show_default=True, help="Show the paper's Table I values beside ours.")
-@click.option("--format", "fmt", type=click.Choice(["rich", "markdown"]), default="rich", show_default=True, help="Table format.")
+@click.option(
+    "--scenario",
+    "-s",
+    "scenarios",
+    multiple=True,
+    metavar="S",
+    help="Scenario (repeatable). Default: S1, S2, S3.",
+)
+@click.option(
+    "--method",
+    "-m",
+    "methods",
+    multiple=True,
+    metavar="M",
+    help="Rule set (repeatable). Default: the paper's three.",
+)
+@click.option(
+    "--trials",
+    default=100,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Trials per scenario and method.",
+)
+@click.option(
+    "--seeds",
+    default=5,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Number of base seeds (0, 1, ...); trials are spread over them.",
+)
+@click.option(
+    "--workers",
+    default=None,
+    type=click.IntRange(min=1),
+    help="Worker processes. Default: the machine's cores.",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write results: .json (cells, overall, trials) or .csv (per-trial rows).",
+)
+@click.option(
+    "--paper/--no-paper",
+    default=False,
+    show_default=True,
+    help="Show the paper's Table I values beside ours.",
+)
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["rich", "markdown"]),
+    default="rich",
+    show_default=True,
+    help="Table format.",
+)
 def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt) -> None:
     """Run a campaign (default: the paper's 3 scenarios × 3 methods × 100 trials over 5 seeds)
     and print Table I: mean ± std per scenario and method, best values bold, and the overall
@@ -108,8 +162,13 @@ def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt) -> None:
     workers = workers or os.cpu_count() or 1
     console = Console(stderr=True)
     with Progress(
-        TextColumn("[bold]trials"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-        console=console, transient=True, disable=not console.is_terminal,
+        TextColumn("[bold]trials"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+        disable=not console.is_terminal,
     ) as bar:
         task = bar.add_task("trials", total=len(jobs))
         records = run_jobs(jobs, workers, on_result=lambda _r: bar.advance(task))
@@ -120,8 +179,12 @@ def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt) -> None:
         print_table(Console(), cells, overall, paper)
     if out is not None:
         protocol = {
-            "scenarios": [{"name": s.name, "file": Path(s.source).name, "sha256": s.sha256} for s in scs],
-            "methods": [{"name": r.name, "file": Path(r.source).name, "sha256": r.sha256} for r in rss],
+            "scenarios": [
+                {"name": s.name, "file": Path(s.source).name, "sha256": s.sha256} for s in scs
+            ],
+            "methods": [
+                {"name": r.name, "file": Path(r.source).name, "sha256": r.sha256} for r in rss
+            ],
             "trials_per_cell": trials,
             "base_seeds": base_seeds,
             "trial_seeding": "trial k of a cell: base seed k % seeds, index k // seeds; numpy default_rng([seed, index])",

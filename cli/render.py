@@ -27,7 +27,9 @@ def _best(cells: list[dict[str, Any]]) -> dict[str, set[tuple[str, str]]]:
         group = [c for c in cells if c["scenario"] == scenario]
         for metric, get in values.items():
             best = _BEST[metric](get(c) for c in group)
-            out[metric] |= {(c["scenario"], c["method"]) for c in group if abs(get(c) - best) < 1e-9}
+            out[metric] |= {
+                (c["scenario"], c["method"]) for c in group if abs(get(c) - best) < 1e-9
+            }
     return out
 
 
@@ -35,7 +37,9 @@ def _ms(d: dict[str, float], digits: int = 2) -> str:
     return f"{d['mean']:.{digits}f} ± {d['std']:.{digits}f}"
 
 
-def table_rows(cells: list[dict[str, Any]], paper: bool) -> tuple[list[str], list[list[tuple[str, bool]]]]:
+def table_rows(
+    cells: list[dict[str, Any]], paper: bool
+) -> tuple[list[str], list[list[tuple[str, bool]]]]:
     best = _best(cells)
     head = ["Scenario", "Method", "Success", "Time (s)", "Stops", "Conflicts", "Min dist (m)"]
     if paper:
@@ -55,15 +59,22 @@ def table_rows(cells: list[dict[str, Any]], paper: bool) -> tuple[list[str], lis
         if paper:
             p = TABLE_I.get(key)
             row += (
-                [(f"{100 * p[0]:.1f}%", False), (f"{p[1]:.2f} ± {p[2]:.2f}", False),
-                 (f"{p[3]:.2f} ± {p[4]:.2f}", False), (f"{p[5]:.2f}", False)]
-                if p else [("–", False)] * 4
+                [
+                    (f"{100 * p[0]:.1f}%", False),
+                    (f"{p[1]:.2f} ± {p[2]:.2f}", False),
+                    (f"{p[3]:.2f} ± {p[4]:.2f}", False),
+                    (f"{p[5]:.2f}", False),
+                ]
+                if p
+                else [("–", False)] * 4
             )
         rows.append(row)
     return head, rows
 
 
-def print_table(console: Console, cells: list[dict[str, Any]], overall: list[dict[str, Any]], paper: bool) -> None:
+def print_table(
+    console: Console, cells: list[dict[str, Any]], overall: list[dict[str, Any]], paper: bool
+) -> None:
     head, rows = table_rows(cells, paper)
     t = Table(title="Scenario results (mean ± std over trials; best per scenario in bold)")
     for h in head:
@@ -79,7 +90,11 @@ def print_table(console: Console, cells: list[dict[str, Any]], overall: list[dic
     for h in ["Method", "Trials", "Success"] + (["Paper success"] if paper else []):
         o.add_column(h, justify="left" if h == "Method" else "right")
     for line in overall:
-        extra = [f"{100 * OVERALL[line['method']]:.1f}%"] if paper and line["method"] in OVERALL else ([] if not paper else ["–"])
+        extra = (
+            [f"{100 * OVERALL[line['method']]:.1f}%"]
+            if paper and line["method"] in OVERALL
+            else ([] if not paper else ["–"])
+        )
         o.add_row(line["method"], str(line["trials"]), f"{100 * line['success_rate']:.1f}%", *extra)
     console.print(o)
 
@@ -94,7 +109,9 @@ def markdown_table(cells: list[dict[str, Any]], overall: list[dict[str, Any]], p
     lines.append("|---|---|---|" + ("---|" if paper else ""))
     for line in overall:
         extra = f" {100 * OVERALL.get(line['method'], float('nan')):.1f}% |" if paper else ""
-        lines.append(f"| {line['method']} | {line['trials']} | {100 * line['success_rate']:.1f}% |{extra}")
+        lines.append(
+            f"| {line['method']} | {line['trials']} | {100 * line['success_rate']:.1f}% |{extra}"
+        )
     return "\n".join(lines)
 
 
@@ -104,15 +121,31 @@ def print_trial(console: Console, rec: dict[str, Any]) -> None:
         f"[bold]{rec['scenario']}[/bold] × [bold]{rec['method']}[/bold]  seed {rec['seed']} trial {rec['trial']}: "
         f"{ok} in {rec['time_s']:.2f} s, min distance {rec['min_distance_m']:.2f} m, "
         f"{rec['stops']} safety stops ({rec['stopped_s']:.1f} s stopped), conflict {rec['conflict']}"
-        + (f" at {rec['conflict_at_s']:.1f} s ({rec['conflict_reason']})" if rec["conflict"] else "")
+        + (
+            f" at {rec['conflict_at_s']:.1f} s ({rec['conflict_reason']})"
+            if rec["conflict"]
+            else ""
+        )
     )
     t = Table()
-    for h in ["Robot", "Arrived", "Path", "Stops", "Time per action (s)", "Last decision", "First safety stop"]:
+    for h in [
+        "Robot",
+        "Arrived",
+        "Path",
+        "Stops",
+        "Time per action (s)",
+        "Last decision",
+        "First safety stop",
+    ]:
         t.add_column(h)
     for rid, r in rec["robots"].items():
         arrived = f"{r['arrival_s']:.2f} s" if r["arrived"] else "no"
         acts = ", ".join(f"{a} {s:.1f}" for a, s in r["action_s"].items())
         last = f"{r['last_action']} ({r['last_rule'] or 'default'})"
-        fs = f"{r['first_stop']['t_s']:.1f} s: {r['first_stop']['reason']}" if r["first_stop"] else "–"
+        fs = (
+            f"{r['first_stop']['t_s']:.1f} s: {r['first_stop']['reason']}"
+            if r["first_stop"]
+            else "–"
+        )
         t.add_row(rid, arrived, r["path"], str(r["stops"]), acts, last, fs)
     console.print(t)

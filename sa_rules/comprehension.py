@@ -61,7 +61,9 @@ def evaluate(
     assert state.conflicts is not None, "project() must run before evaluate()"
     w = ruleset.weights
     scores = {
-        rid: score(w, r.load, r.urgency, state.zone.distance_m[rid], state.conflicts.robots[rid].cost)
+        rid: score(
+            w, r.load, r.urgency, state.zone.distance_m[rid], state.conflicts.robots[rid].cost
+        )
         for rid, r in state.robots.items()
     }
     holders = priority_holders(state, scores, ruleset.tie_margin)
@@ -98,5 +100,7 @@ def decide(
                 results.append(RuleResult(rule.id, True, released=released))
             return Decision(rule.action, rule.id), tuple(results) if explain else None
         if explain:
-            results.append(RuleResult(rule.id, False, why_not=rule.when.why_not(facts), released=released))
+            results.append(
+                RuleResult(rule.id, False, why_not=rule.when.why_not(facts), released=released)
+            )
     return Decision(ruleset.default_action, None), tuple(results) if explain else None

@@ -269,7 +269,9 @@ class _Parser:
             self.take()
             value = float(tok.text)
             if not math.isfinite(value) or abs(value) > MAX_NUMBER:
-                raise ConditionError(f"number {tok.text} is out of range (|x| ≤ {MAX_NUMBER:g})", tok.pos + 1)
+                raise ConditionError(
+                    f"number {tok.text} is out of range (|x| ≤ {MAX_NUMBER:g})", tok.pos + 1
+                )
             return Literal(tok.pos, end, value=value)
         if tok.kind == "string":
             self.take()
@@ -333,7 +335,11 @@ class _Checker:
 
     def check(self, node: Node) -> Any:  # noqa: C901 - one case per node kind
         if isinstance(node, Literal):
-            node.type = bool if isinstance(node.value, bool) else (str if isinstance(node.value, str) else float)
+            node.type = (
+                bool
+                if isinstance(node.value, bool)
+                else (str if isinstance(node.value, str) else float)
+            )
             value = node.value
             node.fn = lambda f: value
         elif isinstance(node, PathRef):
@@ -346,7 +352,9 @@ class _Checker:
         elif isinstance(node, Call):
             for a in node.args:
                 if self.check(a) is not float:
-                    raise self.fail(a, f"{node.name}() takes numbers, '{self.src(a)}' is {_type_name(a.type)}")
+                    raise self.fail(
+                        a, f"{node.name}() takes numbers, '{self.src(a)}' is {_type_name(a.type)}"
+                    )
             if node.name == "abs" and len(node.args) != 1:
                 raise self.fail(node, "abs() takes exactly one argument")
             if node.name in ("min", "max") and len(node.args) < 2:
@@ -354,7 +362,11 @@ class _Checker:
             fns = [a.fn for a in node.args]
             impl = FUNCTIONS[node.name]
             node.type = float
-            node.fn = (lambda f: impl(fns[0](f))) if node.name == "abs" else (lambda f: impl(g(f) for g in fns))
+            node.fn = (
+                (lambda f: impl(fns[0](f)))
+                if node.name == "abs"
+                else (lambda f: impl(g(f) for g in fns))
+            )
         elif isinstance(node, Unary):
             t = self.check(node.operand)
             inner = node.operand.fn
@@ -371,7 +383,11 @@ class _Checker:
                 self.expect(item, bool, f"'{node.op}' needs booleans on both sides")
             fns = [i.fn for i in node.items]
             node.type = bool
-            node.fn = (lambda f: all(g(f) for g in fns)) if node.op == "and" else (lambda f: any(g(f) for g in fns))
+            node.fn = (
+                (lambda f: all(g(f) for g in fns))
+                if node.op == "and"
+                else (lambda f: any(g(f) for g in fns))
+            )
         elif isinstance(node, Binary):
             self.binary(node)
         else:  # pragma: no cover - the parser makes no other nodes
@@ -438,7 +454,9 @@ class _Checker:
                     + did_you_mean(str(lit.value), choices),
                 )
             return
-        lit_t = bool if isinstance(lit.value, bool) else (str if isinstance(lit.value, str) else float)
+        lit_t = (
+            bool if isinstance(lit.value, bool) else (str if isinstance(lit.value, str) else float)
+        )
         if lit_t is not t:
             raise self.fail(
                 lit,
@@ -508,7 +526,9 @@ class Condition:
         tree = _Parser(text).parse()
         _Checker(text, fields).check(tree)
         if tree.type is not bool:
-            raise ConditionError(f"a condition must be true or false, '{text}' is {_type_name(tree.type)}")
+            raise ConditionError(
+                f"a condition must be true or false, '{text}' is {_type_name(tree.type)}"
+            )
         self.tree = tree
         self._fn = tree.fn
 

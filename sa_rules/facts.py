@@ -32,7 +32,9 @@ class RobotZoneFacts(BaseModel):
 
 
 class RouteFacts(BaseModel):
-    blocked: bool = Field(description="An obstacle box (inflated by the footprint) lies on the remaining route.")
+    blocked: bool = Field(
+        description="An obstacle box (inflated by the footprint) lies on the remaining route."
+    )
     obstacles: int = Field(description="How many obstacle boxes lie on the remaining route.")
     has_recovery: bool = Field(description="The scenario gives this robot a recovery path.")
     on_recovery: bool = Field(description="The robot is following its recovery path.")
@@ -95,7 +97,9 @@ def _flatten(model: type[BaseModel], prefix: str) -> dict[str, tuple[type, str]]
 
 
 FIELDS: dict[str, tuple[type, str]] = {
-    path: spec for ns, model in NAMESPACES.items() for path, spec in _flatten(model, ns + ".").items()
+    path: spec
+    for ns, model in NAMESPACES.items()
+    for path, spec in _flatten(model, ns + ".").items()
 }
 """Every readable path → (type, description)."""
 FIELD_TYPES: dict[str, type] = {path: t for path, (t, _) in FIELDS.items()}
@@ -117,11 +121,18 @@ class Score(NamedTuple):
 
 
 def score(weights: Any, load: float, urgency: float, distance: float, cost: float) -> Score:
-    a, b, g, d = weights.alpha * load, weights.beta * urgency, weights.gamma * distance, weights.delta * cost
+    a, b, g, d = (
+        weights.alpha * load,
+        weights.beta * urgency,
+        weights.gamma * distance,
+        weights.delta * cost,
+    )
     return Score(a, b, g, d, a + b - g - d)
 
 
-def priority_holders(state: SituationState, scores: dict[str, Score], tie_margin: float) -> set[str]:
+def priority_holders(
+    state: SituationState, scores: dict[str, Score], tie_margin: float
+) -> set[str]:
     """The robot(s) with priority: highest score; within ``tie_margin``, the lower index wins."""
     robots = state.robots
 
@@ -138,11 +149,16 @@ def nearest_other(state: SituationState, rid: str) -> str:
     me = state.robots[rid].pose
     return min(
         (o for o in state.robots if o != rid),
-        key=lambda o: (math.hypot(state.robots[o].pose.x - me.x, state.robots[o].pose.y - me.y), state.robots[o].index),
+        key=lambda o: (
+            math.hypot(state.robots[o].pose.x - me.x, state.robots[o].pose.y - me.y),
+            state.robots[o].index,
+        ),
     )
 
 
-def robot_values(state: SituationState, rid: str, s: Score, has_priority: bool, distance: float) -> list[Any]:
+def robot_values(
+    state: SituationState, rid: str, s: Score, has_priority: bool, distance: float
+) -> list[Any]:
     """The values of one robot's facts, in the order of :data:`_ROBOT_KEYS`."""
     r = state.robots[rid]
     z = state.zone
@@ -221,7 +237,14 @@ def default_facts(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
             base[path] = {ArmState: ArmState.SAFE_LOCOMOTION, Action: Action.PROCEED}[t]
         else:
             base[path] = t(0)
-    base.update({"self.index": 1, "other.index": 2, "self.zone.distance_m": 2.0, "other.zone.distance_m": 2.0})
+    base.update(
+        {
+            "self.index": 1,
+            "other.index": 2,
+            "self.zone.distance_m": 2.0,
+            "other.zone.distance_m": 2.0,
+        }
+    )
     base.update({"other.distance_m": 2.0, "projection.min_distance_m": 2.0})
     for path, value in (overrides or {}).items():
         if path not in FIELDS:

@@ -79,7 +79,8 @@ def polyline_hits_rect(points: list[tuple[float, float]], r: Rect) -> bool:
     if len(points) == 1:
         return inside(points[0][0], points[0][1], r)
     return any(
-        segment_hits_rect(a[0], a[1], b[0], b[1], r) for a, b in zip(points, points[1:], strict=False)
+        segment_hits_rect(a[0], a[1], b[0], b[1], r)
+        for a, b in zip(points, points[1:], strict=False)
     )
 
 

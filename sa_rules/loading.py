@@ -67,7 +67,9 @@ def read_yaml(path: str | Path) -> Located:
     except OSError as exc:
         raise SaRulesError(f"cannot read file ({exc.strerror})", file=file) from None
     if len(raw) > MAX_BYTES:
-        raise SaRulesError(f"file is {len(raw)} bytes, larger than the {MAX_BYTES} allowed", file=file)
+        raise SaRulesError(
+            f"file is {len(raw)} bytes, larger than the {MAX_BYTES} allowed", file=file
+        )
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
@@ -83,7 +85,9 @@ def parse_yaml(text: str, file: str = "<string>") -> Located:
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark else None
-        raise SaRulesError(f"YAML syntax error: {exc.problem or exc}", file=file, line=line) from None
+        raise SaRulesError(
+            f"YAML syntax error: {exc.problem or exc}", file=file, line=line
+        ) from None
     except yaml.YAMLError as exc:
         raise SaRulesError(f"YAML error: {exc}", file=file) from None
     finally:
@@ -193,7 +197,9 @@ def located_validation_error(exc: ValidationError, doc: Located, model: type[Bas
     if kind in {"enum", "literal_error"}:
         expected = err.get("ctx", {}).get("expected", "")
         choices = [c.strip(" '") for c in expected.replace(" or ", ",").split(",") if c.strip()]
-        return doc.error(loc, f"must be one of {expected} (got {got!r}){did_you_mean(str(got), choices)}")
+        return doc.error(
+            loc, f"must be one of {expected} (got {got!r}){did_you_mean(str(got), choices)}"
+        )
     if isinstance(got, (dict, list)) and kind not in {"dict_type", "list_type"}:
         return doc.error(loc, message[0].lower() + message[1:])
     return doc.error(loc, f"{message[0].lower() + message[1:]} (got {got!r})")

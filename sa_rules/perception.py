@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from sa_rules.geometry import distance_to_rect, inside, polyline_hits_rect
-from sa_rules.state import ObstacleState, RobotObservation, SituationState, Site, ZoneState
+from sa_rules.state import ObstacleState, RobotObservation, Site, SituationState, ZoneState
 
 
 def route_of(obs: RobotObservation) -> list[tuple[float, float]]:
@@ -32,7 +32,9 @@ def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> Situatio
         blocked[r.id] = (
             []
             if r.at_goal
-            else [i for i, box in enumerate(site.inflated_obstacles) if polyline_hits_rect(route, box)]
+            else [
+                i for i, box in enumerate(site.inflated_obstacles) if polyline_hits_rect(route, box)
+            ]
         )
     return SituationState.build(
         t_s=t_s,

@@ -12,52 +12,64 @@ import math
 
 from sa_rules.geometry import inside, signed_distance
 from sa_rules.motion import Command, rollout
-from sa_rules.state import ConflictState, RobotProjection, SituationState, Site
+from sa_rules.state import ConflictState, RobotProjection, Site, SituationState
 
 
 def project(state: SituationState, requested: dict[str, Command], site: Site) -> SituationState:
     """Return ``state`` with C filled in from the robots' requested commands."""
     n, dt, d_min, zone = site.horizon_steps, site.dt_s, site.d_min_m, site.zone
-    boxes = site.inflated_obstacles
     robots = state.robots
-    paths = {rid: rollout(r.pose, requested[rid], dt, n) for rid, r in robots.items()}
-    in_zone = {rid: [inside(p.x, p.y, zone) for p in path] for rid, path in paths.items()}
+    ids = list(robots)
+    paths = {rid: rollout(robots[rid].pose, requested[rid], dt, n) for rid in ids}
+    reach = {rid: abs(requested[rid].v) * n * dt for rid in ids}
+    in_zone = {
+        rid: [inside(p.x, p.y, zone) for p in paths[rid]]
+        if state.zone.distance_m[rid] <= reach[rid]
+        else None  # the zone is farther than the horizon's travel
+        for rid in ids
+    }
+    robot_conflict = dict.fromkeys(ids, False)
+    zone_conflict = dict.fromkeys(ids, False)
+    min_d = dict.fromkeys(ids, math.inf)
+    for a, i in enumerate(ids):
+        for j in ids[a + 1 :]:
+            pi, pj = robots[i].pose, robots[j].pose
+            d0 = math.hypot(pi.x - pj.x, pi.y - pj.y)
+            d = min(
+                math.hypot(p.x - q.x, p.y - q.y) for p, q in zip(paths[i], paths[j], strict=True)
+            )
+            # some predicted distance below d_min and below the current one (closing only)
+            if d < d_min and d < d0:
+                robot_conflict[i] = robot_conflict[j] = True
+            min_d[i], min_d[j] = min(min_d[i], d), min(min_d[j], d)
+            zi, zj = in_zone[i], in_zone[j]
+            if (
+                zi is not None
+                and zj is not None
+                and any(p and q for p, q in zip(zi, zj, strict=True))
+            ):
+                zone_conflict[i] = zone_conflict[j] = True
     out: dict[str, RobotProjection] = {}
-    for rid, r in robots.items():
-        mine = paths[rid]
-        robot_conflict, zone_conflict, min_d = False, False, math.inf
-        for oid, o in robots.items():
-            if oid == rid:
-                continue
-            theirs = paths[oid]
-            d0 = math.hypot(r.pose.x - o.pose.x, r.pose.y - o.pose.y)
-            for a, b in zip(mine, theirs, strict=True):
-                d = math.hypot(a.x - b.x, a.y - b.y)
-                if d < min_d:
-                    min_d = d
-                if d < d_min and d < d0:
-                    robot_conflict = True
-            if any(p and q for p, q in zip(in_zone[rid], in_zone[oid], strict=True)):
-                zone_conflict = True
+    for rid in ids:
+        pose = robots[rid].pose
         obstacle_conflict = False
-        reach = abs(requested[rid].v) * n * dt
-        for box in boxes:
-            s0 = signed_distance(r.pose.x, r.pose.y, box)
-            if s0 > reach:  # the box is farther than the horizon's travel
+        for box in site.inflated_obstacles:
+            s0 = signed_distance(pose.x, pose.y, box)
+            if s0 > reach[rid]:  # the box is farther than the horizon's travel
                 continue
-            if any((s := signed_distance(p.x, p.y, box)) < 0.0 and s < s0 for p in mine):
+            if any((s := signed_distance(p.x, p.y, box)) < 0.0 and s < s0 for p in paths[rid]):
                 obstacle_conflict = True
                 break
         out[rid] = RobotProjection.build(
-            robot_conflict=robot_conflict,
-            min_distance_m=min_d,
+            robot_conflict=robot_conflict[rid],
+            min_distance_m=min_d[rid],
             obstacle_conflict=obstacle_conflict,
-            zone_conflict=zone_conflict,
-            cost=float(robot_conflict + zone_conflict + obstacle_conflict),
+            zone_conflict=zone_conflict[rid],
+            cost=float(robot_conflict[rid] + zone_conflict[rid] + obstacle_conflict),
         )
     return SituationState.build(
         t_s=state.t_s,
-        robots=state.robots,
+        robots=robots,
         zone=state.zone,
         obstacles=state.obstacles,
         conflicts=ConflictState.build(horizon_s=site.horizon_s, robots=out),

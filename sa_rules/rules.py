@@ -69,9 +69,7 @@ class RuleSetFile(_Strict):
     description: str = ""
     priority: Priority = Field(default_factory=Priority)
     rules: list[RuleSpec] = Field(min_length=1)
-    default_action: Action = Field(
-        Action.PROCEED, description="The action when no rule fires."
-    )
+    default_action: Action = Field(Action.PROCEED, description="The action when no rule fires.")
 
 
 @dataclass(frozen=True)
@@ -120,10 +118,15 @@ def compile_rules(doc: Located, raw: bytes) -> RuleSet:
     rules = []
     for i, r in enumerate(spec.rules):
         if r.id in seen:
-            raise doc.error(("rules", i, "id"), f"duplicate rule id '{r.id}' (first used by rules[{seen[r.id]}])")
+            raise doc.error(
+                ("rules", i, "id"),
+                f"duplicate rule id '{r.id}' (first used by rules[{seen[r.id]}])",
+            )
         seen[r.id] = i
         when = _condition(doc, i, r, "when", r.when)
-        hold = _condition(doc, i, r, "hold_until", r.hold_until) if r.hold_until is not None else None
+        hold = (
+            _condition(doc, i, r, "hold_until", r.hold_until) if r.hold_until is not None else None
+        )
         rules.append(Rule(r.id, r.description, r.action, when, hold, doc.line(("rules", i))))
     return RuleSet(
         name=spec.name,

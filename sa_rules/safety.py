@@ -39,9 +39,9 @@ class Verdict:
         if not self.intervened:
             return "accepted"
         what = "distance" if self.reason == "robot" else "clearance"
-        return f"replaced by stop: {self.against} {what} {self.predicted_m:.2f} m in {self.in_s:.1f} s"
-
-
+        return (
+            f"replaced by stop: {self.against} {what} {self.predicted_m:.2f} m in {self.in_s:.1f} s"
+        )
 
 
 def filter_command(

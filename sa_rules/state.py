@@ -79,7 +79,9 @@ class ObstacleState(_Model):
 class RobotProjection(_Model):
     """What the short-horizon prediction of one robot's requested motion found."""
 
-    robot_conflict: bool = Field(description="Predicted distance to another robot below d_min, closing.")
+    robot_conflict: bool = Field(
+        description="Predicted distance to another robot below d_min, closing."
+    )
     min_distance_m: float = Field(description="Smallest predicted distance to another robot.")
     obstacle_conflict: bool = Field(description="Predicted entry into an inflated obstacle box.")
     zone_conflict: bool = Field(description="Predicted simultaneous occupancy of the shared zone.")

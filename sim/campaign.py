@@ -21,7 +21,9 @@ class Job:
     trial: int
 
 
-def plan(scenarios: list[Scenario], rulesets: list[RuleSet], trials: int, seeds: list[int]) -> list[Job]:
+def plan(
+    scenarios: list[Scenario], rulesets: list[RuleSet], trials: int, seeds: list[int]
+) -> list[Job]:
     """Trial k of a cell uses base seed ``seeds[k % len(seeds)]`` and index ``k // len(seeds)``."""
     return [
         Job(s.source, r.source, seeds[k % len(seeds)], k // len(seeds))
@@ -41,7 +43,9 @@ def _load(path: str, loader: Callable[[str], Any]) -> Any:
 
 
 def run_job(job: Job) -> dict[str, Any]:
-    return run_trial(_load(job.scenario, load_scenario), _load(job.rules, load_rules), job.seed, job.trial)
+    return run_trial(
+        _load(job.scenario, load_scenario), _load(job.rules, load_rules), job.seed, job.trial
+    )
 
 
 def run_jobs(
@@ -71,7 +75,9 @@ def _mean_std(xs: list[float]) -> dict[str, float]:
     return {"mean": round(mean, 6), "std": round(std, 6)}
 
 
-def aggregate(records: Iterable[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+def aggregate(
+    records: Iterable[dict[str, Any]],
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
     """Table I cells (mean ± population std per scenario and method) and the overall lines."""
     cells: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for r in records:

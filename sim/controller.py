@@ -23,6 +23,9 @@ def track(pose: Pose, target: tuple[float, float], gains: Controller) -> Command
 
 def advance(pose: Pose, path: list[tuple[float, float]], index: int, gains: Controller) -> int:
     """The active waypoint index after skipping every reached intermediate waypoint."""
-    while index < len(path) - 1 and math.dist((pose.x, pose.y), path[index]) <= gains.waypoint_tolerance_m:
+    while (
+        index < len(path) - 1
+        and math.dist((pose.x, pose.y), path[index]) <= gains.waypoint_tolerance_m
+    ):
         index += 1
     return index

@@ -83,10 +83,16 @@ class Metrics:
             admitted = [
                 rid
                 for rid in state.robots
-                if (rid in z.inside or rid in z.approaching) and evals[rid].decision.action in ADMITTING
+                if (rid in z.inside or rid in z.approaching)
+                and evals[rid].decision.action in ADMITTING
             ]
             if len(z.inside) >= 2:
-                self.conflict_at, self.conflict_reason = state.t_s, f"both inside the zone: {', '.join(z.inside)}"
+                self.conflict_at, self.conflict_reason = (
+                    state.t_s,
+                    f"both inside the zone: {', '.join(z.inside)}",
+                )
             elif len(admitted) >= 2:
                 self.conflict_at = state.t_s
-                self.conflict_reason = f"admitted to the zone without a yield: {', '.join(admitted)}"
+                self.conflict_reason = (
+                    f"admitted to the zone without a yield: {', '.join(admitted)}"
+                )

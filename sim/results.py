@@ -11,8 +11,19 @@ from pathlib import Path
 from typing import Any
 
 CSV_COLUMNS = [
-    "scenario", "method", "seed", "trial", "success", "time_s", "min_distance_m",
-    "stops", "stopped_s", "conflict", "conflict_at_s", "conflict_reason", "ticks",
+    "scenario",
+    "method",
+    "seed",
+    "trial",
+    "success",
+    "time_s",
+    "min_distance_m",
+    "stops",
+    "stopped_s",
+    "conflict",
+    "conflict_at_s",
+    "conflict_reason",
+    "ticks",
 ]
 
 
@@ -47,7 +58,9 @@ def write_atomic(path: str | Path, text: str) -> None:
         raise
 
 
-def write_results(path: str | Path, protocol: dict[str, Any], records: list[dict[str, Any]]) -> None:
+def write_results(
+    path: str | Path, protocol: dict[str, Any], records: list[dict[str, Any]]
+) -> None:
     path = Path(path)
     if path.suffix == ".csv":
         write_atomic(path, csv_text(records))

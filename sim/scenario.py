@@ -9,7 +9,6 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
 
 from sa_rules.common import ArmState
-from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, distance_to_rect, inside
 from sa_rules.loading import Located, parse_yaml, read_yaml, validate
 from sa_rules.state import Site
@@ -28,7 +27,9 @@ class Workspace(_Strict):
     @model_validator(mode="after")
     def _ordered(self) -> Workspace:
         if not (self.x_m[0] < self.x_m[1] and self.y_m[0] < self.y_m[1]):
-            raise ValueError(f"bounds must be [min, max] with min < max (got x {list(self.x_m)}, y {list(self.y_m)})")
+            raise ValueError(
+                f"bounds must be [min, max] with min < max (got x {list(self.x_m)}, y {list(self.y_m)})"
+            )
         return self
 
     @property
@@ -50,7 +51,8 @@ class Box(_Strict):
 
 class Zone(Box):
     approach_m: PositiveFloat = Field(
-        1.0, description="A robot within this distance whose route enters the zone is 'approaching'."
+        1.0,
+        description="A robot within this distance whose route enters the zone is 'approaching'.",
     )
 
 
@@ -87,7 +89,8 @@ class RobotSpec(_Strict):
     start: StartPose
     goal: Point
     waypoints: list[Point] = Field(
-        min_length=1, description="Default waypoint sequence P_i^default; it is completed with the goal."
+        min_length=1,
+        description="Default waypoint sequence P_i^default; it is completed with the goal.",
     )
     waiting_point: Point | None = None
     recovery_path: list[Point] | None = Field(None, min_length=1)
@@ -120,7 +123,9 @@ class ScenarioFile(_Strict):
     timeout_s: PositiveFloat
     d_min_m: PositiveFloat = Field(description="Minimum allowed centre-to-centre separation.")
     horizon_s: PositiveFloat = Field(description="Projection and safety-filter horizon.")
-    footprint_radius_m: PositiveFloat = Field(0.2, description="Robot footprint radius; inflates obstacles.")
+    footprint_radius_m: PositiveFloat = Field(
+        0.2, description="Robot footprint radius; inflates obstacles."
+    )
     perturbation: Perturbation = Field(default_factory=Perturbation)
     controller: Controller = Field(default_factory=Controller)
     zone: Zone
@@ -181,7 +186,10 @@ def check_geometry(spec: ScenarioFile, doc: Located) -> None:
     boxes = [o.rect.inflated(spec.footprint_radius_m) for o in spec.obstacles]
     for i, r in enumerate(spec.robots):
         if r.id in seen:
-            raise doc.error(("robots", i, "id"), f"duplicate robot id '{r.id}' (first used by robots[{seen[r.id]}])")
+            raise doc.error(
+                ("robots", i, "id"),
+                f"duplicate robot id '{r.id}' (first used by robots[{seen[r.id]}])",
+            )
         seen[r.id] = i
         start = (r.start.x_m, r.start.y_m)
         in_ws(("robots", i, "start"), start)
@@ -193,17 +201,26 @@ def check_geometry(spec: ScenarioFile, doc: Located) -> None:
         if r.waiting_point is not None:
             in_ws(("robots", i, "waiting_point"), r.waiting_point)
             if distance_to_rect(*r.waiting_point, z) == 0.0:
-                raise doc.error(("robots", i, "waiting_point"), f"must lie outside the shared zone (got {list(r.waiting_point)})")
+                raise doc.error(
+                    ("robots", i, "waiting_point"),
+                    f"must lie outside the shared zone (got {list(r.waiting_point)})",
+                )
         for k, box in enumerate(boxes):
             if inside(*start, box):
-                raise doc.error(("robots", i, "start"), f"lies inside obstacles[{k}] inflated by the footprint (got {list(start)})")
+                raise doc.error(
+                    ("robots", i, "start"),
+                    f"lies inside obstacles[{k}] inflated by the footprint (got {list(start)})",
+                )
             if inside(*r.goal, box):
-                raise doc.error(("robots", i, "goal"), f"lies inside obstacles[{k}] inflated by the footprint (got {list(r.goal)})")
+                raise doc.error(
+                    ("robots", i, "goal"),
+                    f"lies inside obstacles[{k}] inflated by the footprint (got {list(r.goal)})",
+                )
     for i, a in enumerate(spec.robots):
         for j in range(i):
             b = spec.robots[j]
             d = math.dist((a.start.x_m, a.start.y_m), (b.start.x_m, b.start.y_m))
             if d < 2 * spec.footprint_radius_m:
-                raise doc.error(("robots", i, "start"), f"overlaps robot '{b.id}' (centres {d:.2f} m apart)")
-
-
+                raise doc.error(
+                    ("robots", i, "start"), f"overlaps robot '{b.id}' (centres {d:.2f} m apart)"
+                )

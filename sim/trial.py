@@ -49,7 +49,9 @@ def run_trial(
     """Run one trial to completion or timeout and return its record."""
     spec, site = scenario.spec, scenario.site
     world = World(scenario, trial_rng(seed, trial))
-    initial = {b.id: [round(b.pose.x, 6), round(b.pose.y, 6), round(b.pose.theta, 6)] for b in world.bodies}
+    initial = {
+        b.id: [round(b.pose.x, 6), round(b.pose.y, 6), round(b.pose.theta, 6)] for b in world.bodies
+    }
     ids = [b.id for b in world.bodies]
     metrics = Metrics(ids, spec.dt_s)
     metrics.distance([(b.pose.x, b.pose.y) for b in world.bodies])

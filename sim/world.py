@@ -75,7 +75,10 @@ class Body:
             return STOP
         if action is Action.WAIT:
             target = self.spec.waiting_point
-            if target is None or math.dist((self.pose.x, self.pose.y), target) <= self.gains.waypoint_tolerance_m:
+            if (
+                target is None
+                or math.dist((self.pose.x, self.pose.y), target) <= self.gains.waypoint_tolerance_m
+            ):
                 return STOP
             return track(self.pose, target, self.gains)
         if action is Action.RECOVER and not self.on_recovery and self.spec.recovery is not None:
@@ -109,6 +112,10 @@ class World:
             b.pose = Pose(x, y, wrap_angle(th))
             b.command = cmd
             b.action = actions[b.id]
-            if not b.at_goal and b.wp == len(b.path) - 1 and math.dist((x, y), b.spec.goal) <= goal_tol:
+            if (
+                not b.at_goal
+                and b.wp == len(b.path) - 1
+                and math.dist((x, y), b.spec.goal) <= goal_tol
+            ):
                 b.arrived_s = t_next
                 b.command = STOP
