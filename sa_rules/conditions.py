@@ -68,7 +68,8 @@ def tokenize(text: str) -> list[Token]:
             break
         m = _TOKEN.match(text, pos)
         if not m or m.end() == pos:
-            raise ConditionError(f"unexpected character {text[pos:].lstrip()[0]!r}", pos + 1)
+            at = len(text) - len(text[pos:].lstrip())
+            raise ConditionError(f"unexpected character {text[at]!r}", at + 1)
         kind = m.lastgroup or ""
         tok = m.group(kind)
         start = m.start(kind)
@@ -224,18 +225,24 @@ class _Parser:
 
     def sum(self) -> Node:
         node = self.term()
+        depth = self.depth
         while self.at("+", "-"):
             op = self.take().text
+            self._nest()  # the tree nests one level per operator: bound it like parentheses
             right = self.term()
             node = Binary(node.start, right.end, op=op, left=node, right=right)
+        self.depth = depth
         return node
 
     def term(self) -> Node:
         node = self.unary()
+        depth = self.depth
         while self.at("*", "/"):
             op = self.take().text
+            self._nest()  # the tree nests one level per operator: bound it like parentheses
             right = self.unary()
             node = Binary(node.start, right.end, op=op, left=node, right=right)
+        self.depth = depth
         return node
 
     def unary(self) -> Node:

@@ -16,7 +16,15 @@ ARM_CHOICES = "['safe_locomotion', 'loaded_transport', 'waiting', 'sensing']"
 
 
 def facts(**values):
-    base = {"p": False, "q": False, "r": False, "x": 0.0, "y": 0.0, "n": 0, "arm": ArmState.SAFE_LOCOMOTION}
+    base = {
+        "p": False,
+        "q": False,
+        "r": False,
+        "x": 0.0,
+        "y": 0.0,
+        "n": 0,
+        "arm": ArmState.SAFE_LOCOMOTION,
+    }
     base.update(values)
     return base
 
@@ -70,7 +78,14 @@ def test_double_not():
 
 @pytest.mark.parametrize(
     ("text", "expected"),
-    [("x == 2", True), ("x != 2", False), ("x < 2", False), ("x <= 2", True), ("x > 2", False), ("x >= 2", True)],
+    [
+        ("x == 2", True),
+        ("x != 2", False),
+        ("x < 2", False),
+        ("x <= 2", True),
+        ("x > 2", False),
+        ("x >= 2", True),
+    ],
 )
 def test_comparison_operators(text, expected):
     """Each comparison operator compares numbers."""
@@ -89,7 +104,14 @@ def test_field_against_field():
 
 @pytest.mark.parametrize(
     "text",
-    ["1 + 2 * 3 == 7", "(1 + 2) * 3 == 9", "10 - 4 - 3 == 3", "8 / 4 / 2 == 1", "-2 * 3 == -6", "- -2 == 2"],
+    [
+        "1 + 2 * 3 == 7",
+        "(1 + 2) * 3 == 9",
+        "10 - 4 - 3 == 3",
+        "8 / 4 / 2 == 1",
+        "-2 * 3 == -6",
+        "- -2 == 2",
+    ],
 )
 def test_arithmetic_precedence_and_associativity(text):
     """`*` and `/` bind tighter than `+` and `-`; all are left-associative; unary minus works."""
@@ -164,7 +186,10 @@ def test_true_and_false_literals():
 # --------------------------------------------------------------------------- constant, paths
 
 
-@pytest.mark.parametrize(("text", "value"), [("true", True), ("false", False), ("1 + 1 == 2", True), ("false or 1 > 2", False)])
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [("true", True), ("false", False), ("1 + 1 == 2", True), ("false or 1 > 2", False)],
+)
 def test_constant_of_field_free_condition(text, value):
     """A condition reading no field reports its value as `constant`."""
     assert Condition(text, F).constant is value
@@ -207,7 +232,9 @@ def test_why_not_keeps_parentheses_of_a_group():
 
 def test_why_not_reports_negation():
     """A failing `not` clause is reported with the `not`."""
-    assert Condition("p and not q", F).why_not(facts(p=True, q=True)) == WhyNot("not q", {"q": True})
+    assert Condition("p and not q", F).why_not(facts(p=True, q=True)) == WhyNot(
+        "not q", {"q": True}
+    )
 
 
 def test_why_not_descends_into_nested_and_group():
@@ -230,9 +257,14 @@ def test_why_not_clause_has_no_surrounding_whitespace():
 
 def test_why_not_render():
     """`render` shows the clause and its values in condition spelling."""
-    why = Condition("p and arm == 'sensing' and not q", F).why_not(facts(p=True, arm=ArmState.WAITING))
+    why = Condition("p and arm == 'sensing' and not q", F).why_not(
+        facts(p=True, arm=ArmState.WAITING)
+    )
     assert why.render() == "arm == 'sensing'  [arm = 'waiting']"
-    assert Condition("p and x > 1.5", F).why_not(facts(p=True, x=0.25)).render() == "x > 1.5  [x = 0.25]"
+    assert (
+        Condition("p and x > 1.5", F).why_not(facts(p=True, x=0.25)).render()
+        == "x > 1.5  [x = 0.25]"
+    )
 
 
 # --------------------------------------------------------------------------- unknown names
@@ -240,12 +272,18 @@ def test_why_not_render():
 
 def test_unknown_field_suggests_close_name():
     """A misspelt field is rejected with a did-you-mean suggestion."""
-    rejects("self.zone.insid", "unknown field 'self.zone.insid' (did you mean 'self.zone.inside'?) (at column 1)")
+    rejects(
+        "self.zone.insid",
+        "unknown field 'self.zone.insid' (did you mean 'self.zone.inside'?) (at column 1)",
+    )
 
 
 def test_unknown_field_without_close_match_lists_namespace():
     """With no close match, the fields under the same prefix are listed."""
-    rejects("zone.xyzzy", "unknown field 'zone.xyzzy'; fields under 'zone': zone.occupants, zone.occupied (at column 1)")
+    rejects(
+        "zone.xyzzy",
+        "unknown field 'zone.xyzzy'; fields under 'zone': zone.occupants, zone.occupied (at column 1)",
+    )
 
 
 def test_unknown_field_column_points_at_the_field():
@@ -274,10 +312,16 @@ def test_unknown_enum_value_in_list():
 
 def test_unknown_function():
     """A function outside abs/min/max is rejected with the list of available ones."""
-    rejects("abss(self.urgency) > 1", "unknown function 'abss' (did you mean 'abs'?); available: abs, min, max (at column 1)")
+    rejects(
+        "abss(self.urgency) > 1",
+        "unknown function 'abss' (did you mean 'abs'?); available: abs, min, max (at column 1)",
+    )
 
 
-@pytest.mark.parametrize(("text", "name"), [("__import__(1)", "__import__"), ("eval('1')", "eval"), ("exec('x')", "exec")])
+@pytest.mark.parametrize(
+    ("text", "name"),
+    [("__import__(1)", "__import__"), ("eval('1')", "eval"), ("exec('x')", "exec")],
+)
 def test_python_builtins_are_not_functions(text, name):
     """Python builtins such as __import__ and eval are unknown functions."""
     rejects(text, f"unknown function '{name}'; available: abs, min, max (at column 1)")
@@ -322,7 +366,10 @@ def test_number_compared_with_enum_field():
 
 def test_number_compared_with_string_literal():
     """A number field cannot be compared with a string."""
-    rejects("self.urgency == 'sensing'", "'self.urgency' is number, cannot compare it with 'sensing' (at column 17)")
+    rejects(
+        "self.urgency == 'sensing'",
+        "'self.urgency' is number, cannot compare it with 'sensing' (at column 17)",
+    )
 
 
 def test_boolean_compared_with_number_literal():
@@ -341,7 +388,10 @@ def test_enums_of_different_types_cannot_be_compared():
 
 def test_ordering_comparison_on_enum():
     """`<` compares numbers only."""
-    rejects("self.urgency < self.arm", f"'<' compares numbers; 'self.arm' is one of {ARM_CHOICES} (at column 16)")
+    rejects(
+        "self.urgency < self.arm",
+        f"'<' compares numbers; 'self.arm' is one of {ARM_CHOICES} (at column 16)",
+    )
 
 
 def test_not_on_number():
@@ -351,7 +401,10 @@ def test_not_on_number():
 
 def test_and_with_number():
     """`and` needs booleans on both sides."""
-    rejects("self.loaded and self.urgency", "'and' needs booleans on both sides; 'self.urgency' is number (at column 17)")
+    rejects(
+        "self.loaded and self.urgency",
+        "'and' needs booleans on both sides; 'self.urgency' is number (at column 17)",
+    )
 
 
 def test_unary_minus_on_boolean():
@@ -361,7 +414,9 @@ def test_unary_minus_on_boolean():
 
 def test_function_on_boolean():
     """abs/min/max take numbers only."""
-    rejects("max(self.loaded, 1) > 0", "max() takes numbers, 'self.loaded' is boolean (at column 5)")
+    rejects(
+        "max(self.loaded, 1) > 0", "max() takes numbers, 'self.loaded' is boolean (at column 5)"
+    )
 
 
 def test_abs_arity():
@@ -374,10 +429,20 @@ def test_min_arity():
     rejects("min(1) > 0", "min() takes at least two arguments (at column 1)")
 
 
-@pytest.mark.parametrize(("text", "kind"), [("self.urgency", "number"), ("self.urgency + 1", "number"), ("self.arm", f"one of {ARM_CHOICES}")])
+@pytest.mark.parametrize(
+    ("text", "kind"),
+    [
+        ("self.urgency", "number"),
+        ("self.urgency + 1", "number"),
+        ("self.arm", f"one of {ARM_CHOICES}"),
+    ],
+)
 def test_non_boolean_condition(text, kind):
     """A condition must evaluate to a boolean; the message has no column."""
-    with pytest.raises(ConditionError, match="^" + re.escape(f"a condition must be true or false, '{text}' is {kind}") + "$") as info:
+    with pytest.raises(
+        ConditionError,
+        match="^" + re.escape(f"a condition must be true or false, '{text}' is {kind}") + "$",
+    ) as info:
         Condition(text, FIELD_TYPES)
     assert info.value.column is None
 
@@ -410,10 +475,15 @@ def test_extra_closing_parenthesis():
     rejects("self.loaded)", "unexpected ')' (at column 12)")
 
 
-@pytest.mark.parametrize(("text", "column"), [("self.urgency >", 15), ("self.urgency > 1 +", 19), ("self.loaded and", 16)])
+@pytest.mark.parametrize(
+    ("text", "column"),
+    [("self.urgency >", 15), ("self.urgency > 1 +", 19), ("self.loaded and", 16)],
+)
 def test_trailing_operator(text, column):
     """A condition ending in an operator expects another value."""
-    rejects(text, f"expected a value, a field or '(' but found 'end of condition' (at column {column})")
+    rejects(
+        text, f"expected a value, a field or '(' but found 'end of condition' (at column {column})"
+    )
 
 
 def test_doubled_operator():
@@ -444,7 +514,11 @@ def test_condition_at_max_length_is_accepted():
 
 def test_condition_longer_than_max_length():
     """A condition over MAX_LENGTH characters is rejected before parsing."""
-    rejects("p" * (MAX_LENGTH + 1), f"condition is {MAX_LENGTH + 1} characters long, at most {MAX_LENGTH}", F)
+    rejects(
+        "p" * (MAX_LENGTH + 1),
+        f"condition is {MAX_LENGTH + 1} characters long, at most {MAX_LENGTH}",
+        F,
+    )
 
 
 def test_nesting_at_max_depth_is_accepted():
@@ -479,18 +553,14 @@ def test_huge_number_literal(literal):
     rejects(f"x > {literal}", f"number {literal} is out of range (|x| ≤ 1e+09) (at column 5)", F)
 
 
-@pytest.mark.xfail(strict=True, raises=RecursionError, reason="BUG: + and * chains are not depth-limited")
-def test_long_flat_sum_within_length_limit_is_handled():
-    """A long `1+1+...` chain under MAX_LENGTH compiles or raises ConditionError, not RecursionError."""
+def test_long_flat_sum_within_length_limit_is_refused_cleanly():
+    """A long `1+1+...` chain under MAX_LENGTH is a ConditionError, not a RecursionError."""
     text = "1" + "+1" * 700 + " > 0"
     assert len(text) <= MAX_LENGTH
-    try:
+    with pytest.raises(ConditionError, match="nested more than"):
         Condition(text, F)
-    except ConditionError:
-        pass
 
 
-@pytest.mark.xfail(strict=True, reason="BUG: the column of an unexpected character counts the blanks before it")
 def test_unexpected_character_column_after_blanks():
     """The column of an unexpected character is where the character stands."""
     rejects("p  @", "unexpected character '@' (at column 4)", F)

@@ -118,7 +118,9 @@ def test_unknown_weight_key_suggests_close_key(tmp_path):
     """A misspelt weight name is reported under priority.weights."""
     text = RULE.replace("rules:", "priority:\n  weights: {alpha: 1, gama: 2}\nrules:")
     file, exc = load_error(tmp_path, text)
-    assert str(exc) == f"{file}:3: priority.weights.gama: unknown key 'gama' (did you mean 'gamma'?)"
+    assert (
+        str(exc) == f"{file}:3: priority.weights.gama: unknown key 'gama' (did you mean 'gamma'?)"
+    )
 
 
 def test_unknown_action_suggests_close_action(tmp_path):
@@ -133,7 +135,10 @@ def test_unknown_action_suggests_close_action(tmp_path):
 def test_unknown_default_action(tmp_path):
     """An invalid default_action is reported on its line."""
     file, exc = load_error(tmp_path, RULE + "default_action: stop\n")
-    assert str(exc) == f"{file}:7: default_action: must be one of 'proceed', 'yield', 'wait' or 'recover' (got 'stop')"
+    assert (
+        str(exc)
+        == f"{file}:7: default_action: must be one of 'proceed', 'yield', 'wait' or 'recover' (got 'stop')"
+    )
 
 
 # --------------------------------------------------------------------------- conditions
@@ -150,7 +155,9 @@ def test_unknown_field_in_when_reports_rule_and_when_line(tmp_path):
 
 def test_condition_error_column_is_reported(tmp_path):
     """The column inside the condition text is carried into the message."""
-    file, exc = load_error(tmp_path, RULE.replace("self.loaded", "self.loaded and self.arm == 'sensng'"))
+    file, exc = load_error(
+        tmp_path, RULE.replace("self.loaded", "self.loaded and self.arm == 'sensng'")
+    )
     assert str(exc).startswith(f"{file}:5: rules[0].when: rule 'a': 'self.arm' is one of [")
     assert str(exc).endswith("not 'sensng' (did you mean 'sensing'?) (column 29)")
 
@@ -211,20 +218,28 @@ def test_weight_of_wrong_type(tmp_path):
 
 def test_infinite_weight(tmp_path):
     """A YAML `.inf` weight is rejected as not finite."""
-    file, exc = load_error(tmp_path, RULE.replace("rules:", "priority:\n  weights: {beta: .inf}\nrules:"))
+    file, exc = load_error(
+        tmp_path, RULE.replace("rules:", "priority:\n  weights: {beta: .inf}\nrules:")
+    )
     assert str(exc) == f"{file}:3: priority.weights.beta: must be a finite number (got inf)"
 
 
 def test_negative_tie_margin(tmp_path):
     """tie_margin must not be negative."""
     file, exc = load_error(tmp_path, RULE.replace("rules:", "priority:\n  tie_margin: -1\nrules:"))
-    assert str(exc) == f"{file}:3: priority.tie_margin: input should be greater than or equal to 0 (got -1)"
+    assert (
+        str(exc)
+        == f"{file}:3: priority.tie_margin: input should be greater than or equal to 0 (got -1)"
+    )
 
 
 def test_bad_rule_id(tmp_path):
     """A rule id outside the allowed pattern is rejected."""
     file, exc = load_error(tmp_path, RULE.replace("id: a", "id: A b"))
-    assert str(exc) == f"{file}:3: rules[0].id: string should match pattern '^[a-z0-9][a-z0-9_-]*$' (got 'A b')"
+    assert (
+        str(exc)
+        == f"{file}:3: rules[0].id: string should match pattern '^[a-z0-9][a-z0-9_-]*$' (got 'A b')"
+    )
 
 
 def test_empty_rules_list(tmp_path):
@@ -272,5 +287,7 @@ def test_missing_file(tmp_path):
 
 def test_parse_rules_default_file_name():
     """parse_rules names the source `<string>` unless told otherwise."""
-    with pytest.raises(SaRulesError, match="^" + re.escape("<string>:2: rulez: unknown key 'rulez'")):
+    with pytest.raises(
+        SaRulesError, match="^" + re.escape("<string>:2: rulez: unknown key 'rulez'")
+    ):
         parse_rules(RULE.replace("rules:", "rulez:"))

@@ -30,7 +30,12 @@ def robot2(**overrides):
 
 def test_rule_order(ruleset):
     """The rules are checked in the shipped order, with yield as the default action."""
-    assert ruleset.ids == ["robot1-has-priority", WAIT, "yield-predicted-conflict", "follow-default-path"]
+    assert ruleset.ids == [
+        "robot1-has-priority",
+        WAIT,
+        "yield-predicted-conflict",
+        "follow-default-path",
+    ]
     assert ruleset.default_action is Action.YIELD
 
 
@@ -40,7 +45,11 @@ def test_rule_order(ruleset):
 def test_robot1_has_priority_fires(ruleset):
     """Robot 1 proceeds even with a predicted conflict and the other robot in the zone."""
     facts = default_facts(
-        {"self.zone.approaching": True, "other.zone.inside": True, "projection.robot_conflict": True}
+        {
+            "self.zone.approaching": True,
+            "other.zone.inside": True,
+            "projection.robot_conflict": True,
+        }
     )
     decision, _ = decide(ruleset, facts, explain=True)
     assert (decision.action, decision.rule) == (Action.PROCEED, "robot1-has-priority")
@@ -112,7 +121,10 @@ def test_yield_predicted_conflict_does_not_fire_without_conflict(ruleset):
     r = result(results, "yield-predicted-conflict")
     assert r.fired is False
     assert r.why_not.clause == "projection.robot_conflict or projection.zone_conflict"
-    assert r.why_not.values == {"projection.robot_conflict": False, "projection.zone_conflict": False}
+    assert r.why_not.values == {
+        "projection.robot_conflict": False,
+        "projection.zone_conflict": False,
+    }
 
 
 # --------------------------------------------------------------------------- follow-default-path
@@ -164,25 +176,43 @@ def test_hold_not_carried_when_condition_still_true(ruleset):
 def test_hold_released_falls_through_to_later_rules(ruleset):
     """Latched and release true: not carried, and the later default-path rule decides."""
     decision, results = decide(ruleset, robot2(), latched=WAIT, explain=True)
-    assert (decision.action, decision.rule, decision.carried) == (Action.PROCEED, "follow-default-path", False)
+    assert (decision.action, decision.rule, decision.carried) == (
+        Action.PROCEED,
+        "follow-default-path",
+        False,
+    )
     r = result(results, WAIT)
     assert (r.fired, r.released) == (False, True)
 
 
 def test_hold_released_then_predicted_conflict_yields(ruleset):
     """Released while a conflict is still predicted: the yield rule after it decides."""
-    decision, _ = decide(ruleset, robot2(**{"projection.robot_conflict": True}), latched=WAIT, explain=True)
-    assert (decision.action, decision.rule, decision.carried) == (Action.YIELD, "yield-predicted-conflict", False)
+    decision, _ = decide(
+        ruleset, robot2(**{"projection.robot_conflict": True}), latched=WAIT, explain=True
+    )
+    assert (decision.action, decision.rule, decision.carried) == (
+        Action.YIELD,
+        "yield-predicted-conflict",
+        False,
+    )
 
 
 def test_hold_does_not_block_earlier_rule(ruleset):
     """An earlier rule (robot 1's priority) still takes over from a latched wait."""
     facts = default_facts({"other.zone.inside": True})
     decision, _ = decide(ruleset, facts, latched=WAIT, explain=True)
-    assert (decision.action, decision.rule, decision.carried) == (Action.PROCEED, "robot1-has-priority", False)
+    assert (decision.action, decision.rule, decision.carried) == (
+        Action.PROCEED,
+        "robot1-has-priority",
+        False,
+    )
 
 
 def test_latch_on_rule_without_hold_is_ignored(ruleset):
     """A latch naming a rule with no `hold_until` carries nothing."""
     decision, _ = decide(ruleset, robot2(), latched="yield-predicted-conflict", explain=True)
-    assert (decision.action, decision.rule, decision.carried) == (Action.PROCEED, "follow-default-path", False)
+    assert (decision.action, decision.rule, decision.carried) == (
+        Action.PROCEED,
+        "follow-default-path",
+        False,
+    )

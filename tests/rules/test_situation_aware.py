@@ -46,7 +46,9 @@ def test_hold_while_sensing_fires(ruleset):
 
 def test_hold_while_sensing_wins_over_blocked_route(ruleset):
     """Sensing is checked before recovery: a blocked route does not move a sensing robot."""
-    facts = default_facts({"self.arm": "sensing", "self.route.blocked": True, "self.route.has_recovery": True})
+    facts = default_facts(
+        {"self.arm": "sensing", "self.route.blocked": True, "self.route.has_recovery": True}
+    )
     decision, _ = decide(ruleset, facts, explain=True)
     assert (decision.action, decision.rule) == (Action.YIELD, "hold-while-sensing")
 
@@ -62,7 +64,9 @@ def test_hold_while_sensing_does_not_fire_with_arm_stowed(ruleset):
 
 def test_hold_while_sensing_does_not_fire_at_goal(ruleset):
     """Sensing at the goal fails on `not self.at_goal`."""
-    _, results = decide(ruleset, default_facts({"self.arm": "sensing", "self.at_goal": True}), explain=True)
+    _, results = decide(
+        ruleset, default_facts({"self.arm": "sensing", "self.at_goal": True}), explain=True
+    )
     r = result(results, "hold-while-sensing")
     assert r.fired is False
     assert r.why_not.clause == "not self.at_goal"
@@ -82,7 +86,11 @@ def test_recover_blocked_route_fires(ruleset):
 def test_recover_blocked_route_does_not_fire_when_already_recovering(ruleset):
     """A robot already on its recovery path fails on `not self.route.on_recovery`."""
     facts = default_facts(
-        {"self.route.blocked": True, "self.route.has_recovery": True, "self.route.on_recovery": True}
+        {
+            "self.route.blocked": True,
+            "self.route.has_recovery": True,
+            "self.route.on_recovery": True,
+        }
     )
     _, results = decide(ruleset, facts, explain=True)
     r = result(results, "recover-blocked-route")
@@ -127,7 +135,9 @@ def test_wait_for_priority_robot_fires_when_other_approaching(ruleset):
 
 def test_wait_for_priority_robot_does_not_fire_with_priority(ruleset):
     """The priority holder fails on `not self.has_priority` and proceeds."""
-    facts = default_facts({"self.zone.approaching": True, "self.has_priority": True, "other.zone.inside": True})
+    facts = default_facts(
+        {"self.zone.approaching": True, "self.has_priority": True, "other.zone.inside": True}
+    )
     decision, results = decide(ruleset, facts, explain=True)
     r = result(results, WAIT)
     assert r.fired is False
@@ -206,7 +216,9 @@ def test_default_action_at_goal(ruleset):
 
 def test_hold_carries_wait_after_gaining_priority(ruleset):
     """Latched and release false: wait is carried although `when` is false (priority flipped)."""
-    facts = default_facts({"self.zone.approaching": True, "self.has_priority": True, "other.zone.inside": True})
+    facts = default_facts(
+        {"self.zone.approaching": True, "self.has_priority": True, "other.zone.inside": True}
+    )
     assert not next(r for r in ruleset.rules if r.id == WAIT).when(facts)
     decision, results = decide(ruleset, facts, latched=WAIT, explain=True)
     assert (decision.action, decision.rule, decision.carried) == (Action.WAIT, WAIT, True)
@@ -222,7 +234,9 @@ def test_hold_carries_wait_while_other_approaching(ruleset):
 
 def test_hold_released_falls_through_to_proceed(ruleset):
     """Latched and release true: not carried, and the later proceed rule decides."""
-    decision, results = decide(ruleset, default_facts({"self.zone.approaching": True}), latched=WAIT, explain=True)
+    decision, results = decide(
+        ruleset, default_facts({"self.zone.approaching": True}), latched=WAIT, explain=True
+    )
     assert (decision.action, decision.rule, decision.carried) == (Action.PROCEED, "proceed", False)
     r = result(results, WAIT)
     assert (r.fired, r.released) == (False, True)
@@ -232,11 +246,19 @@ def test_hold_released_then_predicted_collision_yields(ruleset):
     """Released while a robot conflict is predicted: the yield rule after it decides."""
     facts = default_facts({"projection.robot_conflict": True})
     decision, _ = decide(ruleset, facts, latched=WAIT, explain=True)
-    assert (decision.action, decision.rule, decision.carried) == (Action.YIELD, "yield-predicted-collision", False)
+    assert (decision.action, decision.rule, decision.carried) == (
+        Action.YIELD,
+        "yield-predicted-collision",
+        False,
+    )
 
 
 def test_hold_does_not_block_earlier_rule(ruleset):
     """An earlier rule (sensing) still takes over from a latched wait."""
     facts = default_facts({"self.arm": "sensing", "other.zone.inside": True})
     decision, _ = decide(ruleset, facts, latched=WAIT, explain=True)
-    assert (decision.action, decision.rule, decision.carried) == (Action.YIELD, "hold-while-sensing", False)
+    assert (decision.action, decision.rule, decision.carried) == (
+        Action.YIELD,
+        "hold-while-sensing",
+        False,
+    )
