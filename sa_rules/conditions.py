@@ -388,13 +388,8 @@ class _Checker:
             for item in node.items:
                 self.check(item)
                 self.expect(item, bool, f"'{node.op}' needs booleans on both sides")
-            fns = [i.fn for i in node.items]
             node.type = bool
-            node.fn = (
-                (lambda f: all(g(f) for g in fns))
-                if node.op == "and"
-                else (lambda f: any(g(f) for g in fns))
-            )
+            node.fn = _chain(node.op, [i.fn for i in node.items])
         elif isinstance(node, Binary):
             self.binary(node)
         else:  # pragma: no cover - the parser makes no other nodes
@@ -482,6 +477,17 @@ class _Checker:
             if near:
                 hint = f"; fields under '{prefix}': {', '.join(near)}"
         return f"unknown field '{path}'{hint}"
+
+
+def _chain(op: str, fns: list[Callable[[Facts], Any]]) -> Callable[[Facts], Any]:
+    """Fold ``a and b and c`` into nested two-operand closures (short-circuiting, no generator)."""
+    fn = fns[0]
+    for g in fns[1:]:
+        if op == "and":
+            fn = (lambda a, b: lambda f: a(f) and b(f))(fn, g)
+        else:
+            fn = (lambda a, b: lambda f: a(f) or b(f))(fn, g)
+    return fn
 
 
 def _div(a: float, b: float) -> float:

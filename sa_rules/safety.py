@@ -58,7 +58,11 @@ def filter_command(
         return Verdict(False, requested)
     n, dt, d_min = site.horizon_steps, site.dt_s, site.d_min_m
     mine = rollout(pose, requested, dt, n)
+    reach = abs(requested.v) * n * dt
     for oid, opose, ocmd in others:
+        gap = math.hypot(pose.x - opose.x, pose.y - opose.y)
+        if gap - reach - abs(ocmd.v) * n * dt >= d_min:  # cannot come within d_min this horizon
+            continue
         for theirs in (rollout(opose, ocmd, dt, n), (opose,) * n):
             for k, (a, b) in enumerate(zip(mine, theirs, strict=True)):
                 d = math.hypot(a.x - b.x, a.y - b.y)
@@ -66,7 +70,6 @@ def filter_command(
                     d_still = math.hypot(pose.x - b.x, pose.y - b.y)
                     if d < d_still - 1e-12:
                         return Verdict(True, STOP, "robot", oid, d, (k + 1) * dt)
-    reach = abs(requested.v) * n * dt
     for i, box in enumerate(site.inflated_obstacles):
         s0 = signed_distance(pose.x, pose.y, box)
         if s0 > reach:  # the box is farther than the horizon's travel
