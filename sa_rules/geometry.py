@@ -29,7 +29,8 @@ class Rect(NamedTuple):
 
 def wrap_angle(a: float) -> float:
     """``a`` wrapped to [-π, π)."""
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
+    w = (a + math.pi) % (2.0 * math.pi) - math.pi
+    return -math.pi if w >= math.pi else w  # the modulo can round up to exactly 2π
 
 
 def inside(x: float, y: float, r: Rect) -> bool:

@@ -39,7 +39,7 @@ def rollout(pose: Pose, cmd: Command, dt: float, n: int) -> tuple[Pose, ...]:
     cannot be changed by a caller.
     """
     if cmd.v == 0.0 and cmd.omega == 0.0:
-        return (pose,) * n
+        return (Pose(*pose),) * n
     # step() inlined, with the very same arithmetic (a test checks bit-equality).
     x, y, th = pose
     v, w = cmd
