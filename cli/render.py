@@ -143,8 +143,9 @@ def print_trial(console: Console, rec: dict[str, Any]) -> None:
         acts = ", ".join(f"{a} {s:.1f}" for a, s in r["action_s"].items())
         last = f"{r['last_action']} ({r['last_rule'] or 'default'})"
         fs = (
-            f"{r['first_stop']['t_s']:.1f} s: {r['first_stop']['reason']}"
-            if r["first_stop"]
+            f"{r['stop_events'][0]['t_s']:.1f} s: {r['stop_events'][0]['reason']}"
+            + (f" (+{len(r['stop_events']) - 1} more)" if len(r["stop_events"]) > 1 else "")
+            if r["stop_events"]
             else "–"
         )
         t.add_row(rid, arrived, r["path"], str(r["stops"]), acts, last, fs)

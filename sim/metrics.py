@@ -32,9 +32,14 @@ ADMITTING = (Action.PROCEED, Action.RECOVER)
 
 @dataclass
 class RobotTally:
-    stops: int = 0
+    @property
+    def stops(self) -> int:
+        return len(self.stop_events)
+
+    stop_events: list[dict[str, Any]] = field(default_factory=list)
+    """Every safety stop: when it began, when the robot was released (None: held to the end),
+    and the filter's reason."""
     stopped_ticks: int = 0
-    first_stop: dict[str, Any] | None = None
     stopping: bool = False
     action_ticks: Counter = field(default_factory=Counter)
     rule_ticks: Counter = field(default_factory=Counter)
@@ -74,9 +79,11 @@ class Metrics:
             if v.intervened:
                 tally.stopped_ticks += 1
                 if not tally.stopping:
-                    tally.stops += 1
-                    if tally.first_stop is None:
-                        tally.first_stop = {"t_s": round(state.t_s, 6), "reason": v.render()}
+                    tally.stop_events.append(
+                        {"t_s": round(state.t_s, 6), "until_s": None, "reason": v.render()}
+                    )
+            elif tally.stopping:
+                tally.stop_events[-1]["until_s"] = round(state.t_s, 6)
             tally.stopping = v.intervened
         if self.conflict_at is None:
             z = state.zone

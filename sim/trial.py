@@ -106,7 +106,7 @@ def _record(scenario, rules, seed, trial, world, metrics, initial, ticks) -> dic
             "last_rule": t.last_rule,
             "stops": t.stops,
             "stopped_s": round(t.stopped_ticks * spec.dt_s, 6),
-            "first_stop": t.first_stop,
+            "stop_events": t.stop_events,
             "action_s": {a: round(n * spec.dt_s, 6) for a, n in sorted(t.action_ticks.items())},
             "rule_ticks": dict(sorted(t.rule_ticks.items())),
         }

@@ -76,13 +76,16 @@ def test_stop_counted_once_per_run_of_interventions():
     assert (m.robots["r2"].stops, m.robots["r2"].stopped_ticks) == (0, 0)
 
 
-def test_first_stop_is_recorded_once():
-    """first_stop keeps the time and the verdict text of the first intervention only."""
+def test_every_stop_event_is_recorded():
+    """Each stop event keeps its start, its release (None while held) and the verdict text."""
     m = Metrics(["r1", "r2"], DT)
     other = Verdict(True, STOP, "obstacle", "obstacle[0]", -0.1, 0.3)
     ticks = [ACCEPTED, INTERVENED, ACCEPTED, other]
     _run(m, [((Action.PROCEED, v), (Action.PROCEED, ACCEPTED)) for v in ticks])
-    assert m.robots["r1"].first_stop == {"t_s": 0.1, "reason": INTERVENED.render()}
+    assert m.robots["r1"].stop_events == [
+        {"t_s": 0.1, "until_s": 0.2, "reason": INTERVENED.render()},
+        {"t_s": 0.3, "until_s": None, "reason": other.render()},
+    ]
     assert m.robots["r1"].stops == 2
 
 
@@ -107,7 +110,7 @@ def test_coordinated_stop_is_not_a_safety_stop(action):
     m = Metrics(["r1", "r2"], DT)
     _run(m, [((action, Verdict(False, STOP)), (Action.PROCEED, ACCEPTED))] * 5)
     assert (m.robots["r1"].stops, m.robots["r1"].stopped_ticks) == (0, 0)
-    assert m.robots["r1"].first_stop is None
+    assert m.robots["r1"].stop_events == []
     assert m.robots["r1"].action_ticks[action.value] == 5
 
 

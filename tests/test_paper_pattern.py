@@ -85,7 +85,7 @@ def test_s2_independent_is_a_mutual_safety_block(records):
         for rid, other in (("r1", "r2"), ("r2", "r1")):
             rob = r["robots"][rid]
             assert not rob["arrived"] and rob["stops"] >= 1
-            assert rob["first_stop"]["reason"].startswith(f"replaced by stop: {other} distance")
+            assert rob["stop_events"][0]["reason"].startswith(f"replaced by stop: {other} distance")
 
 
 def test_s2_fixed_priority_and_situation_aware_behave_identically(records):
@@ -104,7 +104,7 @@ def test_s3_baselines_are_stopped_in_front_of_the_obstacle(records, method):
     for r in records[("s3_blocked_path", method)]:
         r2 = r["robots"]["r2"]
         assert r2["path"] == "default" and not r2["arrived"]
-        assert "obstacle[0]" in r2["first_stop"]["reason"]
+        assert "obstacle[0]" in r2["stop_events"][0]["reason"]
 
 
 def test_s3_situation_aware_recovers_before_the_filter_acts(records):
