@@ -64,7 +64,6 @@ class Body:
         """The command that proceeding along the active path would request."""
         if self.at_goal:
             return STOP
-        self.wp = advance(self.pose, self.path, self.wp, self.gains)
         return track(self.pose, self.path[self.wp], self.gains)
 
     def command_for(self, action: Action) -> Command:
@@ -102,7 +101,9 @@ class World:
                 r.start.y_m + float(dy) * p.position_m,
                 wrap_angle(math.radians(r.start.heading_deg) + float(dth) * p.heading_rad),
             )
-            self.bodies.append(Body(r, i + 1, pose, spec.controller, path=r.default_path))
+            path = r.default_path
+            wp = advance(pose, path, 0, spec.controller)
+            self.bodies.append(Body(r, i + 1, pose, spec.controller, path=path, wp=wp))
 
     def step(self, commands: dict[str, Command], actions: dict[str, Action], t_next: float) -> None:
         goal_tol = self.scenario.spec.controller.goal_tolerance_m
@@ -112,6 +113,7 @@ class World:
             b.pose = Pose(x, y, wrap_angle(th))
             b.command = cmd
             b.action = actions[b.id]
+            b.wp = advance(b.pose, b.path, b.wp, b.gains)
             if (
                 not b.at_goal
                 and b.wp == len(b.path) - 1

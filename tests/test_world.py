@@ -173,13 +173,14 @@ def test_wait_reaches_the_waiting_point_in_closed_loop():
 
 def test_recover_switches_to_recovery_path_once():
     """The first recover switches path (index reset); later ones keep the progress made."""
-    b = _body(_world(S3), "r2")
+    w = _world(S3)
+    b = _body(w, "r2")
     cmd = b.command_for(Action.RECOVER)
     assert b.on_recovery and b.path == b.spec.recovery and b.wp == 0
     assert cmd == track(b.pose, b.spec.recovery[0], b.gains)
     b.pose = Pose(*b.spec.recovery[0], 0.0)  # reach the first recovery waypoint
-    b.command_for(Action.RECOVER)
-    assert b.wp == 1
+    w.step({x.id: STOP for x in w.bodies}, {x.id: Action.RECOVER for x in w.bodies}, w.dt)
+    assert b.wp == 1  # the step advanced past the reached waypoint
     b.command_for(Action.RECOVER)
     b.command_for(Action.PROCEED)
     assert b.on_recovery and b.path == b.spec.recovery and b.wp == 1
