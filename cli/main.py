@@ -64,8 +64,14 @@ def _rules(name: str):
     metavar="METHOD",
     help="Rule set: shipped name or path.",
 )
-@click.option("--seed", default=0, show_default=True, help="Base seed.")
-@click.option("--trial", default=0, show_default=True, help="Trial index within the seed.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed.")
+@click.option(
+    "--trial",
+    default=0,
+    show_default=True,
+    type=click.IntRange(min=0),
+    help="Trial index within the seed.",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the trial record as JSON.")
 def run(scenario: str, rules: str, seed: int, trial: int, as_json: bool) -> None:
     """Run one trial of SCENARIO under the rule set METHOD."""

@@ -43,7 +43,7 @@ def table_rows(
     best = _best(cells)
     head = ["Scenario", "Method", "Success", "Time (s)", "Stops", "Conflicts", "Min dist (m)"]
     if paper:
-        head += ["Paper success", "Paper time (s)", "Paper stops", "Paper conflicts"]
+        head += ["Paper success", "Paper time (s)", "Δ time", "Paper stops", "Paper conflicts"]
     rows = []
     for c in cells:
         key = (c["scenario"], c["method"])
@@ -58,16 +58,17 @@ def table_rows(
         ]
         if paper:
             p = TABLE_I.get(key)
-            row += (
-                [
+            if p is None:
+                row += [("–", False)] * 5
+            else:
+                delta = round(100 * (c["time_s"]["mean"] - p[1]) / p[1], 1) + 0.0  # no "-0.0"
+                row += [
                     (f"{100 * p[0]:.1f}%", False),
                     (f"{p[1]:.2f} ± {p[2]:.2f}", False),
+                    (f"{delta:+.1f}%", False),
                     (f"{p[3]:.2f} ± {p[4]:.2f}", False),
                     (f"{p[5]:.2f}", False),
                 ]
-                if p
-                else [("–", False)] * 4
-            )
         rows.append(row)
     return head, rows
 

@@ -72,7 +72,7 @@ def evaluate(
     for rid in state.robots:
         facts = all_facts[rid]
         decision, results = decide(ruleset, facts, latches.get(rid), explain=explain)
-        rule = next((r for r in ruleset.rules if r.id == decision.rule), None)
+        rule = ruleset.by_id.get(decision.rule) if decision.rule else None
         latch = decision.rule if rule is not None and rule.hold_until is not None else None
         out[rid] = Evaluation(scores[rid], rid in holders, decision, latch, facts, results)
     return out

@@ -88,7 +88,9 @@ def commands(v_max: float = V_MAX, omega_max: float = OMEGA_MAX) -> st.SearchStr
     return st.builds(Command, v, w)
 
 
-def moving_commands(v_max: float = V_MAX, omega_max: float = OMEGA_MAX) -> st.SearchStrategy[Command]:
+def moving_commands(
+    v_max: float = V_MAX, omega_max: float = OMEGA_MAX
+) -> st.SearchStrategy[Command]:
     """A command that is not STOP."""
     return commands(v_max, omega_max).filter(lambda c: c != STOP)
 

@@ -26,7 +26,10 @@ def test_run_json_is_the_trial_record():
     assert res.exit_code == 0
     rec = json.loads(res.output)
     assert (rec["scenario"], rec["method"], rec["seed"], rec["trial"]) == (
-        "s2_intersection", "situation_aware", 3, 1
+        "s2_intersection",
+        "situation_aware",
+        3,
+        1,
     )
     assert rec["success"] is True
 
@@ -65,23 +68,59 @@ def test_unknown_method_suggests_the_closest():
 def test_trials_writes_json_with_cells_overall_and_trials(tmp_path):
     """trials --out x.json writes the protocol, the cells, the overall lines and every trial."""
     out = tmp_path / "r.json"
-    res = invoke("trials", "-s", "s2", "-m", "fixed_priority", "-m", "independent",
-                 "--trials", "2", "--seeds", "2", "--workers", "1", "--out", str(out))
+    res = invoke(
+        "trials",
+        "-s",
+        "s2",
+        "-m",
+        "fixed_priority",
+        "-m",
+        "independent",
+        "--trials",
+        "2",
+        "--seeds",
+        "2",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+    )
     assert res.exit_code == 0, res.output
     doc = json.loads(out.read_text())
     assert set(doc) == {"protocol", "cells", "overall", "trials"}
     assert [c["method"] for c in doc["cells"]] == ["fixed_priority", "independent"]
     assert [c["success_rate"] for c in doc["cells"]] == [1.0, 0.0]
     assert {(t["seed"], t["trial"]) for t in doc["trials"]} == {(0, 0), (1, 0)}
-    assert set(doc["cells"][0]) >= {"scenario", "method", "trials", "success_rate", "time_s",
-                                    "stops", "conflicts", "min_distance_m"}
+    assert set(doc["cells"][0]) >= {
+        "scenario",
+        "method",
+        "trials",
+        "success_rate",
+        "time_s",
+        "stops",
+        "conflicts",
+        "min_distance_m",
+    }
 
 
 def test_trials_writes_csv_rows(tmp_path):
     """trials --out x.csv writes one row per trial."""
     out = tmp_path / "r.csv"
-    res = invoke("trials", "-s", "s1", "-m", "independent", "--trials", "3", "--seeds", "1",
-                 "--workers", "1", "--out", str(out))
+    res = invoke(
+        "trials",
+        "-s",
+        "s1",
+        "-m",
+        "independent",
+        "--trials",
+        "3",
+        "--seeds",
+        "1",
+        "--workers",
+        "1",
+        "--out",
+        str(out),
+    )
     assert res.exit_code == 0
     rows = list(csv.DictReader(out.open()))
     assert [r["trial"] for r in rows] == ["0", "1", "2"]
@@ -90,8 +129,22 @@ def test_trials_writes_csv_rows(tmp_path):
 
 def test_trials_markdown_has_the_paper_columns():
     """--format markdown --paper prints a side-by-side table."""
-    res = invoke("trials", "-s", "s3", "-m", "situation_aware", "--trials", "1", "--seeds", "1",
-                 "--workers", "1", "--format", "markdown", "--paper")
+    res = invoke(
+        "trials",
+        "-s",
+        "s3",
+        "-m",
+        "situation_aware",
+        "--trials",
+        "1",
+        "--seeds",
+        "1",
+        "--workers",
+        "1",
+        "--format",
+        "markdown",
+        "--paper",
+    )
     assert res.exit_code == 0
     assert "| s3_blocked_path | situation_aware | **100.0%** |" in res.output
     assert "19.79 ± 0.12" in res.output
@@ -108,7 +161,19 @@ def test_trials_refuses_a_bad_output_name_before_running(tmp_path):
 def test_workers_give_the_serial_results(tmp_path):
     """Two worker processes give exactly the serial campaign."""
     a, b = tmp_path / "a.json", tmp_path / "b.json"
-    args = ["trials", "-s", "s1", "-s", "s2", "-m", "situation_aware", "--trials", "2", "--seeds", "2"]
+    args = [
+        "trials",
+        "-s",
+        "s1",
+        "-s",
+        "s2",
+        "-m",
+        "situation_aware",
+        "--trials",
+        "2",
+        "--seeds",
+        "2",
+    ]
     assert invoke(*args, "--workers", "1", "--out", str(a)).exit_code == 0
     assert invoke(*args, "--workers", "2", "--out", str(b)).exit_code == 0
     assert a.read_bytes() == b.read_bytes()

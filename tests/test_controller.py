@@ -86,7 +86,9 @@ def test_track_follows_the_equations(pose, target, g):
     assume(e_d > 1e-6)
     e = _heading_error(pose, target)
     assume(abs(abs(e) - g.heading_slowdown_rad) > 1e-9 and math.pi - abs(e) > 1e-9)
-    v = min(g.k_v * e_d, g.v_max_mps) * (g.slowdown_factor if abs(e) > g.heading_slowdown_rad else 1.0)
+    v = min(g.k_v * e_d, g.v_max_mps) * (
+        g.slowdown_factor if abs(e) > g.heading_slowdown_rad else 1.0
+    )
     w = min(max(g.k_omega * e, -g.omega_max_radps), g.omega_max_radps)
     cmd = track(pose, target, g)
     assert cmd.v == pytest.approx(v, rel=1e-9, abs=1e-12)

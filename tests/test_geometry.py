@@ -208,7 +208,9 @@ def test_wrap_angle_idempotent(a):
     assert wrap_angle(wrap_angle(a)) == pytest.approx(wrap_angle(a), abs=1e-12)
 
 
-@pytest.mark.parametrize("a, w", [(math.pi, -math.pi), (-math.pi, -math.pi), (2 * math.pi, 0.0), (0.0, 0.0)])
+@pytest.mark.parametrize(
+    "a, w", [(math.pi, -math.pi), (-math.pi, -math.pi), (2 * math.pi, 0.0), (0.0, 0.0)]
+)
 def test_wrap_angle_examples(a, w):
     """pi and -pi both map to -pi (half-open range), a full turn to 0."""
     assert wrap_angle(a) == pytest.approx(w, abs=1e-15)

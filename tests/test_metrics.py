@@ -70,7 +70,13 @@ def test_stop_counted_once_per_run_of_interventions():
     """T T F T T T F: two stop events and five stopped ticks for r1, nothing for r2."""
     m = Metrics(["r1", "r2"], DT)
     pattern = [True, True, False, True, True, True, False]
-    _run(m, [((Action.PROCEED, INTERVENED if x else ACCEPTED), (Action.PROCEED, ACCEPTED)) for x in pattern])
+    _run(
+        m,
+        [
+            ((Action.PROCEED, INTERVENED if x else ACCEPTED), (Action.PROCEED, ACCEPTED))
+            for x in pattern
+        ],
+    )
     assert m.robots["r1"].stops == 2
     assert m.robots["r1"].stopped_ticks == 5
     assert (m.robots["r2"].stops, m.robots["r2"].stopped_ticks) == (0, 0)
@@ -134,7 +140,10 @@ def _conflict(r1, r2, a1, a2, goal1=(3.6, 2.0), goal2=(2.0, 3.6)):
     m = Metrics(["r1", "r2"], DT)
     state = perceive(
         2.5,
-        [observation("r1", (*r1, 0.0), goal=goal1), observation("r2", (*r2, 0.0), goal=goal2, index=2)],
+        [
+            observation("r1", (*r1, 0.0), goal=goal1),
+            observation("r2", (*r2, 0.0), goal=goal2, index=2),
+        ],
         SITE,
     )
     m.update(state, {"r1": _eval(a1), "r2": _eval(a2)}, {"r1": ACCEPTED, "r2": ACCEPTED})
@@ -150,7 +159,11 @@ def test_both_inside_is_a_conflict_whatever_the_decisions():
 
 @pytest.mark.parametrize(
     "a1, a2",
-    [(Action.PROCEED, Action.PROCEED), (Action.RECOVER, Action.PROCEED), (Action.PROCEED, Action.RECOVER)],
+    [
+        (Action.PROCEED, Action.PROCEED),
+        (Action.RECOVER, Action.PROCEED),
+        (Action.PROCEED, Action.RECOVER),
+    ],
 )
 def test_inside_and_approaching_both_admitted_is_a_conflict(a1, a2):
     """One inside and one approaching, both proceeding or recovering: admitted at once."""
@@ -182,7 +195,11 @@ def test_conflict_time_is_the_first():
     m = Metrics(["r1", "r2"], DT)
     for t in (1.0, 1.1):
         s = _state(t, r1=(1.8, 2.0), r2=(2.2, 2.0))
-        m.update(s, {"r1": _eval(Action.PROCEED), "r2": _eval(Action.PROCEED)}, {"r1": ACCEPTED, "r2": ACCEPTED})
+        m.update(
+            s,
+            {"r1": _eval(Action.PROCEED), "r2": _eval(Action.PROCEED)},
+            {"r1": ACCEPTED, "r2": ACCEPTED},
+        )
     assert m.conflict_at == 1.0
 
 
@@ -247,7 +264,8 @@ def test_trial_conflict_matches_zone_occupancy(name, method):
     for t in ticks:
         z = t.state.zone
         admitted = [
-            rid for rid in t.state.robots
+            rid
+            for rid in t.state.robots
             if (rid in z.inside or rid in z.approaching)
             and t.evaluations[rid].decision.action in (Action.PROCEED, Action.RECOVER)
         ]

@@ -113,7 +113,9 @@ def test_zone_state_matches_shapely(zone, approach, p, wps, at_goal):
     z = _zone(observation("a", (*p, 0.0), waypoints=wps, at_goal=at_goal), site=site)
     zb, route = box(*zone), [p, *wps]
     is_in = zb.covers(Point(p))
-    enters = not at_goal and (Point(p) if len(set(route)) == 1 else LineString(route)).intersects(zb)
+    enters = not at_goal and (Point(p) if len(set(route)) == 1 else LineString(route)).intersects(
+        zb
+    )
     d = zb.distance(Point(p))
     assert (z.inside == ["a"]) == is_in == z.occupied
     assert z.distance_m["a"] == pytest.approx(d, abs=1e-9)

@@ -29,7 +29,12 @@ def test_projection_fills_conflicts_only():
     out = project(state, {"a": STOP, "b": STOP}, site)
     assert out.conflicts is not None and out.conflicts.horizon_s == site.horizon_s
     assert set(out.conflicts.robots) == {"a", "b"}
-    assert (out.t_s, out.robots, out.zone, out.obstacles) == (state.t_s, state.robots, state.zone, state.obstacles)
+    assert (out.t_s, out.robots, out.zone, out.obstacles) == (
+        state.t_s,
+        state.robots,
+        state.zone,
+        state.obstacles,
+    )
 
 
 def test_head_on_flags_robot_conflict_for_both():
@@ -63,8 +68,11 @@ def test_moving_apart_inside_d_min_is_not_a_conflict():
 
 def test_standing_still_inside_d_min_is_not_a_conflict():
     """Two stopped robots closer than d_min are not 'closing'."""
-    c = _project({"a": Pose(2.0, 2.0, 0.0), "b": Pose(2.3, 2.0, 0.0)}, {"a": STOP, "b": STOP},
-                 make_site(zone=FAR_ZONE)).conflicts.robots
+    c = _project(
+        {"a": Pose(2.0, 2.0, 0.0), "b": Pose(2.3, 2.0, 0.0)},
+        {"a": STOP, "b": STOP},
+        make_site(zone=FAR_ZONE),
+    ).conflicts.robots
     assert not c["a"].robot_conflict and not c["b"].robot_conflict
     assert c["a"].min_distance_m == pytest.approx(0.3)
 
@@ -95,7 +103,10 @@ def test_entering_inflated_obstacle_flags_obstacle_conflict():
 def test_obstacle_only_conflicts_through_the_footprint():
     """The raw box is 0.5 m away (out of reach); only the 0.2 m inflation makes it a conflict."""
     obstacle = Rect(2.5, 0.0, 3.0, 1.0)
-    args = ({"a": Pose(2.0, 0.5, 0.0), "b": Pose(0.5, 3.0, 0.0)}, {"a": Command(0.25, 0.0), "b": STOP})
+    args = (
+        {"a": Pose(2.0, 0.5, 0.0), "b": Pose(0.5, 3.0, 0.0)},
+        {"a": Command(0.25, 0.0), "b": STOP},
+    )
     slim = _project(*args, make_site(zone=FAR_ZONE, obstacles=(obstacle,), footprint_radius_m=0.01))
     assert not slim.conflicts.robots["a"].obstacle_conflict
 
@@ -103,8 +114,11 @@ def test_obstacle_only_conflicts_through_the_footprint():
 def test_driving_away_from_obstacle_is_not_a_conflict():
     """A robot inside an inflated box driving out of it is not flagged."""
     site = make_site(zone=FAR_ZONE, obstacles=(Rect(2.5, 0.0, 3.0, 1.0),))
-    c = _project({"a": Pose(2.4, 0.5, math.pi), "b": Pose(0.5, 3.0, 0.0)},
-                 {"a": Command(0.25, 0.0), "b": STOP}, site).conflicts.robots
+    c = _project(
+        {"a": Pose(2.4, 0.5, math.pi), "b": Pose(0.5, 3.0, 0.0)},
+        {"a": Command(0.25, 0.0), "b": STOP},
+        site,
+    ).conflicts.robots
     assert not c["a"].obstacle_conflict
 
 
@@ -176,7 +190,8 @@ def test_flags_match_an_independent_rollout(site, pair, ca, cb):
     assert c["a"].min_distance_m == pytest.approx(min(ds))
     assert c["a"].robot_conflict == any(d < site.d_min_m and d < d0 for d in ds)
     assert c["a"].zone_conflict == any(
-        inside(p.x, p.y, site.zone) and inside(q.x, q.y, site.zone) for p, q in zip(ra, rb, strict=True)
+        inside(p.x, p.y, site.zone) and inside(q.x, q.y, site.zone)
+        for p, q in zip(ra, rb, strict=True)
     )
     entering = any(
         signed_distance(p.x, p.y, box) < min(0.0, signed_distance(a.x, a.y, box))

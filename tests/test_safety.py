@@ -74,7 +74,9 @@ def test_moving_apart_inside_d_min_is_accepted():
 def test_turning_in_place_inside_d_min_is_accepted():
     """A pure rotation never closes the distance, even inside d_min."""
     cmd = Command(0.0, 1.0)
-    assert filter_command(Pose(2.0, 2.0, 0.0), cmd, [("b", Pose(2.3, 2.0, 0.0), FAST)], SITE) == Verdict(False, cmd)
+    assert filter_command(
+        Pose(2.0, 2.0, 0.0), cmd, [("b", Pose(2.3, 2.0, 0.0), FAST)], SITE
+    ) == Verdict(False, cmd)
 
 
 def test_passing_at_safe_lateral_offset_is_accepted():
@@ -85,7 +87,10 @@ def test_passing_at_safe_lateral_offset_is_accepted():
 
 def test_entering_inflated_obstacle_is_stopped():
     """Driving into a box inflated by the footprint is replaced by STOP, reason 'obstacle'."""
-    site = make_site(zone=Rect(3.5, 3.5, 3.9, 3.9), obstacles=(Rect(0.0, 3.0, 0.4, 3.4), Rect(2.5, 0.0, 3.0, 1.0)))
+    site = make_site(
+        zone=Rect(3.5, 3.5, 3.9, 3.9),
+        obstacles=(Rect(0.0, 3.0, 0.4, 3.4), Rect(2.5, 0.0, 3.0, 1.0)),
+    )
     v = filter_command(Pose(2.0, 0.5, 0.0), FAST, [], site)
     assert v.intervened and v.command == STOP
     assert (v.reason, v.against) == ("obstacle", "obstacle[1]")
@@ -95,7 +100,11 @@ def test_entering_inflated_obstacle_is_stopped():
 
 def test_raw_box_out_of_reach_but_inflated_in_reach():
     """The same approach is fine with a negligible footprint: the inflation is what stops it."""
-    site = make_site(zone=Rect(3.5, 3.5, 3.9, 3.9), obstacles=(Rect(2.5, 0.0, 3.0, 1.0),), footprint_radius_m=0.01)
+    site = make_site(
+        zone=Rect(3.5, 3.5, 3.9, 3.9),
+        obstacles=(Rect(2.5, 0.0, 3.0, 1.0),),
+        footprint_radius_m=0.01,
+    )
     assert not filter_command(Pose(2.0, 0.5, 0.0), FAST, [], site).intervened
 
 
@@ -218,7 +227,9 @@ def test_two_robots_one_tick_never_enter_obstacle(scene):
 @given(rects(min_size=0.2), st.floats(0.05, 0.3), poses(), moving_commands())
 def test_obstacle_verdict_matches_rollout(obstacle, footprint, me, req):
     """With a single robot, the filter intervenes iff some predicted pose is deeper in the box."""
-    site = make_site(zone=Rect(0.0, 0.0, 0.1, 0.1), obstacles=(obstacle,), footprint_radius_m=footprint)
+    site = make_site(
+        zone=Rect(0.0, 0.0, 0.1, 0.1), obstacles=(obstacle,), footprint_radius_m=footprint
+    )
     box = site.inflated_obstacles[0]
     s0 = signed_distance(me.x, me.y, box)
     s = [signed_distance(p.x, p.y, box) for p in rollout(me, req, site.dt_s, site.horizon_steps)]

@@ -13,7 +13,9 @@ from cli.main import main
 ROOT = Path(__file__).parents[1]
 
 
-@pytest.mark.parametrize(("kind", "file"), [("rules", "rules.schema.json"), ("scenario", "scenario.schema.json")])
+@pytest.mark.parametrize(
+    ("kind", "file"), [("rules", "rules.schema.json"), ("scenario", "scenario.schema.json")]
+)
 def test_committed_schema_is_current(kind, file):
     """schemas/*.json equal `sa-rules schema KIND` (regenerate them when a model changes)."""
     res = CliRunner().invoke(main, ["schema", kind])

@@ -90,10 +90,14 @@ def test_perturbation_within_bounds(name, seed, trial):
 def test_custom_perturbation_within_bounds(pos, head, seed):
     """A scenario's own perturbation bounds are respected too."""
     sc = _scenario(pos, head)
-    for body, spec in zip(World(sc, np.random.default_rng(seed)).bodies, sc.spec.robots, strict=True):
+    for body, spec in zip(
+        World(sc, np.random.default_rng(seed)).bodies, sc.spec.robots, strict=True
+    ):
         assert abs(body.pose.x - spec.start.x_m) <= pos + 1e-12
         assert abs(body.pose.y - spec.start.y_m) <= pos + 1e-12
-        assert abs(wrap_angle(body.pose.theta - math.radians(spec.start.heading_deg))) <= head + 1e-12
+        assert (
+            abs(wrap_angle(body.pose.theta - math.radians(spec.start.heading_deg))) <= head + 1e-12
+        )
 
 
 def test_zero_perturbation_is_the_start_pose():
@@ -251,4 +255,7 @@ def test_proceeding_alone_arrives():
         k += 1
         w.step(cmds, {b.id: Action.PROCEED for b in w.bodies}, k * w.dt)
     assert r1.at_goal and r1.arrived_s == pytest.approx(k * w.dt)
-    assert math.dist((r1.pose.x, r1.pose.y), r1.spec.goal) <= w.scenario.spec.controller.goal_tolerance_m
+    assert (
+        math.dist((r1.pose.x, r1.pose.y), r1.spec.goal)
+        <= w.scenario.spec.controller.goal_tolerance_m
+    )
