@@ -182,7 +182,10 @@ def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt) -> None:
     if fmt == "markdown":
         click.echo(markdown_table(cells, overall, paper))
     else:
-        print_table(Console(), cells, overall, paper)
+        out_console = Console()
+        if not out_console.is_terminal:  # logs and pipes: do not wrap the table at 80 columns
+            out_console = Console(width=160)
+        print_table(out_console, cells, overall, paper)
     if out is not None:
         protocol = {
             "scenarios": [
