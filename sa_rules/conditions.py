@@ -224,23 +224,19 @@ class _Parser:
         return left
 
     def sum(self) -> Node:
-        node = self.term()
-        depth = self.depth
-        while self.at("+", "-"):
-            op = self.take().text
-            self._nest()  # the tree nests one level per operator: bound it like parentheses
-            right = self.term()
-            node = Binary(node.start, right.end, op=op, left=node, right=right)
-        self.depth = depth
-        return node
+        return self.arithmetic(("+", "-"), self.term)
 
     def term(self) -> Node:
-        node = self.unary()
+        return self.arithmetic(("*", "/"), self.unary)
+
+    def arithmetic(self, ops: tuple[str, str], sub: Callable[[], Node]) -> Node:
+        """A left-associative chain of ``ops`` over ``sub`` expressions."""
+        node = sub()
         depth = self.depth
-        while self.at("*", "/"):
+        while self.at(*ops):
             op = self.take().text
             self._nest()  # the tree nests one level per operator: bound it like parentheses
-            right = self.unary()
+            right = sub()
             node = Binary(node.start, right.end, op=op, left=node, right=right)
         self.depth = depth
         return node

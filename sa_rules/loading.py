@@ -7,7 +7,9 @@ objects (SafeLoader scalars only) and refuses documents that would expand withou
 
 from __future__ import annotations
 
+import hashlib
 import math
+import typing
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -28,10 +30,12 @@ _PLAIN_TAGS = {
 class Located:
     """A parsed YAML document with the line of every mapping key and list item."""
 
-    def __init__(self, data: Any, lines: dict[Path_, int], file: str) -> None:
+    def __init__(self, data: Any, lines: dict[Path_, int], file: str, sha256: str) -> None:
         self.data = data
         self.lines = lines
         self.file = file
+        self.sha256 = sha256
+        """Of the file's text: results name the exact rule set and scenario they came from."""
 
     def line(self, path: Path_) -> int | None:
         """The line of ``path``, or of its closest ancestor that has one."""
@@ -97,7 +101,7 @@ def parse_yaml(text: str, file: str = "<string>") -> Located:
     lines: dict[Path_, int] = {}
     budget = [MAX_NODES]
     data = _convert(node, (), lines, budget, loader, file)
-    return Located(data, lines, file)
+    return Located(data, lines, file, hashlib.sha256(text.encode()).hexdigest())
 
 
 def _convert(node: yaml.Node, path: Path_, lines, budget, loader, file) -> Any:
@@ -207,8 +211,6 @@ def located_validation_error(exc: ValidationError, doc: Located, model: type[Bas
 
 def _model_at(model: type[BaseModel], loc: Path_) -> type[BaseModel] | None:
     """The pydantic model class that validates the value at ``loc`` (for key suggestions)."""
-    import typing
-
     current: Any = model
     for part in loc:
         if isinstance(part, int):

@@ -9,7 +9,6 @@ condition holds, though earlier rules can still take over.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -20,7 +19,7 @@ from sa_rules.common import Action
 from sa_rules.conditions import Condition, ConditionError
 from sa_rules.errors import SaRulesError
 from sa_rules.facts import FIELD_TYPES
-from sa_rules.loading import Located, read_yaml, validate
+from sa_rules.loading import Located, parse_yaml, read_yaml, validate
 
 RULE_ID = r"^[a-z0-9][a-z0-9_-]*$"
 
@@ -107,17 +106,14 @@ class RuleSet:
 
 def load_rules(path: str | Path) -> RuleSet:
     """Load, validate and compile a rule set file; problems raise a located SaRulesError."""
-    doc = read_yaml(path)
-    return compile_rules(doc, Path(path).read_bytes())
+    return compile_rules(read_yaml(path))
 
 
 def parse_rules(text: str, file: str = "<string>") -> RuleSet:
-    from sa_rules.loading import parse_yaml
-
-    return compile_rules(parse_yaml(text, file), text.encode())
+    return compile_rules(parse_yaml(text, file))
 
 
-def compile_rules(doc: Located, raw: bytes) -> RuleSet:
+def compile_rules(doc: Located) -> RuleSet:
     spec = validate(RuleSetFile, doc)
     seen: dict[str, int] = {}
     rules = []
@@ -141,7 +137,7 @@ def compile_rules(doc: Located, raw: bytes) -> RuleSet:
         rules=tuple(rules),
         default_action=spec.default_action,
         source=doc.file,
-        sha256=hashlib.sha256(raw).hexdigest(),
+        sha256=doc.sha256,
     )
 
 

@@ -10,6 +10,8 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from sim.campaign import aggregate
+
 CSV_COLUMNS = [
     "scenario",
     "method",
@@ -28,8 +30,6 @@ CSV_COLUMNS = [
 
 
 def document(protocol: dict[str, Any], records: list[dict[str, Any]]) -> dict[str, Any]:
-    from sim.campaign import aggregate
-
     cells, overall = aggregate(records)
     return {"protocol": protocol, "cells": cells, "overall": overall, "trials": records}
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import hashlib
 import math
 from pathlib import Path
 
@@ -156,18 +155,18 @@ class Scenario:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    doc = read_yaml(path)
-    return _build(doc, Path(path).read_bytes())
+    """Load and validate a scenario file; problems raise a located SaRulesError."""
+    return _build(read_yaml(path))
 
 
 def parse_scenario(text: str, file: str = "<string>") -> Scenario:
-    return _build(parse_yaml(text, file), text.encode())
+    return _build(parse_yaml(text, file))
 
 
-def _build(doc: Located, raw: bytes) -> Scenario:
+def _build(doc: Located) -> Scenario:
     spec = validate(ScenarioFile, doc)
     check_geometry(spec, doc)
-    return Scenario(spec, doc.file, hashlib.sha256(raw).hexdigest())
+    return Scenario(spec, doc.file, doc.sha256)
 
 
 def check_geometry(spec: ScenarioFile, doc: Located) -> None:
