@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 from pydantic import BaseModel, Field
 
 from sa_rules.common import Action, ArmState
+from sa_rules.errors import did_you_mean
 from sa_rules.geometry import polyline_length
 from sa_rules.perception import route_of
 from sa_rules.state import SituationState
@@ -248,8 +249,6 @@ def default_facts(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     base.update({"other.distance_m": 2.0, "projection.min_distance_m": 2.0})
     for path, value in (overrides or {}).items():
         if path not in FIELDS:
-            from sa_rules.errors import did_you_mean
-
             raise KeyError(f"unknown fact '{path}'{did_you_mean(path, list(FIELDS))}")
         t = FIELDS[path][0]
         base[path] = t(value) if isinstance(t, type) and issubclass(t, Enum) else value
