@@ -34,6 +34,8 @@ class RuleResult:
     """For a rule that did not fire: the first failing clause and its values."""
     released: bool = False
     """The rule was held and its release condition held this tick."""
+    decided: bool = False
+    """This rule chose the action (the first that fired)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -47,7 +49,7 @@ class Evaluation:
     """The held rule carried into the next tick, if any."""
     facts: dict[str, Any]
     rules: tuple[RuleResult, ...] | None = None
-    """Per-rule results up to the deciding rule (only when explaining)."""
+    """Every rule's result, in order (only when explaining)."""
 
 
 def evaluate(
@@ -81,26 +83,33 @@ def evaluate(
 def decide(
     ruleset: RuleSet, facts: dict[str, Any], latched: str | None = None, *, explain: bool = False
 ) -> tuple[Decision, tuple[RuleResult, ...] | None]:
-    """Run the ordered rules on one robot's facts; the first that fires decides."""
+    """Run the ordered rules on one robot's facts; the first that fires decides.
+
+    With ``explain``, every rule is evaluated and reported (the rules after the deciding one
+    too, so a trace shows what else would have fired), each false one with its why-not.
+    """
+    decision: Decision | None = None
     results: list[RuleResult] = []
     for rule in ruleset.rules:
-        released = False
-        if rule.id == latched and rule.hold_until is not None:
-            if not rule.hold_until(facts):
-                if rule.when(facts):
-                    decision = Decision(rule.action, rule.id)
-                else:
-                    decision = Decision(rule.action, rule.id, carried=True)
-                if explain:
-                    results.append(RuleResult(rule.id, True, carried=decision.carried))
-                return decision, tuple(results) if explain else None
-            released = True
-        if rule.when(facts):
-            if explain:
-                results.append(RuleResult(rule.id, True, released=released))
-            return Decision(rule.action, rule.id), tuple(results) if explain else None
+        held = rule.id == latched and rule.hold_until is not None
+        released = held and rule.hold_until(facts)
+        now = rule.when(facts)
+        fired = now or (held and not released)
+        if fired and decision is None:
+            decision = Decision(rule.action, rule.id, carried=not now)
+            if not explain:
+                return decision, None
         if explain:
             results.append(
-                RuleResult(rule.id, False, why_not=rule.when.why_not(facts), released=released)
+                RuleResult(
+                    rule.id,
+                    fired,
+                    carried=fired and not now,
+                    why_not=None if fired else rule.when.why_not(facts),
+                    released=released,
+                    decided=decision is not None and decision.rule == rule.id,
+                )
             )
-    return Decision(ruleset.default_action, None), tuple(results) if explain else None
+    if decision is None:
+        decision = Decision(ruleset.default_action, None)
+    return decision, tuple(results) if explain else None

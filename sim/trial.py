@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from sa_rules.comprehension import Evaluation, evaluate
-from sa_rules.motion import Command
+from sa_rules.motion import Command, Pose
 from sa_rules.perception import perceive
 from sa_rules.projection import project
 from sa_rules.rules import RuleSet
@@ -35,7 +35,8 @@ class Tick:
     evaluations: dict[str, Evaluation]
     requested: dict[str, Command]
     verdicts: dict[str, Verdict]
-    world: World
+    poses: dict[str, Pose]
+    """Every robot's pose after the tick's simulation step."""
 
 
 def run_trial(
@@ -77,14 +78,15 @@ def run_trial(
             for b in world.bodies
         }
         metrics.update(state, evals, verdicts)
-        if observer is not None:
-            observer(Tick(tick, state, nominal, evals, requested, verdicts, world))
         world.step(
             {rid: v.command for rid, v in verdicts.items()},
             {rid: e.decision.action for rid, e in evals.items()},
             (tick + 1) * spec.dt_s,
         )
         metrics.distance([(b.pose.x, b.pose.y) for b in world.bodies])
+        if observer is not None:
+            poses = {b.id: b.pose for b in world.bodies}
+            observer(Tick(tick, state, nominal, evals, requested, verdicts, poses))
         tick += 1
     return _record(scenario, rules, seed, trial, world, metrics, initial, tick)
 

@@ -281,7 +281,7 @@ def test_trial_conflict_matches_zone_occupancy(name, method):
 def test_trial_min_distance_is_minimum_over_trial(name, method):
     """min_distance_m is the smallest distance over every tick, the final poses included."""
     rec, ticks = observed(name, method)
-    final = [(b.pose.x, b.pose.y) for b in ticks[-1].world.bodies]  # the world after the last step
+    final = [(p.x, p.y) for p in ticks[-1].poses.values()]  # the poses after the last step
     ds = [math.dist(*_poses(t)) for t in ticks] + [math.dist(*final)]
     assert rec["min_distance_m"] == pytest.approx(min(ds), abs=1e-6)
     assert rec["min_distance_m"] >= scenario(name).spec.d_min_m  # the filter kept d_min
