@@ -211,3 +211,122 @@ def schema(kind: str) -> None:
 
     model = RuleSetFile if kind == "rules" else ScenarioFile
     click.echo(json.dumps(model.model_json_schema(), indent=2))
+
+
+def _window(text: str | None, option: str, cast: type) -> tuple | None:
+    """``'120:180'``, ``':50'`` or ``'10:'`` → (lo, hi); either end may be open."""
+    if text is None:
+        return None
+    lo, sep, hi = text.partition(":")
+    try:
+        if not sep:
+            raise ValueError
+        window = (cast(lo) if lo else None, cast(hi) if hi else None)
+    except ValueError:
+        raise SaRulesError(
+            f"expected START:END, e.g. 120:180 or 12.5: (got '{text}')", field=option
+        ) from None
+    if window[0] is not None and window[1] is not None and window[0] > window[1]:
+        raise SaRulesError(f"START must not be after END (got '{text}')", field=option)
+    return window
+
+
+@main.command()
+@click.argument("scenario")
+@click.option(
+    "--rules",
+    "-r",
+    "rules",
+    required=True,
+    metavar="METHOD",
+    help="Rule set: shipped name or path.",
+)
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed.")
+@click.option(
+    "--trial",
+    default=0,
+    show_default=True,
+    type=click.IntRange(min=0),
+    help="Trial index within the seed.",
+)
+@click.option("--robot", help="Only this robot.")
+@click.option(
+    "--ticks",
+    "ticks",
+    metavar="A:B",
+    help="Only ticks A..B (inclusive; either end may be left open).",
+)
+@click.option("--time", "time_window", metavar="A:B", help="Only times A..B seconds.")
+@click.option(
+    "--changes/--all",
+    default=None,
+    help="Only ticks where a robot's decision or filter verdict changed (default for the terminal view), or every tick (default for jsonl).",
+)
+@click.option("--rule", "rule_id", metavar="ID", help="Only ticks where this rule fired.")
+@click.option(
+    "--format", "fmt", type=click.Choice(["rich", "jsonl"]), default="rich", show_default=True
+)
+@click.option(
+    "--compare",
+    "other",
+    metavar="OTHER_RULES",
+    help="Run the same trial under a second rule set and show where the decisions first diverge.",
+)
+def explain(
+    scenario, rules, seed, trial, robot, ticks, time_window, changes, rule_id, fmt, other
+) -> None:
+    """Show every decision of one trial, tick by tick: the situation each robot's rules read,
+    its priority score term by term, every rule (for those that did not fire, the clause that
+    failed and the values that made it fail), the decision, and the safety filter's verdict."""
+    from rich.console import Console
+
+    from cli import explain_view as view
+    from sa_rules.errors import did_you_mean
+    from sim.explain import first_divergence, select, trace_trial
+
+    sc, rs = _scenario(scenario), _rules(rules)
+    ids = [r.id for r in sc.spec.robots]
+    if robot is not None and robot not in ids:
+        raise SaRulesError(
+            f"no robot '{robot}' in {sc.name}{did_you_mean(robot, ids)}; robots: {', '.join(ids)}",
+            field="--robot",
+        )
+    if rule_id is not None and rule_id not in rs.ids:
+        raise SaRulesError(
+            f"no rule '{rule_id}' in {rs.name}{did_you_mean(rule_id, rs.ids)}", field="--rule"
+        )
+    window = {
+        "ticks": _window(ticks, "--ticks", int),
+        "time": _window(time_window, "--time", float),
+    }
+    console = Console()
+    if other is not None:
+        ro = _rules(other)
+        ha, ea, ra = trace_trial(sc, rs, seed, trial)
+        hb, eb, rb = trace_trial(sc, ro, seed, trial)
+        tick = first_divergence(ea, eb)
+        at_a = [e for e in ea if e["tick"] == tick and (robot is None or e["robot"] == robot)]
+        at_b = [e for e in eb if e["tick"] == tick and (robot is None or e["robot"] == robot)]
+        if fmt == "jsonl":
+            for obj in (
+                ha,
+                hb,
+                {"type": "divergence", "tick": tick, "a": at_a, "b": at_b},
+                {"type": "outcome", "rules": rs.name, **ra},
+                {"type": "outcome", "rules": ro.name, **rb},
+            ):
+                click.echo(json.dumps(obj))
+        else:
+            view.compare(console, ha, hb, tick, at_a, at_b, ra, rb)
+        return
+    h, entries, rec = trace_trial(sc, rs, seed, trial)
+    if changes is None:
+        changes = fmt == "rich"
+    shown = select(entries, robot=robot, changes=changes, rule=rule_id, **window)
+    if fmt == "jsonl":
+        click.echo(json.dumps(h))
+        for e in shown:
+            click.echo(json.dumps(e))
+        click.echo(json.dumps({"type": "outcome", **rec}))
+    else:
+        view.trace(console, h, shown, rec, len(entries))

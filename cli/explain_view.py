@@ -1,0 +1,162 @@
+"""Terminal rendering of traces (`sa-rules explain`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rich.columns import Columns
+from rich.console import Console, Group
+from rich.panel import Panel
+from rich.text import Text
+
+ACTION_STYLE = {"proceed": "green", "yield": "yellow", "wait": "cyan", "recover": "magenta"}
+
+
+def _b(x: bool) -> str:
+    return "true" if x else "false"
+
+
+def _cmd(c: list[float]) -> str:
+    return f"({c[0]:.2f} m/s, {c[1]:+.2f} rad/s)"
+
+
+def entry(e: dict[str, Any]) -> Group:
+    """One robot at one tick: situation, score, rules, decision, command and filter."""
+    s, sc, d, sf = e["situation"], e["score"], e["decision"], e["safety"]
+    z, r, p, o = s["zone"], s["route"], s["projection"], s["other"]
+    action = d["action"]
+    head = Text()
+    head.append(f"t={e['t_s']:6.2f} s  tick {e['tick']:<4d} ", style="dim")
+    head.append(f"{e['robot']}  ", style="bold")
+    head.append(action, style=f"bold {ACTION_STYLE.get(action, '')}")
+    head.append(f" ← {d['rule'] or '(default action)'}")
+    if d["carried"]:
+        head.append("  (held from an earlier tick)", style="italic")
+    lines = [head]
+    zone = "inside" if z["inside"] else ("approaching" if z["approaching"] else "away")
+    blocked = f"blocked by obstacles {r['obstacles']}" if r["blocked"] else "clear"
+    lines.append(
+        Text(
+            f"  pose ({s['pose'][0]:.2f}, {s['pose'][1]:.2f}, {s['pose'][2]:+.2f})  v {s['v_mps']:.2f}"
+            f"  load {s['load']}  arm {s['arm']}  zone {zone} {z['distance_m']:.2f} m"
+            f"{' (occupied)' if z['occupied'] else ''}  route {blocked}"
+            f"{' [recovery]' if r['on_recovery'] else ''}"
+        )
+    )
+    flags = [k for k in ("robot_conflict", "zone_conflict", "obstacle_conflict") if p[k]]
+    lines.append(
+        Text(
+            f"  {o['robot']} at {o['distance_m']:.2f} m; projected min {p['min_distance_m']:.2f} m; "
+            f"predicted: {', '.join(flags) or 'no conflict'}"
+        )
+    )
+    lines.append(
+        Text(
+            f"  P = αL {sc['load']:.2f} + βQ {sc['urgency']:.2f} − γD {sc['distance']:.2f}"
+            f" − δC {sc['conflict']:.2f} = {sc['total']:.2f}"
+            f"{'  (has priority)' if sc['has_priority'] else ''}"
+        )
+    )
+    for rr in e["rules"]:
+        t = Text("    ")
+        if rr["fired"]:
+            t.append("✓ " if rr["decided"] else "· ", style="green" if rr["decided"] else "dim")
+            t.append(rr["id"], style="bold" if rr["decided"] else "dim")
+            if rr["carried"]:
+                t.append("  held: release condition not met", style="italic")
+            elif not rr["decided"]:
+                t.append("  also holds, but an earlier rule decided", style="dim")
+        else:
+            t.append("✗ ", style="red")
+            t.append(rr["id"])
+            w = rr["why_not"]
+            vals = ", ".join(f"{k} = {_fmt(v)}" for k, v in w["values"].items())
+            t.append(f"  failed: {w['clause']}", style="red")
+            if vals:
+                t.append(f"  [{vals}]", style="dim")
+        if rr["released"]:
+            t.append("  (released this tick)", style="italic")
+        lines.append(t)
+    verdict = Text("  requested ")
+    verdict.append(_cmd(e["command"]["requested"]))
+    if sf["intervened"]:
+        verdict.append(f" → safety filter: {sf['verdict']}", style="bold red")
+    else:
+        verdict.append(" → safety filter: accepted")
+    pa = e["pose_after"]
+    verdict.append(
+        f" → executed {_cmd(e['command']['executed'])} → pose ({pa[0]:.2f}, {pa[1]:.2f}, {pa[2]:+.2f})"
+    )
+    lines.append(verdict)
+    return Group(*lines)
+
+
+def _fmt(v: Any) -> str:
+    if isinstance(v, bool):
+        return _b(v)
+    if isinstance(v, str):
+        return repr(v)
+    return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def header(console: Console, h: dict[str, Any]) -> None:
+    console.print(
+        f"[bold]{h['scenario']}[/bold] under [bold]{h['rules']}[/bold] ({h['rules_file']}, "
+        f"sha256 {h['rules_sha256'][:12]}), seed {h['seed']} trial {h['trial']}, Δt {h['dt_s']} s"
+    )
+
+
+def outcome(rec: dict[str, Any]) -> str:
+    ok = "[green]success[/green]" if rec["success"] else "[red]failure[/red]"
+    arrivals = ", ".join(
+        f"{rid} {'at ' + format(r['arrival_s'], '.1f') + ' s' if r['arrived'] else 'not arrived'}"
+        for rid, r in rec["robots"].items()
+    )
+    return (
+        f"{rec['method']}: {ok} in {rec['time_s']:.2f} s ({arrivals}); {rec['stops']} safety stops, "
+        f"conflict {rec['conflict']}, min distance {rec['min_distance_m']:.2f} m"
+    )
+
+
+def trace(
+    console: Console,
+    h: dict[str, Any],
+    entries: list[dict[str, Any]],
+    rec: dict[str, Any],
+    shown: int,
+) -> None:
+    header(console, h)
+    for e in entries:
+        console.print(entry(e))
+    console.print(f"[dim]{len(entries)} of {shown} tick×robot entries shown[/dim]")
+    console.print(outcome(rec))
+
+
+def compare(
+    console: Console,
+    ha: dict[str, Any],
+    hb: dict[str, Any],
+    tick: int | None,
+    at_a: list[dict[str, Any]],
+    at_b: list[dict[str, Any]],
+    ra: dict[str, Any],
+    rb: dict[str, Any],
+) -> None:
+    header(console, ha)
+    header(console, hb)
+    if tick is None:
+        console.print("The two rule sets make the same decisions at every tick.")
+    else:
+        console.print(
+            f"First divergence at tick {tick} (t = {at_a[0]['t_s'] if at_a else at_b[0]['t_s']:.2f} s):"
+        )
+        for ea, eb in zip(at_a, at_b, strict=False):
+            console.print(
+                Columns(
+                    [Panel(entry(ea), title=ha["rules"]), Panel(entry(eb), title=hb["rules"])],
+                    equal=True,
+                    expand=True,
+                )
+            )
+    console.print(outcome(ra))
+    console.print(outcome(rb))

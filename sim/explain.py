@@ -1,0 +1,204 @@
+"""Traces: a trial recorded tick by tick and robot by robot, as plain JSON-ready data.
+
+A trace entry holds everything a person needs to see why a robot did what it did: the slice of
+the situation its rules read, its priority score term by term, every rule in order (with the
+first failing clause and its values for the ones that did not fire), the decision, and what
+happened to the command (requested, the safety filter's verdict, executed, the resulting pose).
+Tracing only observes: a traced trial ends exactly as an untraced one.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+from pathlib import Path
+from typing import Any
+
+from sa_rules.conditions import WhyNot
+from sa_rules.rules import RuleSet
+from sim.scenario import Scenario
+from sim.trial import Tick, run_trial
+
+
+def _r(x: float) -> float:
+    return round(x, 4)
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, Enum):
+        return v.value
+    if isinstance(v, float):
+        return _r(v)
+    return v
+
+
+def _why_not(w: WhyNot | None) -> dict[str, Any] | None:
+    if w is None:
+        return None
+    return {"clause": w.clause, "values": {k: _jsonable(v) for k, v in w.values.items()}}
+
+
+def tick_entries(t: Tick) -> list[dict[str, Any]]:
+    """One entry per robot for tick ``t``."""
+    out = []
+    conflicts = t.state.conflicts
+    assert conflicts is not None
+    for rid, obs in t.state.robots.items():
+        e = t.evaluations[rid]
+        f = e.facts
+        p = conflicts.robots[rid]
+        v = t.verdicts[rid]
+        s = e.score
+        out.append(
+            {
+                "type": "tick",
+                "tick": t.tick,
+                "t_s": _r(t.state.t_s),
+                "robot": rid,
+                "situation": {
+                    "pose": [_r(obs.pose.x), _r(obs.pose.y), _r(obs.pose.theta)],
+                    "v_mps": _r(obs.velocity.v),
+                    "load": obs.load,
+                    "arm": obs.arm.value,
+                    "at_goal": obs.at_goal,
+                    "zone": {
+                        "inside": f["self.zone.inside"],
+                        "approaching": f["self.zone.approaching"],
+                        "distance_m": _r(f["self.zone.distance_m"]),
+                        "occupied": f["zone.occupied"],
+                    },
+                    "route": {
+                        "blocked": f["self.route.blocked"],
+                        "obstacles": t.state.obstacles.on_route[rid],
+                        "on_recovery": f["self.route.on_recovery"],
+                    },
+                    "other": {"robot": _other(t, rid), "distance_m": _r(f["other.distance_m"])},
+                    "projection": {
+                        "min_distance_m": _r(p.min_distance_m),
+                        "robot_conflict": p.robot_conflict,
+                        "zone_conflict": p.zone_conflict,
+                        "obstacle_conflict": p.obstacle_conflict,
+                    },
+                },
+                "score": {
+                    "load": _r(s.load),
+                    "urgency": _r(s.urgency),
+                    "distance": _r(s.distance),
+                    "conflict": _r(s.conflict),
+                    "total": _r(s.total),
+                    "has_priority": e.has_priority,
+                },
+                "rules": [
+                    {
+                        "id": r.id,
+                        "fired": r.fired,
+                        "decided": r.decided,
+                        "carried": r.carried,
+                        "released": r.released,
+                        "why_not": _why_not(r.why_not),
+                    }
+                    for r in e.rules or ()
+                ],
+                "decision": {
+                    "action": e.decision.action.value,
+                    "rule": e.decision.rule,
+                    "carried": e.decision.carried,
+                },
+                "command": {
+                    "nominal": [_r(c) for c in t.nominal[rid]],
+                    "requested": [_r(c) for c in t.requested[rid]],
+                    "executed": [_r(c) for c in v.command],
+                },
+                "safety": {
+                    "intervened": v.intervened,
+                    "reason": v.reason,
+                    "against": v.against,
+                    "predicted_m": None if v.predicted_m is None else _r(v.predicted_m),
+                    "in_s": None if v.in_s is None else _r(v.in_s),
+                    "verdict": v.render(),
+                },
+                "pose_after": [_r(c) for c in t.poses[rid]],
+            }
+        )
+    return out
+
+
+def _other(t: Tick, rid: str) -> str:
+    me = t.state.robots[rid].pose
+    others = [(o.index, o.id, o.pose) for o in t.state.robots.values() if o.id != rid]
+    return min(others, key=lambda o: ((o[2].x - me.x) ** 2 + (o[2].y - me.y) ** 2, o[0]))[1]
+
+
+def header(scenario: Scenario, rules: RuleSet, seed: int, trial: int) -> dict[str, Any]:
+    return {
+        "type": "header",
+        "scenario": scenario.name,
+        "scenario_file": Path(scenario.source).name,
+        "scenario_sha256": scenario.sha256,
+        "rules": rules.name,
+        "rules_file": Path(rules.source).name,
+        "rules_sha256": rules.sha256,
+        "seed": seed,
+        "trial": trial,
+        "dt_s": scenario.spec.dt_s,
+        "robots": [r.id for r in scenario.spec.robots],
+    }
+
+
+def trace_trial(
+    scenario: Scenario, rules: RuleSet, seed: int = 0, trial: int = 0
+) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
+    """Run a trial with tracing: (header, tick entries in order, the trial record)."""
+    entries: list[dict[str, Any]] = []
+    record = run_trial(
+        scenario, rules, seed, trial, observer=lambda t: entries.extend(tick_entries(t))
+    )
+    return header(scenario, rules, seed, trial), entries, record
+
+
+def select(
+    entries: list[dict[str, Any]],
+    *,
+    robot: str | None = None,
+    ticks: tuple[int | None, int | None] | None = None,
+    time: tuple[float | None, float | None] | None = None,
+    changes: bool = False,
+    rule: str | None = None,
+) -> list[dict[str, Any]]:
+    """The entries a person asked to see (all filters combine)."""
+    out = []
+    last: dict[str, tuple] = {}
+    for e in entries:
+        key = (e["decision"]["action"], e["decision"]["rule"], e["safety"]["intervened"])
+        changed = last.get(e["robot"]) != key
+        last[e["robot"]] = key
+        if robot is not None and e["robot"] != robot:
+            continue
+        if ticks is not None and not _within(e["tick"], ticks):
+            continue
+        if time is not None and not _within(e["t_s"], time):
+            continue
+        if changes and not changed:
+            continue
+        if rule is not None and not any(r["id"] == rule and r["fired"] for r in e["rules"]):
+            continue
+        out.append(e)
+    return out
+
+
+def _within(x: float, window: tuple[float | None, float | None]) -> bool:
+    lo, hi = window
+    return (lo is None or x >= lo) and (hi is None or x <= hi)
+
+
+def first_divergence(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> int | None:
+    """The first tick at which some robot's action differs between two traces, if any."""
+    by_tick_a: dict[int, dict[str, str]] = {}
+    for e in a:
+        by_tick_a.setdefault(e["tick"], {})[e["robot"]] = e["decision"]["action"]
+    by_tick_b: dict[int, dict[str, str]] = {}
+    for e in b:
+        by_tick_b.setdefault(e["tick"], {})[e["robot"]] = e["decision"]["action"]
+    for tick in sorted(set(by_tick_a) | set(by_tick_b)):
+        if by_tick_a.get(tick) != by_tick_b.get(tick):
+            return tick
+    return None
