@@ -330,3 +330,31 @@ def explain(
         click.echo(json.dumps({"type": "outcome", **rec}))
     else:
         view.trace(console, h, shown, rec, len(entries))
+
+
+@main.command()
+@click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
+def check(files: tuple[Path, ...]) -> None:
+    """Check rule set and scenario FILES without running them.
+
+    Prints one line per problem, FILE:LINE: rule-or-field: message. Exit code 0 when every
+    file is clean, 1 when a problem was found, 2 when a file cannot be read at all.
+    """
+    from sa_rules.errors import UnreadableFile
+    from sim.checks import check_file
+
+    found, unreadable = 0, 0
+    for f in files:
+        try:
+            problems = check_file(f)
+        except UnreadableFile as exc:
+            click.echo(str(exc), err=True)
+            unreadable += 1
+            continue
+        for p in problems:
+            click.echo(str(p))
+        found += len(problems)
+    n = len(files)
+    summary = f"{n} file{'s' * (n != 1)} checked: {found} problem{'s' * (found != 1)}"
+    click.echo(summary + (f", {unreadable} unreadable" if unreadable else ""), err=True)
+    sys.exit(2 if unreadable else 1 if found else 0)

@@ -549,6 +549,13 @@ class Condition:
         return list(dict.fromkeys(self.tree.paths()))
 
     @property
+    def conjuncts(self) -> list[str]:
+        """The source text of each top-level ``and`` clause (the whole text if there is none)."""
+        tree = self.tree
+        items = tree.items if isinstance(tree, BoolChain) and tree.op == "and" else [tree]
+        return [self.text[i.start : i.end] for i in items]
+
+    @property
     def constant(self) -> bool | None:
         """The condition's value when it reads no field at all, else ``None``."""
         return bool(self._fn({})) if not self.tree.paths() else None

@@ -39,3 +39,7 @@ def did_you_mean(name: str, choices: list[str] | tuple[str, ...] | set[str]) -> 
     """A ' (did you mean 'x'?)' suffix, or '' when nothing is close."""
     close = difflib.get_close_matches(name, sorted(choices), n=1, cutoff=0.6)
     return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+class UnreadableFile(SaRulesError):
+    """The file could not be read at all (missing, a directory, binary, too large)."""

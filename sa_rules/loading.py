@@ -16,7 +16,7 @@ from typing import Any, TypeVar
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from sa_rules.errors import SaRulesError, did_you_mean
+from sa_rules.errors import SaRulesError, UnreadableFile, did_you_mean
 
 Path_ = tuple[str | int, ...]
 M = TypeVar("M", bound=BaseModel)
@@ -63,21 +63,21 @@ def read_yaml(path: str | Path) -> Located:
     path = Path(path)
     file = str(path)
     if path.is_dir():
-        raise SaRulesError("is a directory, expected a YAML file", file=file)
+        raise UnreadableFile("is a directory, expected a YAML file", file=file)
     try:
         raw = path.read_bytes()
     except FileNotFoundError:
-        raise SaRulesError("file not found", file=file) from None
+        raise UnreadableFile("file not found", file=file) from None
     except OSError as exc:
-        raise SaRulesError(f"cannot read file ({exc.strerror})", file=file) from None
+        raise UnreadableFile(f"cannot read file ({exc.strerror})", file=file) from None
     if len(raw) > MAX_BYTES:
-        raise SaRulesError(
+        raise UnreadableFile(
             f"file is {len(raw)} bytes, larger than the {MAX_BYTES} allowed", file=file
         )
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
-        raise SaRulesError("is not UTF-8 text (binary file?)", file=file) from None
+        raise UnreadableFile("is not UTF-8 text (binary file?)", file=file) from None
     return parse_yaml(text, file)
 
 
@@ -166,22 +166,35 @@ def _convert(node: yaml.Node, path: Path_, lines, budget, loader, file) -> Any:
 
 def validate(model: type[M], doc: Located) -> M:
     """Validate ``doc`` against ``model``; the first problem becomes a located one-liner."""
+    spec, problems = validate_all(model, doc)
+    if problems:
+        raise problems[0]
+    assert spec is not None
+    return spec
+
+
+def validate_all(model: type[M], doc: Located) -> tuple[M | None, list[SaRulesError]]:
+    """Validate ``doc``: the model, or every problem found as located one-liners.
+
+    An unknown key usually explains a "missing" one (a misspelt name), so unknown keys come
+    first.
+    """
     if not isinstance(doc.data, dict):
-        raise SaRulesError(
-            f"expected a YAML mapping at the top level (got {type(doc.data).__name__})",
-            file=doc.file,
-            line=1,
-        )
+        return None, [
+            SaRulesError(
+                f"expected a YAML mapping at the top level (got {type(doc.data).__name__})",
+                file=doc.file,
+                line=1,
+            )
+        ]
     try:
-        return model.model_validate(doc.data)
+        return model.model_validate(doc.data), []
     except ValidationError as exc:
-        raise located_validation_error(exc, doc, model) from None
+        errors = sorted(exc.errors(include_url=False), key=lambda e: e["type"] != "extra_forbidden")
+        return None, [_located(err, doc, model) for err in errors]
 
 
-def located_validation_error(exc: ValidationError, doc: Located, model: type[BaseModel]):
-    errors = exc.errors(include_url=False)
-    # An unknown key usually explains a "missing" one (a misspelt name): report it first.
-    err = next((e for e in errors if e["type"] == "extra_forbidden"), errors[0])
+def _located(err: Any, doc: Located, model: type[BaseModel]) -> SaRulesError:
     loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-")))
     kind = err["type"]
     if kind == "extra_forbidden":

@@ -19,7 +19,7 @@ from sa_rules.common import Action
 from sa_rules.conditions import Condition, ConditionError
 from sa_rules.errors import SaRulesError
 from sa_rules.facts import FIELD_TYPES
-from sa_rules.loading import Located, parse_yaml, read_yaml, validate
+from sa_rules.loading import Located, parse_yaml, read_yaml, validate_all
 
 RULE_ID = r"^[a-z0-9][a-z0-9_-]*$"
 
@@ -114,21 +114,62 @@ def parse_rules(text: str, file: str = "<string>") -> RuleSet:
 
 
 def compile_rules(doc: Located) -> RuleSet:
-    spec = validate(RuleSetFile, doc)
+    """Compile a parsed rule set file; the first problem is raised."""
+    ruleset, problems = compile_all(doc)
+    if problems:
+        raise problems[0]
+    assert ruleset is not None
+    return ruleset
+
+
+def compile_all(doc: Located) -> tuple[RuleSet | None, list[SaRulesError]]:
+    """Compile a parsed rule set file: every problem found, and the rule set when the file's
+    structure and conditions are sound (so that it can still be linted)."""
+    spec, problems = validate_all(RuleSetFile, doc)
+    raw = doc.data.get("rules") if isinstance(doc.data, dict) else None
+    raw_rules = raw if isinstance(raw, list) else []
     seen: dict[str, int] = {}
     rules = []
-    for i, r in enumerate(spec.rules):
-        if r.id in seen:
-            raise doc.error(
-                ("rules", i, "id"),
-                f"duplicate rule id '{r.id}' (first used by rules[{seen[r.id]}])",
+    for i, r in enumerate(raw_rules):
+        if not isinstance(r, dict):
+            continue
+        rid = r.get("id")
+        if isinstance(rid, str) and rid in seen:
+            problems.append(
+                doc.error(
+                    ("rules", i, "id"),
+                    f"duplicate rule id '{rid}' (first used by rules[{seen[rid]}])",
+                )
             )
-        seen[r.id] = i
-        when = _condition(doc, i, r, "when", r.when)
-        hold = (
-            _condition(doc, i, r, "hold_until", r.hold_until) if r.hold_until is not None else None
-        )
-        rules.append(Rule(r.id, r.description, r.action, when, hold, doc.line(("rules", i))))
+        if isinstance(rid, str):
+            seen.setdefault(rid, i)
+        conditions = []
+        for key in ("when", "hold_until"):
+            text = r.get(key)
+            if isinstance(text, bool):  # YAML reads a bare `true` as a boolean
+                text = "true" if text else "false"
+            try:
+                conditions.append(Condition(text, FIELD_TYPES) if isinstance(text, str) else None)
+            except ConditionError as exc:
+                conditions.append(None)
+                column = f" (column {exc.column})" if exc.column else ""
+                problems.append(
+                    doc.error(("rules", i, key), f"rule '{rid}': {exc.message}{column}")
+                )
+        if spec is not None and conditions[0] is not None:
+            s = spec.rules[i]
+            rules.append(
+                Rule(
+                    s.id,
+                    s.description,
+                    s.action,
+                    conditions[0],
+                    conditions[1],
+                    doc.line(("rules", i)),
+                )
+            )
+    if spec is None or len(rules) != len(spec.rules):
+        return None, problems
     return RuleSet(
         name=spec.name,
         description=spec.description,
@@ -138,16 +179,40 @@ def compile_rules(doc: Located) -> RuleSet:
         default_action=spec.default_action,
         source=doc.file,
         sha256=doc.sha256,
-    )
+    ), problems
 
 
-def _condition(doc: Located, i: int, rule: RuleSpec, key: str, text: str) -> Condition:
-    try:
-        return Condition(text, FIELD_TYPES)
-    except ConditionError as exc:
-        raise SaRulesError(
-            f"rule '{rule.id}': {exc.message}" + (f" (column {exc.column})" if exc.column else ""),
-            file=doc.file,
-            line=doc.line(("rules", i, key)),
-            field=f"rules[{i}].{key}",
-        ) from None
+def lint_rules(ruleset: RuleSet, doc: Located) -> list[SaRulesError]:
+    """Problems in a rule set that loads: constant conditions and rules that can never fire.
+
+    A rule can never fire when an earlier rule's condition holds whenever its own does: the
+    earlier condition is always true, or every clause of the earlier ``and`` chain is also a
+    clause of the later one.
+    """
+    problems = []
+    for i, rule in enumerate(ruleset.rules):
+        for key, cond in (("when", rule.when), ("hold_until", rule.hold_until)):
+            if cond is not None and cond.constant is not None:
+                problems.append(
+                    doc.error(
+                        ("rules", i, key),
+                        f"rule '{rule.id}': condition is always {'true' if cond.constant else 'false'}"
+                        + (" (it reads no field)" if key == "when" else ""),
+                    )
+                )
+        for j, earlier in enumerate(ruleset.rules[:i]):
+            if earlier.when.constant is True or clauses(earlier.when) <= clauses(rule.when):
+                problems.append(
+                    doc.error(
+                        ("rules", i, "when"),
+                        f"rule '{rule.id}' can never fire: rules[{j}] ('{earlier.id}') comes "
+                        f"first and holds whenever it does",
+                    )
+                )
+                break
+    return problems
+
+
+def clauses(cond: Condition) -> frozenset[str]:
+    """The top-level ``and`` clauses of a condition, as normalised source text."""
+    return frozenset(" ".join(c.split()) for c in cond.conjuncts)

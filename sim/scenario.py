@@ -8,6 +8,7 @@ from pathlib import Path
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
 
 from sa_rules.common import ArmState
+from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, distance_to_rect, inside
 from sa_rules.loading import Located, parse_yaml, read_yaml, validate
 from sa_rules.state import Site
@@ -165,31 +166,38 @@ def parse_scenario(text: str, file: str = "<string>") -> Scenario:
 
 def _build(doc: Located) -> Scenario:
     spec = validate(ScenarioFile, doc)
-    check_geometry(spec, doc)
+    problems = geometry_problems(spec, doc)
+    if problems:
+        raise problems[0]
     return Scenario(spec, doc.file, doc.sha256)
 
 
-def check_geometry(spec: ScenarioFile, doc: Located) -> None:
-    """Reject layouts that cannot work, naming the field that is wrong."""
+def geometry_problems(spec: ScenarioFile, doc: Located) -> list[SaRulesError]:
+    """Every layout problem that cannot work, each naming the field that is wrong."""
+    problems: list[SaRulesError] = []
     ws = spec.workspace.rect
     bounds = f"[{ws.xmin:g}, {ws.xmax:g}] × [{ws.ymin:g}, {ws.ymax:g}]"
 
     def in_ws(path: tuple, p: Point) -> None:
         if not inside(p[0], p[1], ws):
-            raise doc.error(path, f"must lie inside the workspace {bounds} (got {list(p)})")
+            problems.append(
+                doc.error(path, f"must lie inside the workspace {bounds} (got {list(p)})")
+            )
 
     z = spec.zone.rect
     if not (ws.xmin <= z.xmin and z.xmax <= ws.xmax and ws.ymin <= z.ymin and z.ymax <= ws.ymax):
-        raise doc.error(("zone",), f"the zone must lie inside the workspace {bounds}")
+        problems.append(doc.error(("zone",), f"the zone must lie inside the workspace {bounds}"))
     seen: dict[str, int] = {}
     boxes = [o.rect.inflated(spec.footprint_radius_m) for o in spec.obstacles]
     for i, r in enumerate(spec.robots):
         if r.id in seen:
-            raise doc.error(
-                ("robots", i, "id"),
-                f"duplicate robot id '{r.id}' (first used by robots[{seen[r.id]}])",
+            problems.append(
+                doc.error(
+                    ("robots", i, "id"),
+                    f"duplicate robot id '{r.id}' (first used by robots[{seen[r.id]}])",
+                )
             )
-        seen[r.id] = i
+        seen.setdefault(r.id, i)
         start = (r.start.x_m, r.start.y_m)
         in_ws(("robots", i, "start"), start)
         in_ws(("robots", i, "goal"), r.goal)
@@ -200,26 +208,35 @@ def check_geometry(spec: ScenarioFile, doc: Located) -> None:
         if r.waiting_point is not None:
             in_ws(("robots", i, "waiting_point"), r.waiting_point)
             if distance_to_rect(*r.waiting_point, z) == 0.0:
-                raise doc.error(
-                    ("robots", i, "waiting_point"),
-                    f"must lie outside the shared zone (got {list(r.waiting_point)})",
+                problems.append(
+                    doc.error(
+                        ("robots", i, "waiting_point"),
+                        f"must lie outside the shared zone (got {list(r.waiting_point)})",
+                    )
                 )
         for k, box in enumerate(boxes):
             if inside(*start, box):
-                raise doc.error(
-                    ("robots", i, "start"),
-                    f"lies inside obstacles[{k}] inflated by the footprint (got {list(start)})",
+                problems.append(
+                    doc.error(
+                        ("robots", i, "start"),
+                        f"lies inside obstacles[{k}] inflated by the footprint (got {list(start)})",
+                    )
                 )
             if inside(*r.goal, box):
-                raise doc.error(
-                    ("robots", i, "goal"),
-                    f"lies inside obstacles[{k}] inflated by the footprint (got {list(r.goal)})",
+                problems.append(
+                    doc.error(
+                        ("robots", i, "goal"),
+                        f"lies inside obstacles[{k}] inflated by the footprint (got {list(r.goal)})",
+                    )
                 )
     for i, a in enumerate(spec.robots):
         for j in range(i):
             b = spec.robots[j]
             d = math.dist((a.start.x_m, a.start.y_m), (b.start.x_m, b.start.y_m))
             if d < 2 * spec.footprint_radius_m:
-                raise doc.error(
-                    ("robots", i, "start"), f"overlaps robot '{b.id}' (centres {d:.2f} m apart)"
+                problems.append(
+                    doc.error(
+                        ("robots", i, "start"), f"overlaps robot '{b.id}' (centres {d:.2f} m apart)"
+                    )
                 )
+    return problems

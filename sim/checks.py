@@ -1,0 +1,42 @@
+"""`sa-rules check`: every problem in rule set and scenario files, without running them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from sa_rules.errors import SaRulesError, UnreadableFile
+from sa_rules.loading import read_yaml, validate_all
+from sa_rules.rules import compile_all, lint_rules
+from sim.scenario import ScenarioFile, geometry_problems
+
+
+def check_file(path: str | Path) -> list[SaRulesError]:
+    """All problems of one file, in file order; raises UnreadableFile when it cannot be read.
+
+    The kind is told by the content: a mapping with ``rules`` is a rule set, one with
+    ``robots`` a scenario.
+    """
+    try:
+        doc = read_yaml(path)
+    except UnreadableFile:
+        raise
+    except SaRulesError as exc:  # YAML syntax and the like: a problem in the file
+        return [exc]
+    data = doc.data
+    if isinstance(data, dict) and "rules" in data:
+        ruleset, problems = compile_all(doc)
+        if ruleset is not None:
+            problems += lint_rules(ruleset, doc)
+    elif isinstance(data, dict) and "robots" in data:
+        spec, problems = validate_all(ScenarioFile, doc)
+        if spec is not None:
+            problems = geometry_problems(spec, doc)
+    else:
+        problems = [
+            SaRulesError(
+                "neither a rule set (no 'rules' key) nor a scenario (no 'robots' key)",
+                file=doc.file,
+                line=1,
+            )
+        ]
+    return sorted(problems, key=lambda p: p.line or 0)
