@@ -145,7 +145,13 @@ def run(scenario: str, rules: str, seed: int, trial: int, as_json: bool) -> None
     show_default=True,
     help="Table format.",
 )
-def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt) -> None:
+@click.option(
+    "--coverage",
+    "show_coverage",
+    is_flag=True,
+    help="Also report which rules decided, how often, in how many trials.",
+)
+def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt, show_coverage) -> None:
     """Run a campaign (default: the paper's 3 scenarios × 3 methods × 100 trials over 5 seeds)
     and print Table I: mean ± std per scenario and method, best values bold, and the overall
     success per method."""
@@ -186,6 +192,13 @@ def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt) -> None:
         if not out_console.is_terminal:  # logs and pipes: do not wrap the table at 80 columns
             out_console = Console(width=160)
         print_table(out_console, cells, overall, paper)
+    if show_coverage:
+        from cli.render import print_coverage
+        from sim.campaign import rule_coverage
+
+        print_coverage(
+            Console(width=160) if fmt == "markdown" else Console(), rule_coverage(records, rss)
+        )
     if out is not None:
         protocol = {
             "scenarios": [
@@ -358,3 +371,64 @@ def check(files: tuple[Path, ...]) -> None:
     summary = f"{n} file{'s' * (n != 1)} checked: {found} problem{'s' * (found != 1)}"
     click.echo(summary + (f", {unreadable} unreadable" if unreadable else ""), err=True)
     sys.exit(2 if unreadable else 1 if found else 0)
+
+
+@main.command("test")
+@click.argument("paths", nargs=-1, type=click.Path(path_type=Path))
+@click.option(
+    "--coverage",
+    "show_coverage",
+    is_flag=True,
+    help="Report, per rule, how many cases made it decide.",
+)
+@click.option(
+    "--min-coverage",
+    type=click.FloatRange(0, 100),
+    metavar="P",
+    help="Fail when fewer than P% of the rules decide at least one case.",
+)
+def test_cmd(paths: tuple[Path, ...], show_coverage: bool, min_coverage: float | None) -> None:
+    """Run rule tests (YAML cases; default: the shipped rules/tests/).
+
+    Prints one line per case, then 'N passed, M failed'; a failing case says what was
+    expected, what was decided, and why the expected rule did not fire. Exit code 1 on a
+    failure or when coverage is below --min-coverage.
+    """
+    from importlib.resources import files
+
+    from sa_rules.ruletests import coverage, discover, run_file
+
+    targets = discover(list(paths) or [Path(str(files("rules") / "tests"))])
+    passed = failed = 0
+    covered = total = 0
+    reports = []
+    for f in targets:
+        ruleset, results = run_file(f)
+        for r in results:
+            where = f"{r.file}:{r.line}"
+            if r.passed:
+                passed += 1
+                click.echo(f"PASS {where}: {r.name}")
+            else:
+                failed += 1
+                click.echo(f"FAIL {where}: {r.name}: {r.message}")
+        counts = coverage(ruleset, results)
+        covered += sum(1 for n in counts.values() if n)
+        total += len(counts)
+        reports.append((ruleset, counts))
+    if show_coverage or min_coverage is not None:
+        for ruleset, counts in reports:
+            hit = sum(1 for n in counts.values() if n)
+            click.echo(
+                f"coverage {ruleset.name}: {hit}/{len(counts)} rules ({100 * hit / len(counts):.0f}%)"
+            )
+            for rid, n in counts.items():
+                click.echo(
+                    f"  {rid:32s} {n:3d} case{'s' * (n != 1)}" + ("" if n else "  <- never decides")
+                )
+    click.echo(f"{passed} passed, {failed} failed")
+    pct = 100 * covered / total if total else 100.0
+    if min_coverage is not None and pct < min_coverage:
+        click.echo(f"rule coverage {pct:.1f}% is below --min-coverage {min_coverage:g}%", err=True)
+        sys.exit(1)
+    sys.exit(1 if failed else 0)

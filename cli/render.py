@@ -151,3 +151,19 @@ def print_trial(console: Console, rec: dict[str, Any]) -> None:
         )
         t.add_row(rid, arrived, r["path"], str(r["stops"]), acts, last, fs)
     console.print(t)
+
+
+def print_coverage(console: Console, cov: dict[str, dict[str, dict[str, int]]]) -> None:
+    t = Table(
+        title="Rule coverage across the campaign (robot-ticks decided; trials where it decided)"
+    )
+    for h in ("Method", "Rule", "Ticks", "Trials"):
+        t.add_column(h, justify="right" if h in ("Ticks", "Trials") else "left")
+    for method, rules in cov.items():
+        for rid, c in rules.items():
+            if rid == "(default)" and not c["ticks"]:
+                continue
+            never = " [red](never decides)[/red]" if not c["ticks"] else ""
+            t.add_row(method, rid + never, str(c["ticks"]), str(c["trials"]))
+        t.add_section()
+    console.print(t)

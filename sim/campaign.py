@@ -105,3 +105,22 @@ def aggregate(
         wins = sum(c["success_rate"] * c["trials"] for c in cs)
         overall.append({"method": method, "trials": n, "success_rate": round(wins / n, 6)})
     return out, overall
+
+
+def rule_coverage(
+    records: list[dict[str, Any]], rulesets: list[RuleSet]
+) -> dict[str, dict[str, dict[str, int]]]:
+    """Per method and rule: robot-ticks it decided, and trials in which it decided at least once."""
+    out = {
+        r.name: {rid: {"ticks": 0, "trials": 0} for rid in [*r.ids, "(default)"]} for r in rulesets
+    }
+    for rec in records:
+        table = out[rec["method"]]
+        decided: set[str] = set()
+        for robot in rec["robots"].values():
+            for rid, n in robot["rule_ticks"].items():
+                table[rid]["ticks"] += n
+                decided.add(rid)
+        for rid in decided:
+            table[rid]["trials"] += 1
+    return out
