@@ -168,7 +168,8 @@ def select(
     out = []
     last: dict[str, tuple] = {}
     for e in entries:
-        key = (e["decision"]["action"], e["decision"]["rule"], e["safety"]["intervened"])
+        d = e["decision"]
+        key = (d["action"], d["rule"], d["carried"], e["safety"]["intervened"])
         changed = last.get(e["robot"]) != key
         last[e["robot"]] = key
         if robot is not None and e["robot"] != robot:
