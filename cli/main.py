@@ -47,6 +47,19 @@ def _scenario(name: str):
     return load_scenario(resolve("scenarios", name))
 
 
+def _distinct(items: list, noun: str) -> list:
+    """Drop repeats of the same file; refuse two files that share a name (their cells would merge)."""
+    by_name: dict[str, object] = {}
+    for item in items:
+        seen = by_name.setdefault(item.name, item)
+        if Path(seen.source).resolve() != Path(item.source).resolve():
+            raise SaRulesError(
+                f"two {noun} files are both named '{item.name}': {seen.source} and {item.source}; "
+                "rename one (the 'name' key) so their results stay apart"
+            )
+    return list(by_name.values())
+
+
 def _rules(name: str):
     from sa_rules.rules import load_rules
     from sim.catalog import resolve
@@ -165,11 +178,13 @@ def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt, show_cov
 
     if out is not None and out.suffix not in (".json", ".csv"):
         raise SaRulesError(f"must end in .json or .csv (got '{out.name}')", field="--out")
-    if out is not None and not out.parent.exists():
-        raise SaRulesError(f"directory '{out.parent}' does not exist", field="--out")
-    scs = [_scenario(s) for s in dict.fromkeys(scenarios or PAPER_SCENARIOS)]
-    rss = [_rules(m) for m in dict.fromkeys(methods or PAPER_METHODS)]
-    base_seeds = list(range(seeds))
+    if out is not None and not out.parent.is_dir():
+        raise SaRulesError(f"'{out.parent}' is not an existing directory", field="--out")
+    if out is not None and not os.access(out.parent, os.W_OK):
+        raise SaRulesError(f"directory '{out.parent}' is not writable", field="--out")
+    scs = _distinct([_scenario(s) for s in scenarios or PAPER_SCENARIOS], "scenario")
+    rss = _distinct([_rules(m) for m in methods or PAPER_METHODS], "rule set")
+    base_seeds = list(range(min(seeds, trials)))
     jobs = plan(scs, rss, trials, base_seeds)
     workers = workers or os.cpu_count() or 1
     console = Console(stderr=True)

@@ -109,7 +109,8 @@ def markdown_table(cells: list[dict[str, Any]], overall: list[dict[str, Any]], p
     lines.append("| Method | Trials | Success |" + (" Paper success |" if paper else ""))
     lines.append("|---|---|---|" + ("---|" if paper else ""))
     for line in overall:
-        extra = f" {100 * OVERALL.get(line['method'], float('nan')):.1f}% |" if paper else ""
+        known = line["method"] in OVERALL
+        extra = (f" {100 * OVERALL[line['method']]:.1f}% |" if known else " – |") if paper else ""
         lines.append(
             f"| {line['method']} | {line['trials']} | {100 * line['success_rate']:.1f}% |{extra}"
         )

@@ -22,6 +22,7 @@ Path_ = tuple[str | int, ...]
 M = TypeVar("M", bound=BaseModel)
 MAX_NODES = 200_000
 MAX_BYTES = 2_000_000
+MAX_YAML_DEPTH = 50
 _PLAIN_TAGS = {
     f"tag:yaml.org,2002:{t}" for t in ("str", "int", "float", "bool", "null", "seq", "map")
 }
@@ -94,6 +95,8 @@ def parse_yaml(text: str, file: str = "<string>") -> Located:
         ) from None
     except yaml.YAMLError as exc:
         raise SaRulesError(f"YAML error: {exc}", file=file) from None
+    except RecursionError:
+        raise SaRulesError(f"YAML is nested more than {MAX_YAML_DEPTH} levels deep", file=file) from None
     finally:
         loader.dispose()
     if node is None:
@@ -109,6 +112,12 @@ def _convert(node: yaml.Node, path: Path_, lines, budget, loader, file) -> Any:
     if budget[0] < 0:
         raise SaRulesError(
             f"document expands to more than {MAX_NODES} values (alias bomb?)", file=file
+        )
+    if len(path) > MAX_YAML_DEPTH:  # also stops self-referencing aliases (`a: &a [*a]`)
+        raise SaRulesError(
+            f"YAML is nested more than {MAX_YAML_DEPTH} levels deep (a self-referencing alias?)",
+            file=file,
+            line=node.start_mark.line + 1,
         )
     lines.setdefault(path, node.start_mark.line + 1)
     if node.tag not in _PLAIN_TAGS:

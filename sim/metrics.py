@@ -53,7 +53,10 @@ class Metrics:
         self.robots = {rid: RobotTally() for rid in robot_ids}
         self.min_distance = math.inf
         self.conflict_at: float | None = None
+        """The first tick of either kind of zone conflict."""
         self.conflict_reason: str | None = None
+        self.both_inside_at: float | None = None
+        self.admitted_at: float | None = None
 
     def distance(self, poses: list[tuple[float, float]]) -> None:
         for i in range(len(poses)):
@@ -85,21 +88,23 @@ class Metrics:
             elif tally.stopping:
                 tally.stop_events[-1]["until_s"] = round(state.t_s, 6)
             tally.stopping = v.intervened
-        if self.conflict_at is None:
-            z = state.zone
+        z = state.zone
+        if self.both_inside_at is None and len(z.inside) >= 2:
+            self.both_inside_at = state.t_s
+            self._reason(state.t_s, f"both inside the zone: {', '.join(z.inside)}")
+        if self.admitted_at is None:
             admitted = [
                 rid
                 for rid in state.robots
                 if (rid in z.inside or rid in z.approaching)
                 and evals[rid].decision.action in ADMITTING
             ]
-            if len(z.inside) >= 2:
-                self.conflict_at, self.conflict_reason = (
-                    state.t_s,
-                    f"both inside the zone: {', '.join(z.inside)}",
+            if len(admitted) >= 2:
+                self.admitted_at = state.t_s
+                self._reason(
+                    state.t_s, f"admitted to the zone without a yield: {', '.join(admitted)}"
                 )
-            elif len(admitted) >= 2:
-                self.conflict_at = state.t_s
-                self.conflict_reason = (
-                    f"admitted to the zone without a yield: {', '.join(admitted)}"
-                )
+
+    def _reason(self, t: float, reason: str) -> None:
+        if self.conflict_at is None:
+            self.conflict_at, self.conflict_reason = t, reason

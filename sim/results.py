@@ -10,6 +10,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from sa_rules.errors import SaRulesError
 from sim.campaign import aggregate
 
 CSV_COLUMNS = [
@@ -25,6 +26,8 @@ CSV_COLUMNS = [
     "conflict",
     "conflict_at_s",
     "conflict_reason",
+    "both_inside_at_s",
+    "admitted_at_s",
     "ticks",
 ]
 
@@ -62,7 +65,12 @@ def write_results(
     path: str | Path, protocol: dict[str, Any], records: list[dict[str, Any]]
 ) -> None:
     path = Path(path)
-    if path.suffix == ".csv":
-        write_atomic(path, csv_text(records))
-    else:
-        write_atomic(path, json.dumps(document(protocol, records), indent=1) + "\n")
+    text = (
+        csv_text(records)
+        if path.suffix == ".csv"
+        else json.dumps(document(protocol, records), indent=1) + "\n"
+    )
+    try:
+        write_atomic(path, text)
+    except OSError as exc:
+        raise SaRulesError(f"cannot write results ({exc.strerror})", file=path) from None

@@ -123,8 +123,14 @@ def _record(scenario, rules, seed, trial, world, metrics, initial, ticks) -> dic
         "stops": sum(r["stops"] for r in robots.values()),
         "stopped_s": round(sum(r["stopped_s"] for r in robots.values()), 6),
         "conflict": int(metrics.conflict_at is not None),
-        "conflict_at_s": None if metrics.conflict_at is None else round(metrics.conflict_at, 6),
+        "conflict_at_s": _t(metrics.conflict_at),
         "conflict_reason": metrics.conflict_reason,
+        "both_inside_at_s": _t(metrics.both_inside_at),
+        "admitted_at_s": _t(metrics.admitted_at),
         "ticks": ticks,
         "robots": robots,
     }
+
+
+def _t(t: float | None) -> float | None:
+    return None if t is None else round(t, 6)

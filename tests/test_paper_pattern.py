@@ -76,12 +76,14 @@ def test_s1_independent_passes_inside_the_aisle_without_safety_stops(records):
     """S1 independent: both robots use the aisle at once, clear of d_min, so no filter stop."""
     for r in records[("s1_loaded_priority", "independent")]:
         assert r["conflict"] == 1 and r["stops"] == 0
+        assert r["both_inside_at_s"] is not None
         assert r["min_distance_m"] >= 0.5
 
 
 def test_s2_independent_is_a_mutual_safety_block(records):
     """S2 independent: both robots are held by the safety filter, each by the other."""
     for r in records[("s2_intersection", "independent")]:
+        assert r["admitted_at_s"] is not None  # both head into the zone without yielding
         for rid, other in (("r1", "r2"), ("r2", "r1")):
             rob = r["robots"][rid]
             assert not rob["arrived"] and rob["stops"] >= 1
