@@ -96,7 +96,9 @@ def parse_yaml(text: str, file: str = "<string>") -> Located:
     except yaml.YAMLError as exc:
         raise SaRulesError(f"YAML error: {exc}", file=file) from None
     except RecursionError:
-        raise SaRulesError(f"YAML is nested more than {MAX_YAML_DEPTH} levels deep", file=file) from None
+        raise SaRulesError(
+            f"YAML is nested more than {MAX_YAML_DEPTH} levels deep", file=file
+        ) from None
     finally:
         loader.dispose()
     if node is None:

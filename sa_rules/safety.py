@@ -7,7 +7,8 @@ answers), so the check covers both. A command is unsafe when, over the horizon, 
 outcome of the other robot, it would bring the robot closer than d_min to it *and closer
 than standing still would* (closing motion only, as Open-RMF counts conflicts, so two robots
 already too close can still separate), or take it into an obstacle box inflated by the
-footprint (or deeper into one it is already in).
+footprint (or deeper into one it is already in), or carry the footprint through a workspace
+wall within the next step.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from sa_rules.geometry import signed_distance
+from sa_rules.geometry import distance_to_rect, signed_distance
 from sa_rules.motion import STOP, Command, Pose, rollout
 from sa_rules.state import Site
 
@@ -27,7 +28,7 @@ class Verdict:
     intervened: bool
     command: Command
     reason: str | None = None
-    """'robot' or 'obstacle' when intervened."""
+    """'robot', 'obstacle' or 'wall' when intervened."""
     against: str | None = None
     """The other robot's id, or 'obstacle[i]'."""
     predicted_m: float | None = None
@@ -78,4 +79,10 @@ def filter_command(
             s = signed_distance(p.x, p.y, box)
             if s < 0.0 and s < s0 - 1e-12:
                 return Verdict(True, STOP, "obstacle", f"obstacle[{i}]", s, (k + 1) * dt)
+    free = site.free_space
+    if free is not None:  # walls are static and a kinematic robot stops at once: one step ahead
+        out0 = distance_to_rect(pose.x, pose.y, free)
+        out = distance_to_rect(mine[0].x, mine[0].y, free)
+        if out > 0.0 and out > out0 + 1e-12:
+            return Verdict(True, STOP, "wall", "workspace wall", -out, dt)
     return Verdict(False, requested)

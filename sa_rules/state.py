@@ -119,10 +119,17 @@ class Site:
     d_min_m: float
     horizon_s: float
     dt_s: float
+    workspace: Rect | None = None
+    """The walls: the safety filter keeps every footprint inside (None: no walls)."""
 
     @cached_property
     def inflated_obstacles(self) -> tuple[Rect, ...]:
         return tuple(o.inflated(self.footprint_radius_m) for o in self.obstacles)
+
+    @cached_property
+    def free_space(self) -> Rect | None:
+        """Where a robot's centre may be: the workspace shrunk by the footprint radius."""
+        return None if self.workspace is None else self.workspace.inflated(-self.footprint_radius_m)
 
     @cached_property
     def horizon_steps(self) -> int:

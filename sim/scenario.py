@@ -148,6 +148,7 @@ class Scenario:
             d_min_m=spec.d_min_m,
             horizon_s=spec.horizon_s,
             dt_s=spec.dt_s,
+            workspace=spec.workspace.rect,
         )
 
     @property
@@ -178,12 +179,35 @@ def geometry_problems(spec: ScenarioFile, doc: Located) -> list[SaRulesError]:
     ws = spec.workspace.rect
     bounds = f"[{ws.xmin:g}, {ws.xmax:g}] × [{ws.ymin:g}, {ws.ymax:g}]"
 
+    free = ws.inflated(-spec.footprint_radius_m)
+
     def in_ws(path: tuple, p: Point) -> None:
         if not inside(p[0], p[1], ws):
             problems.append(
                 doc.error(path, f"must lie inside the workspace {bounds} (got {list(p)})")
             )
+        elif not inside(p[0], p[1], free):
+            problems.append(
+                doc.error(
+                    path,
+                    f"must lie at least footprint_radius_m = {spec.footprint_radius_m:g} m from the "
+                    f"workspace walls (got {list(p)})",
+                )
+            )
 
+    if spec.dt_s > spec.horizon_s:
+        problems.append(
+            doc.error(
+                ("dt_s",), f"must not exceed horizon_s = {spec.horizon_s:g} (got {spec.dt_s:g})"
+            )
+        )
+    if spec.dt_s >= spec.timeout_s:
+        problems.append(
+            doc.error(
+                ("dt_s",),
+                f"must be shorter than timeout_s = {spec.timeout_s:g} (got {spec.dt_s:g})",
+            )
+        )
     z = spec.zone.rect
     if not (ws.xmin <= z.xmin and z.xmax <= ws.xmax and ws.ymin <= z.ymin and z.ymax <= ws.ymax):
         problems.append(doc.error(("zone",), f"the zone must lie inside the workspace {bounds}"))

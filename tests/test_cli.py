@@ -177,3 +177,26 @@ def test_workers_give_the_serial_results(tmp_path):
     assert invoke(*args, "--workers", "1", "--out", str(a)).exit_code == 0
     assert invoke(*args, "--workers", "2", "--out", str(b)).exit_code == 0
     assert a.read_bytes() == b.read_bytes()
+
+
+def test_installed_command_resolves_shipped_names_from_any_directory(tmp_path):
+    """The console script finds the shipped scenarios and rule sets from another directory."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import pytest
+
+    exe = Path(sys.executable).parent / "sa-rules"
+    if not exe.exists():
+        pytest.skip("sa-rules is not installed next to this Python")
+    res = subprocess.run(
+        [str(exe), "run", "s3", "--rules", "situation_aware", "--json"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["robots"]["r2"]["path"] == "recovery"

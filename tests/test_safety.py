@@ -236,3 +236,26 @@ def test_obstacle_verdict_matches_rollout(obstacle, footprint, me, req):
     assume(all(abs(x - min(0.0, s0)) > 1e-9 for x in s))  # no knife-edge cases
     expected = any(x < 0.0 and x < s0 for x in s)
     assert filter_command(me, req, [], site).intervened == expected
+
+
+# --- workspace walls ---------------------------------------------------------------------------
+
+WALLED = Site(
+    Rect(1.5, 1.5, 2.5, 2.5), 1.0, (), 0.2, 0.5, 1.5, 0.1, workspace=Rect(0.0, 0.0, 4.0, 4.0)
+)
+
+
+def test_wall_stops_a_step_that_carries_the_footprint_out():
+    """A robot 0.21 m from the west wall driving west is stopped: its footprint would cross it."""
+    v = filter_command(Pose(0.21, 2.0, math.pi), FAST, [], WALLED)
+    assert v.intervened and v.reason == "wall" and v.command == STOP
+
+
+def test_wall_allows_driving_toward_it_while_a_step_stays_clear():
+    """Only the next step counts for walls: a goal near a wall stays reachable."""
+    assert not filter_command(Pose(0.3, 2.0, math.pi), FAST, [], WALLED).intervened
+
+
+def test_wall_allows_moving_back_inside():
+    """A robot already too close to a wall may drive away from it."""
+    assert not filter_command(Pose(0.1, 2.0, 0.0), FAST, [], WALLED).intervened

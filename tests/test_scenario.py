@@ -157,3 +157,17 @@ def test_alias_bombs_are_refused():
     lines += [f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 10) + "]" for i in range(1, 9)]
     with pytest.raises(SaRulesError, match="alias bomb"):
         parse_scenario("\n".join(lines), "bomb.yaml")
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        ("dt_s: 2.0", "s2.yaml:8: dt_s: must not exceed horizon_s = 1.5 (got 2)"),
+        ("dt_s: 60", "s2.yaml:8: dt_s: must not exceed horizon_s = 1.5 (got 60)"),
+    ],
+)
+def test_step_must_fit_the_horizon(line, message):
+    """The control step cannot be longer than the projection horizon."""
+    text = BASE.replace("d_min_m: 0.5", line + "\nd_min_m: 0.5")
+    with pytest.raises(SaRulesError, match=f"^{re.escape(message)}$"):
+        parse_scenario(text, "s2.yaml")
