@@ -11,7 +11,7 @@ priority:
   tie_margin: 0.25
 rules:
   - id: hold-while-sensing
-    description: The arm is extended for sensing, so the base does not drive.
+    description: The arm is extended for sensing, so the base does not drive (until the arm posture changes).
     when: self.arm == 'sensing' and not self.at_goal
     action: yield
   - id: recover-blocked-route

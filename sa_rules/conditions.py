@@ -25,6 +25,7 @@ from sa_rules.errors import did_you_mean
 
 MAX_LENGTH = 2_000
 MAX_DEPTH = 40
+MAX_CHAIN = 100
 MAX_NUMBER = 1e9
 
 Facts = Mapping[str, Any]
@@ -232,13 +233,14 @@ class _Parser:
     def arithmetic(self, ops: tuple[str, str], sub: Callable[[], Node]) -> Node:
         """A left-associative chain of ``ops`` over ``sub`` expressions."""
         node = sub()
-        depth = self.depth
+        count = 0
         while self.at(*ops):
             op = self.take().text
-            self._nest()  # the tree nests one level per operator: bound it like parentheses
+            count += 1
+            if count > MAX_CHAIN:  # the tree nests one level per operator: bound it
+                raise ConditionError(f"more than {MAX_CHAIN} operators in one chain", self.tok.pos + 1)
             right = sub()
             node = Binary(node.start, right.end, op=op, left=node, right=right)
-        self.depth = depth
         return node
 
     def unary(self) -> Node:

@@ -557,8 +557,13 @@ def test_long_flat_sum_within_length_limit_is_refused_cleanly():
     """A long `1+1+...` chain under MAX_LENGTH is a ConditionError, not a RecursionError."""
     text = "1" + "+1" * 700 + " > 0"
     assert len(text) <= MAX_LENGTH
-    with pytest.raises(ConditionError, match="nested more than"):
+    with pytest.raises(ConditionError, match="more than 100 operators in one chain"):
         Condition(text, F)
+
+
+def test_flat_chain_of_45_terms_is_accepted():
+    """A flat `+` chain is not nesting: 45 terms compile."""
+    assert Condition("1" + "+1" * 44 + " > 0", F)({})
 
 
 def test_unexpected_character_column_after_blanks():
