@@ -332,7 +332,7 @@ def explain(
         ro = _rules(other)
         ha, ea, ra = trace_trial(sc, rs, seed, trial)
         hb, eb, rb = trace_trial(sc, ro, seed, trial)
-        tick = first_divergence(ea, eb)
+        tick = first_divergence(ea, eb, robot)
         at_a = [e for e in ea if e["tick"] == tick and (robot is None or e["robot"] == robot)]
         at_b = [e for e in eb if e["tick"] == tick and (robot is None or e["robot"] == robot)]
         if fmt == "jsonl":

@@ -238,7 +238,9 @@ class _Parser:
             op = self.take().text
             count += 1
             if count > MAX_CHAIN:  # the tree nests one level per operator: bound it
-                raise ConditionError(f"more than {MAX_CHAIN} operators in one chain", self.tok.pos + 1)
+                raise ConditionError(
+                    f"more than {MAX_CHAIN} operators in one chain", self.tok.pos + 1
+                )
             right = sub()
             node = Binary(node.start, right.end, op=op, left=node, right=right)
         return node

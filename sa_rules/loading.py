@@ -90,8 +90,10 @@ def parse_yaml(text: str, file: str = "<string>") -> Located:
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark else None
+        started = exc.context_mark.line + 1 if exc.context_mark else None
+        context = f" ({exc.context} on line {started})" if exc.context and started != line else ""
         raise SaRulesError(
-            f"YAML syntax error: {exc.problem or exc}", file=file, line=line
+            f"YAML syntax error: {exc.problem or exc}{context}", file=file, line=line
         ) from None
     except yaml.YAMLError as exc:
         raise SaRulesError(f"YAML error: {exc}", file=file) from None
@@ -202,7 +204,22 @@ def validate_all(model: type[M], doc: Located) -> tuple[M | None, list[SaRulesEr
         return model.model_validate(doc.data), []
     except ValidationError as exc:
         errors = sorted(exc.errors(include_url=False), key=lambda e: e["type"] != "extra_forbidden")
-        return None, [_located(err, doc, model) for err in errors]
+        return None, [_located(err, doc, model) for err in _explained(errors)]
+
+
+def _explained(errors: list[Any]) -> list[Any]:
+    """Drop a "missing" error that a misspelt key beside it explains (``timout_s``)."""
+    unknown = {
+        (tuple(e["loc"][:-1]), str(e["loc"][-1])) for e in errors if e["type"] == "extra_forbidden"
+    }
+
+    def explained(e: Any) -> bool:
+        parent, name = tuple(e["loc"][:-1]), str(e["loc"][-1])
+        return e["type"] == "missing" and any(
+            p == parent and did_you_mean(u, [name]) for p, u in unknown
+        )
+
+    return [e for e in errors if not explained(e)]
 
 
 def _located(err: Any, doc: Located, model: type[BaseModel]) -> SaRulesError:

@@ -202,6 +202,8 @@ def _why(expect: dict[str, Any], decision: Any, trace: Any) -> str:
     if decision.carried:
         got += " (held)"
     want = f"{expect['action'].value if hasattr(expect['action'], 'value') else expect['action']} by {expect['rule'] or 'the default action'}"
+    if expect["carried"] is not None:
+        want += " (held)" if expect["carried"] else " (not held)"
     msg = f"expected {want}, got {got}"
     if expect["rule"] is not None:
         mine = next(r for r in trace if r.id == expect["rule"])

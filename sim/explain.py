@@ -191,15 +191,25 @@ def _within(x: float, window: tuple[float | None, float | None]) -> bool:
     return (lo is None or x >= lo) and (hi is None or x <= hi)
 
 
-def first_divergence(a: list[dict[str, Any]], b: list[dict[str, Any]]) -> int | None:
-    """The first tick at which some robot's action differs between two traces, if any."""
-    by_tick_a: dict[int, dict[str, str]] = {}
-    for e in a:
-        by_tick_a.setdefault(e["tick"], {})[e["robot"]] = e["decision"]["action"]
-    by_tick_b: dict[int, dict[str, str]] = {}
-    for e in b:
-        by_tick_b.setdefault(e["tick"], {})[e["robot"]] = e["decision"]["action"]
-    for tick in sorted(set(by_tick_a) | set(by_tick_b)):
-        if by_tick_a.get(tick) != by_tick_b.get(tick):
+def first_divergence(
+    a: list[dict[str, Any]], b: list[dict[str, Any]], robot: str | None = None
+) -> int | None:
+    """The first tick at which a robot's action differs between two traces, if any.
+
+    A robot already at its goal takes no decision that matters, so it is skipped; ``robot``
+    restricts the comparison to one robot.
+    """
+
+    def actions(entries: list[dict[str, Any]]) -> dict[int, dict[str, str]]:
+        out: dict[int, dict[str, str]] = {}
+        for e in entries:
+            if robot is None or e["robot"] == robot:
+                done = e["situation"]["at_goal"]
+                out.setdefault(e["tick"], {})[e["robot"]] = "(at goal)" if done else e["decision"]["action"]
+        return out
+
+    in_a, in_b = actions(a), actions(b)
+    for tick in sorted(set(in_a) | set(in_b)):
+        if in_a.get(tick) != in_b.get(tick):
             return tick
     return None

@@ -75,7 +75,7 @@ CASES = [
     (
         "timeout_s: 50",
         "timeout_s: [50",
-        "s2.yaml:8: YAML syntax error: expected ',' or ']', but got ':'",
+        "s2.yaml:8: YAML syntax error: expected ',' or ']', but got ':' (while parsing a flow sequence on line 7)",
     ),
     (
         "start: {x_m: 2.0, y_m: 0.4, heading_deg: 90}",
