@@ -7,6 +7,7 @@ arithmetic does the same work without allocating geometry objects every tick.
 from __future__ import annotations
 
 import math
+from operator import sub
 from typing import NamedTuple
 
 
@@ -87,3 +88,10 @@ def polyline_hits_rect(points: list[tuple[float, float]], r: Rect) -> bool:
 
 def polyline_length(points: list[tuple[float, float]]) -> float:
     return sum(math.dist(a, b) for a, b in zip(points, points[1:], strict=False))
+
+
+def distances(
+    xs: tuple[float, ...], ys: tuple[float, ...], oxs: tuple[float, ...], oys: tuple[float, ...]
+) -> list[float]:
+    """Sample-by-sample distances between two tracks of equal length."""
+    return list(map(math.hypot, map(sub, xs, oxs), map(sub, ys, oys)))

@@ -30,22 +30,36 @@ def step(pose: Pose, cmd: Command, dt: float) -> Pose:
     return Pose(x + v * math.cos(th) * dt, y + v * math.sin(th) * dt, th + w * dt)
 
 
+class Track(NamedTuple):
+    """Where a constant command takes a robot: sample k is the pose after k + 1 steps."""
+
+    xs: tuple[float, ...]
+    ys: tuple[float, ...]
+    thetas: tuple[float, ...]
+
+    @property
+    def poses(self) -> tuple[Pose, ...]:
+        return tuple(Pose(*p) for p in zip(self.xs, self.ys, self.thetas, strict=True))
+
+
 @lru_cache(maxsize=512)
-def rollout(pose: Pose, cmd: Command, dt: float, n: int) -> tuple[Pose, ...]:
+def rollout(pose: Pose, cmd: Command, dt: float, n: int) -> Track:
     """``n`` future poses under a constant command: :func:`step` applied ``n`` times.
 
     Projection and the safety filter ask for the same rollouts within a tick (a robot's
     requested command is usually its nominal one), so results are cached; they are tuples and
     cannot be changed by a caller.
     """
-    if cmd.v == 0.0 and cmd.omega == 0.0:
-        return (Pose(*pose),) * n
-    # step() inlined, with the very same arithmetic (a test checks bit-equality).
     x, y, th = pose
     v, w = cmd
+    if v == 0.0 and w == 0.0:
+        return Track((float(x),) * n, (float(y),) * n, (float(th),) * n)
+    # step() inlined, with the very same arithmetic (a test checks bit-equality).
     cos, sin = math.cos, math.sin
-    out = []
+    xs, ys, ths = [], [], []
     for _ in range(n):
         x, y, th = x + v * cos(th) * dt, y + v * sin(th) * dt, th + w * dt
-        out.append(Pose(x, y, th))
-    return tuple(out)
+        xs.append(x)
+        ys.append(y)
+        ths.append(th)
+    return Track(tuple(xs), tuple(ys), tuple(ths))

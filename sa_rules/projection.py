@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from sa_rules.geometry import inside, signed_distance
+from sa_rules.geometry import distances, inside, signed_distance
 from sa_rules.motion import Command, rollout
 from sa_rules.state import ConflictState, RobotProjection, Site, SituationState
 
@@ -23,7 +23,7 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
     paths = {rid: rollout(robots[rid].pose, requested[rid], dt, n) for rid in ids}
     reach = {rid: abs(requested[rid].v) * n * dt for rid in ids}
     in_zone = {
-        rid: [inside(p.x, p.y, zone) for p in paths[rid]]
+        rid: [inside(x, y, zone) for x, y in zip(paths[rid].xs, paths[rid].ys, strict=True)]
         if state.zone.distance_m[rid] <= reach[rid]
         else None  # the zone is farther than the horizon's travel
         for rid in ids
@@ -35,9 +35,8 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
         for j in ids[a + 1 :]:
             pi, pj = robots[i].pose, robots[j].pose
             d0 = math.hypot(pi.x - pj.x, pi.y - pj.y)
-            d = min(
-                math.hypot(p.x - q.x, p.y - q.y) for p, q in zip(paths[i], paths[j], strict=True)
-            )
+            ti, tj = paths[i], paths[j]
+            d = min(distances(ti.xs, ti.ys, tj.xs, tj.ys))
             # some predicted distance below d_min and below the current one (closing only)
             if d < d_min and d < d0:
                 robot_conflict[i] = robot_conflict[j] = True
@@ -57,7 +56,11 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
             s0 = signed_distance(pose.x, pose.y, box)
             if s0 > reach[rid]:  # the box is farther than the horizon's travel
                 continue
-            if any((s := signed_distance(p.x, p.y, box)) < 0.0 and s < s0 for p in paths[rid]):
+            track = paths[rid]
+            if any(
+                (s := signed_distance(x, y, box)) < 0.0 and s < s0
+                for x, y in zip(track.xs, track.ys, strict=True)
+            ):
                 obstacle_conflict = True
                 break
         out[rid] = RobotProjection.build(

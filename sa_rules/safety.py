@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from sa_rules.geometry import distance_to_rect, signed_distance
+from sa_rules.geometry import distance_to_rect, distances, signed_distance
 from sa_rules.motion import STOP, Command, Pose, rollout
 from sa_rules.state import Site
 
@@ -64,25 +64,25 @@ def filter_command(
         gap = math.hypot(pose.x - opose.x, pose.y - opose.y)
         if gap - reach - abs(ocmd.v) * n * dt >= d_min:  # cannot come within d_min this horizon
             continue
-        for theirs in (rollout(opose, ocmd, dt, n), (opose,) * n):
-            for k, (a, b) in enumerate(zip(mine, theirs, strict=True)):
-                d = math.hypot(a.x - b.x, a.y - b.y)
-                if d < d_min:
-                    d_still = math.hypot(pose.x - b.x, pose.y - b.y)
-                    if d < d_still - 1e-12:
-                        return Verdict(True, STOP, "robot", oid, d, (k + 1) * dt)
+        still = (pose.x,) * n, (pose.y,) * n
+        for theirs in (rollout(opose, ocmd, dt, n), rollout(opose, STOP, dt, n)):
+            moving = distances(mine.xs, mine.ys, theirs.xs, theirs.ys)
+            standing = distances(*still, theirs.xs, theirs.ys)
+            for k, (d, d_still) in enumerate(zip(moving, standing, strict=True)):
+                if d < d_min and d < d_still - 1e-12:
+                    return Verdict(True, STOP, "robot", oid, d, (k + 1) * dt)
     for i, box in enumerate(site.inflated_obstacles):
         s0 = signed_distance(pose.x, pose.y, box)
         if s0 > reach:  # the box is farther than the horizon's travel
             continue
-        for k, p in enumerate(mine):
-            s = signed_distance(p.x, p.y, box)
+        for k, (x, y) in enumerate(zip(mine.xs, mine.ys, strict=True)):
+            s = signed_distance(x, y, box)
             if s < 0.0 and s < s0 - 1e-12:
                 return Verdict(True, STOP, "obstacle", f"obstacle[{i}]", s, (k + 1) * dt)
     free = site.free_space
     if free is not None:  # walls are static and a kinematic robot stops at once: one step ahead
         out0 = distance_to_rect(pose.x, pose.y, free)
-        out = distance_to_rect(mine[0].x, mine[0].y, free)
+        out = distance_to_rect(mine.xs[0], mine.ys[0], free)
         if out > 0.0 and out > out0 + 1e-12:
             return Verdict(True, STOP, "wall", "workspace wall", -out, dt)
     return Verdict(False, requested)

@@ -183,7 +183,7 @@ def test_flags_match_an_independent_rollout(site, pair, ca, cb):
     """Each flag is what a direct reading of the two rollouts says."""
     a, b = pair
     n, dt = site.horizon_steps, site.dt_s
-    ra, rb = rollout(a, ca, dt, n), rollout(b, cb, dt, n)
+    ra, rb = rollout(a, ca, dt, n).poses, rollout(b, cb, dt, n).poses
     d0 = math.dist(a[:2], b[:2])
     ds = [math.dist(p[:2], q[:2]) for p, q in zip(ra, rb, strict=True)]
     c = _project({"a": a, "b": b}, {"a": ca, "b": cb}, site).conflicts.robots

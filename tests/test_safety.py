@@ -232,7 +232,8 @@ def test_obstacle_verdict_matches_rollout(obstacle, footprint, me, req):
     )
     box = site.inflated_obstacles[0]
     s0 = signed_distance(me.x, me.y, box)
-    s = [signed_distance(p.x, p.y, box) for p in rollout(me, req, site.dt_s, site.horizon_steps)]
+    track = rollout(me, req, site.dt_s, site.horizon_steps)
+    s = [signed_distance(p.x, p.y, box) for p in track.poses]
     assume(all(abs(x - min(0.0, s0)) > 1e-9 for x in s))  # no knife-edge cases
     expected = any(x < 0.0 and x < s0 for x in s)
     assert filter_command(me, req, [], site).intervened == expected
