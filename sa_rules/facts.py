@@ -157,41 +157,31 @@ def nearest_other(state: SituationState, rid: str) -> str:
     )
 
 
-def robot_values(
-    state: SituationState, rid: str, s: Score, has_priority: bool, distance: float
-) -> list[Any]:
-    """The values of one robot's facts, in the order of :data:`_ROBOT_KEYS`."""
+_VALUE_ORDER = (
+    "index", "x_m", "y_m", "heading_rad", "v_mps", "omega_radps", "distance_m", "loaded", "load",
+    "arm", "urgency", "at_goal", "action", "score", "has_priority", "zone.inside",
+    "zone.approaching", "zone.on_route", "zone.distance_m", "route.blocked", "route.obstacles",
+    "route.has_recovery", "route.on_recovery", "route.remaining_m", "route.waypoints_left",
+)  # fmt: skip
+assert _VALUE_ORDER == tuple(_ROBOT_KEYS), "robot_values() must list every RobotFacts field in order"
+_DISTANCE = _VALUE_ORDER.index("distance_m")
+
+
+def robot_values(state: SituationState, rid: str, s: Score, has_priority: bool) -> list[Any]:
+    """The values of one robot's facts, in the order of :data:`_VALUE_ORDER`.
+
+    ``distance_m`` (to the other robot) is 0 here; :func:`build_facts` fills it in for ``other``.
+    """
     r = state.robots[rid]
     z = state.zone
+    pose, vel = r.pose, r.velocity
     blocking = state.obstacles.on_route[rid]
-    values = {
-        "index": r.index,
-        "x_m": r.pose.x,
-        "y_m": r.pose.y,
-        "heading_rad": r.pose.theta,
-        "v_mps": r.velocity.v,
-        "omega_radps": r.velocity.omega,
-        "distance_m": distance,
-        "loaded": r.load == 1,
-        "load": r.load,
-        "arm": r.arm,
-        "urgency": r.urgency,
-        "at_goal": r.at_goal,
-        "action": r.action,
-        "score": s.total,
-        "has_priority": has_priority,
-        "zone.inside": rid in z.inside,
-        "zone.approaching": rid in z.approaching,
-        "zone.on_route": rid in z.on_route,
-        "zone.distance_m": z.distance_m[rid],
-        "route.blocked": bool(blocking),
-        "route.obstacles": len(blocking),
-        "route.has_recovery": r.has_recovery,
-        "route.on_recovery": r.on_recovery,
-        "route.remaining_m": polyline_length(route_of(r)),
-        "route.waypoints_left": len(r.waypoints),
-    }
-    return [values[k] for k in _ROBOT_KEYS]
+    return [
+        r.index, pose.x, pose.y, pose.theta, vel.v, vel.omega, 0.0, r.load == 1, r.load,
+        r.arm, r.urgency, r.at_goal, r.action, s.total, has_priority, rid in z.inside,
+        rid in z.approaching, rid in z.on_route, z.distance_m[rid], bool(blocking), len(blocking),
+        r.has_recovery, r.on_recovery, polyline_length(route_of(r)), len(r.waypoints),
+    ]  # fmt: skip
 
 
 def build_facts(
@@ -199,28 +189,24 @@ def build_facts(
 ) -> dict[str, dict[str, Any]]:
     """The flat fact mapping each robot's rules read this tick."""
     assert state.conflicts is not None, "project() must run before the facts are built"
-    own = {rid: robot_values(state, rid, scores[rid], rid in holders, 0.0) for rid in state.robots}
+    robots = state.robots
+    own = {rid: robot_values(state, rid, scores[rid], rid in holders) for rid in robots}
     shared = {"zone.occupied": state.zone.occupied, "zone.occupants": len(state.zone.inside)}
     out = {}
-    for rid, r in state.robots.items():
-        oid = nearest_other(state, rid)
-        o = state.robots[oid]
-        dist = math.hypot(o.pose.x - r.pose.x, o.pose.y - r.pose.y)
-        theirs = list(own[oid])
-        theirs[_ROBOT_KEYS.index("distance_m")] = dist
+    for rid, r in robots.items():
+        oid = nearest_other(state, rid) if len(robots) > 2 else next(o for o in robots if o != rid)
+        o = robots[oid].pose
+        theirs = own[oid].copy()
+        theirs[_DISTANCE] = math.hypot(o.x - r.pose.x, o.y - r.pose.y)
         facts = dict(zip(_SELF_KEYS, own[rid], strict=True))
         facts.update(zip(_OTHER_KEYS, theirs, strict=True))
         facts.update(shared)
         p = state.conflicts.robots[rid]
-        facts.update(
-            {
-                "projection.robot_conflict": p.robot_conflict,
-                "projection.obstacle_conflict": p.obstacle_conflict,
-                "projection.zone_conflict": p.zone_conflict,
-                "projection.min_distance_m": p.min_distance_m,
-                "projection.cost": p.cost,
-            }
-        )
+        facts["projection.robot_conflict"] = p.robot_conflict
+        facts["projection.obstacle_conflict"] = p.obstacle_conflict
+        facts["projection.zone_conflict"] = p.zone_conflict
+        facts["projection.min_distance_m"] = p.min_distance_m
+        facts["projection.cost"] = p.cost
         out[rid] = facts
     return out
 
