@@ -37,6 +37,7 @@ def main() -> None:
     \b
     sa-rules run s1 --rules situation_aware     one trial, with its outcome per robot
     sa-rules trials                             the paper's 900-trial campaign and Table I
+    sa-rules plot s1 -r situation_aware --out t.png   a trial as a picture (--gif: animated)
     """
 
 
@@ -65,6 +66,19 @@ def _rules(name: str):
     from sim.catalog import resolve
 
     return load_rules(resolve("rules", name))
+
+
+def _picture(path: Path | None, suffix: str, option: str) -> Path | None:
+    """Check a picture path before any work is done: its suffix, and a writable directory."""
+    if path is None:
+        return None
+    if path.suffix.lower() != suffix:
+        raise SaRulesError(f"must end in {suffix} (got '{path.name}')", field=option)
+    if not path.parent.is_dir():
+        raise SaRulesError(f"'{path.parent}' is not an existing directory", field=option)
+    if not os.access(path.parent, os.W_OK):
+        raise SaRulesError(f"directory '{path.parent}' is not writable", field=option)
+    return path
 
 
 @main.command()
@@ -164,7 +178,15 @@ def run(scenario: str, rules: str, seed: int, trial: int, as_json: bool) -> None
     is_flag=True,
     help="Also report which rules decided, how often, in how many trials.",
 )
-def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt, show_coverage) -> None:
+@click.option(
+    "--plot",
+    "plot_path",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also draw the comparison chart (success, time, stops, conflicts) as a .png.",
+)
+def trials(
+    scenarios, methods, trials, seeds, workers, out, paper, fmt, show_coverage, plot_path
+) -> None:
     """Run a campaign (default: the paper's 3 scenarios × 3 methods × 100 trials over 5 seeds)
     and print Table I: mean ± std per scenario and method, best values bold, and the overall
     success per method."""
@@ -182,6 +204,7 @@ def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt, show_cov
         raise SaRulesError(f"'{out.parent}' is not an existing directory", field="--out")
     if out is not None and not os.access(out.parent, os.W_OK):
         raise SaRulesError(f"directory '{out.parent}' is not writable", field="--out")
+    _picture(plot_path, ".png", "--plot")
     scs = _distinct([_scenario(s) for s in scenarios or PAPER_SCENARIOS], "scenario")
     rss = _distinct([_rules(m) for m in methods or PAPER_METHODS], "rule set")
     base_seeds = list(range(min(seeds, trials)))
@@ -228,6 +251,69 @@ def trials(scenarios, methods, trials, seeds, workers, out, paper, fmt, show_cov
         }
         write_results(out, protocol, records)
         click.echo(f"wrote {len(records)} trials to {out}", err=True)
+    if plot_path is not None:
+        from cli.pictures import save_png, summary_figure
+
+        save_png(summary_figure(cells, overall), plot_path)
+        click.echo(f"wrote {plot_path}", err=True)
+
+
+@main.command()
+@click.argument("scenario")
+@click.option("--rules", "-r", "rules", metavar="METHOD", help="Rule set: shipped name or path.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed.")
+@click.option(
+    "--trial",
+    default=0,
+    show_default=True,
+    type=click.IntRange(min=0),
+    help="Trial index within the seed.",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write the picture (.png): the map beside distance, speeds and decisions over time.",
+)
+@click.option(
+    "--gif",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write the trial as an animated .gif.",
+)
+@click.option(
+    "--scenario-only",
+    is_flag=True,
+    help="Draw the layout alone (zone, obstacles, routes); no trial is run.",
+)
+def plot(scenario, rules, seed, trial, out, gif, scenario_only) -> None:
+    """Draw one trial of SCENARIO under METHOD: where each robot went, what it decided where,
+    where the safety filter stopped it, and how close the robots came."""
+    _picture(out, ".png", "--out")
+    _picture(gif, ".gif", "--gif")
+    if scenario_only:
+        if gif is not None or rules is not None:
+            bad = "--gif" if gif is not None else "--rules"
+            raise SaRulesError("draws no trial, so it takes neither --rules nor --gif", field=bad)
+        if out is None:
+            raise SaRulesError("give --out FILE.png for the layout", field="--scenario-only")
+    elif rules is None:
+        raise SaRulesError("give the rule set to run (or --scenario-only)", field="--rules")
+    elif out is None and gif is None:
+        raise SaRulesError("give --out FILE.png, --gif FILE.gif, or both", field="plot")
+    sc = _scenario(scenario)
+    rs = None if scenario_only else _rules(rules)
+    from cli import pictures
+
+    if rs is None:
+        pictures.save_png(pictures.layout_figure(sc), out)
+        click.echo(f"wrote {out}", err=True)
+        return
+    rec = pictures.record_trial(sc, rs, seed, trial)
+    if out is not None:
+        pictures.save_png(pictures.trial_figure(sc, rec), out)
+        click.echo(f"wrote {out}", err=True)
+    if gif is not None:
+        pictures.write_gif(sc, rec, gif)
+        click.echo(f"wrote {gif}", err=True)
 
 
 @main.command()

@@ -1,0 +1,558 @@
+"""Pictures of scenarios, trials and campaigns (matplotlib, Agg backend).
+
+The only module that imports matplotlib; ``cli.main`` imports it inside the commands that
+draw, so ``sa-rules --help`` and ``sa-rules trials`` never pay for it. Figures are built as
+plain :class:`~matplotlib.figure.Figure` objects (no pyplot state) so that tests can read the
+drawn data back, and files are written atomically.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: E402
+from matplotlib.collections import LineCollection  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
+from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
+
+from sa_rules.errors import SaRulesError  # noqa: E402
+from sa_rules.geometry import Rect, inside  # noqa: E402
+from sa_rules.motion import Pose  # noqa: E402
+from sa_rules.rules import RuleSet  # noqa: E402
+from sim.scenario import Scenario  # noqa: E402
+from sim.trial import Tick, run_trial  # noqa: E402
+
+DPI = 100
+TRIAL_SIZE_IN = (15.0, 8.0)
+LAYOUT_SIZE_IN = (8.0, 5.8)
+SUMMARY_SIZE_IN = (12.0, 8.0)
+GIF_SIZE_IN, GIF_DPI = (4.8, 4.8), 80
+GIF_FPS, GIF_MAX_FRAMES = 12, 90
+
+AT_GOAL = "at goal"
+DECISION_COLORS = {
+    "proceed": "#2ca02c",
+    "yield": "#ff7f0e",
+    "wait": "#17becf",
+    "recover": "#1f77b4",
+    AT_GOAL: "#b0b0b0",
+}
+ROBOT_COLORS = ("#222222", "#9467bd", "#8c564b", "#e377c2")
+ROBOT_LINESTYLES = ("-", "--", "-.", ":")
+METHOD_COLORS = ("#8c8c8c", "#e6a23c", "#2a9d8f", "#6a4c93", "#c44e52")
+STOP_MARKER = {"marker": "X", "ms": 10, "color": "black", "mfc": "#ff3030", "zorder": 5}
+STOP_BAR = {"fc": "#ff3030", "ec": "black", "lw": 0.8}
+ZONE_COLOR, OBSTACLE_COLOR = "#f2d16b", "#7f7f7f"
+FONT = {"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 9.5}
+
+
+@dataclass
+class Recording:
+    """One trial as the pictures need it, collected by an observer of ``run_trial``.
+
+    Instant 0 is the initial pose and instant k+1 the pose after tick k, so ``poses`` and
+    ``t_s`` have one more entry than the per-tick lists (``actions``, ``intervened``, ``v_mps``).
+    """
+
+    ids: list[str]
+    dt_s: float
+    t_s: list[float] = field(default_factory=list)
+    poses: dict[str, list[Pose]] = field(default_factory=dict)
+    actions: dict[str, list[str]] = field(default_factory=dict)
+    intervened: dict[str, list[bool]] = field(default_factory=dict)
+    v_mps: dict[str, list[float]] = field(default_factory=dict)
+    record: dict[str, Any] = field(default_factory=dict)
+
+    def observe(self, t: Tick) -> None:
+        if not self.t_s:
+            self.t_s.append(t.state.t_s)
+            for rid in self.ids:
+                self.poses[rid] = [Pose(*t.state.robots[rid].pose)]
+        self.t_s.append(t.state.t_s + self.dt_s)
+        for rid in self.ids:
+            done = t.state.robots[rid].at_goal
+            act = AT_GOAL if done else t.evaluations[rid].decision.action.value
+            self.actions.setdefault(rid, []).append(act)
+            self.intervened.setdefault(rid, []).append(t.verdicts[rid].intervened)
+            self.v_mps.setdefault(rid, []).append(t.verdicts[rid].command.v)
+            self.poses[rid].append(Pose(*t.poses[rid]))
+
+    def distance_m(self) -> list[float]:
+        """The smallest centre-to-centre distance between any two robots, per instant."""
+        out = []
+        for k in range(len(self.t_s)):
+            pts = [self.poses[rid][k][:2] for rid in self.ids]
+            out.append(min(math.dist(a, b) for i, a in enumerate(pts) for b in pts[:i]))
+        return out
+
+    def action_at(self, rid: str, k: int) -> str:
+        """The decision a robot is acting on at instant k (the last one at the final instant)."""
+        acts = self.actions[rid]
+        return acts[min(k, len(acts) - 1)]
+
+
+def record_trial(scenario: Scenario, rules: RuleSet, seed: int = 0, trial: int = 0) -> Recording:
+    """Run one trial and keep what the pictures draw."""
+    rec = Recording([r.id for r in scenario.spec.robots], scenario.spec.dt_s)
+    rec.record = run_trial(scenario, rules, seed, trial, observer=rec.observe)
+    return rec
+
+
+# ---------------------------------------------------------------------------------- the map
+
+
+def _rect(r: Rect, **kw: Any) -> Rectangle:
+    return Rectangle((r.xmin, r.ymin), r.xmax - r.xmin, r.ymax - r.ymin, **kw)
+
+
+def draw_layout(ax, scenario: Scenario, *, labels: bool = True) -> list:
+    """The workspace, zone, obstacles and every robot's planned routes; returns legend handles."""
+    spec = scenario.spec
+    ws = spec.workspace.rect
+    ax.add_patch(_rect(ws, fill=False, lw=1.5, ec="black"))
+    ax.add_patch(_rect(spec.zone.rect, fc=ZONE_COLOR, ec="#b8962e", alpha=0.45, zorder=0))
+    for o in spec.obstacles:
+        ax.add_patch(_rect(o.rect, fc=OBSTACLE_COLOR, ec="black", zorder=1))
+        ax.add_patch(
+            _rect(o.rect.inflated(spec.footprint_radius_m), fill=False, ls="--", ec="black", lw=1)
+        )
+    for i, r in enumerate(spec.robots):
+        c = ROBOT_COLORS[i % len(ROBOT_COLORS)]
+        start = (r.start.x_m, r.start.y_m)
+        xs, ys = zip(start, *r.default_path, strict=True)
+        ax.plot(xs, ys, ls=":", marker=".", ms=6, color=c, lw=1.3)
+        if r.recovery:
+            xs, ys = zip(*r.recovery, strict=True)  # taken up from wherever the robot is
+            ax.plot(xs, ys, ls="-.", marker=".", ms=6, color=c, lw=1.3, alpha=0.8)
+        if r.waiting_point is not None:
+            ax.plot(*r.waiting_point, marker="s", ms=9, mfc="white", mec=c, mew=1.8, ls="none")
+        ax.plot(*start, marker="o", ms=9, color=c, ls="none", zorder=4)
+        ax.plot(*r.goal, marker="*", ms=15, color=c, mec="white", ls="none", zorder=4)
+        if labels:
+            back = math.radians(r.start.heading_deg) + math.pi
+            ax.annotate(
+                r.id,
+                start,
+                xytext=(13 * math.cos(back), 13 * math.sin(back)),
+                textcoords="offset points",
+                ha="center",
+                va="center",
+                fontsize=11,
+                fontweight="bold",
+                color=c,
+            )
+    pad = 0.1
+    ax.set_xlim(ws.xmin - pad, ws.xmax + pad)
+    ax.set_ylim(ws.ymin - pad, ws.ymax + pad)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(True, lw=0.4, alpha=0.5)
+    grey = "#555555"
+    handles = [
+        Patch(fc=ZONE_COLOR, ec="#b8962e", alpha=0.45, label="shared zone"),
+        Line2D([], [], ls=":", marker=".", color=grey, label="default waypoints"),
+        Line2D([], [], ls="none", marker="s", mfc="white", mec=grey, label="waiting point"),
+        Line2D([], [], ls="none", marker="o", color=grey, label="start"),
+        Line2D([], [], ls="none", marker="*", ms=12, color=grey, label="goal"),
+    ]
+    if any(r.recovery for r in spec.robots):
+        handles.insert(2, Line2D([], [], ls="-.", color=grey, label="recovery path"))
+    if spec.obstacles:
+        handles += [
+            Patch(fc=OBSTACLE_COLOR, ec="black", label="obstacle"),
+            Patch(
+                fill=False, ls="--", ec="black", label=f"+ footprint {spec.footprint_radius_m:g} m"
+            ),
+        ]
+    return handles
+
+
+def _footprint(ax, pose: Pose, radius: float, color: str, **kw: Any) -> tuple[Circle, Line2D]:
+    circle = Circle(pose[:2], radius, fill=False, ec=color, **kw)
+    ax.add_patch(circle)
+    (tick,) = ax.plot(*_heading(pose, radius), color=color, lw=kw.get("lw", 1.2))
+    return circle, tick
+
+
+def _heading(pose: Pose, radius: float) -> tuple[list[float], list[float]]:
+    x, y, th = pose
+    return [x, x + radius * math.cos(th)], [y, y + radius * math.sin(th)]
+
+
+def _runs(labels: list[str]) -> list[tuple[int, int, str]]:
+    """Maximal runs of equal labels as (first index, end index exclusive, label)."""
+    out: list[tuple[int, int, str]] = []
+    for k, lab in enumerate(labels):
+        if out and out[-1][2] == lab:
+            out[-1] = (out[-1][0], k + 1, lab)
+        else:
+            out.append((k, k + 1, lab))
+    return out
+
+
+def footprint_every_s(duration_s: float) -> float:
+    """A few seconds between drawn footprints: about eight per trial, at least 2 s apart."""
+    return max(2.0, float(math.ceil(duration_s / 8)))
+
+
+def layout_figure(scenario: Scenario) -> Figure:
+    """The layout alone, for checking a scenario being written."""
+    with matplotlib.rc_context(FONT):
+        fig = Figure(figsize=LAYOUT_SIZE_IN, dpi=DPI, layout="constrained")
+        ax = fig.add_subplot()
+        handles = draw_layout(ax, scenario)
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1), borderaxespad=0)
+        ax.set_title(f"{scenario.spec.title} ({scenario.name}): layout")
+    return fig
+
+
+def trial_figure(scenario: Scenario, rec: Recording) -> Figure:
+    """Map of the trial beside its distance, speed and decision time series."""
+    spec, r = scenario.spec, rec.record
+    with matplotlib.rc_context(FONT):
+        fig = Figure(figsize=TRIAL_SIZE_IN, dpi=DPI, layout="constrained")
+        grid = fig.add_gridspec(3, 2, width_ratios=[1.0, 1.05], height_ratios=[1, 1, 0.8])
+        ax = fig.add_subplot(grid[:, 0])
+        handles = draw_layout(ax, scenario)
+        every = footprint_every_s(r["time_s"])
+        stride = max(1, round(every / rec.dt_s))
+        for i, rid in enumerate(rec.ids):
+            c = ROBOT_COLORS[i % len(ROBOT_COLORS)]
+            poses = rec.poses[rid]
+            xs, ys = [p.x for p in poses], [p.y for p in poses]
+            segs = [[(xs[k], ys[k]), (xs[k + 1], ys[k + 1])] for k in range(len(poses) - 1)]
+            colors = [DECISION_COLORS[a] for a in rec.actions[rid]]
+            ax.add_collection(LineCollection(segs, colors=colors, lw=5, alpha=0.75, zorder=2))
+            ax.plot(xs, ys, color=c, lw=1.0, zorder=3, gid=f"trajectory:{rid}")
+            for k in range(0, len(poses), stride):
+                _footprint(ax, poses[k], spec.footprint_radius_m, c, lw=1.0, alpha=0.6, zorder=3)
+            for start, end, act in _runs(rec.actions[rid]):
+                if act in ("yield", "wait") and (end - start) * rec.dt_s >= 1.0:
+                    p, color = poses[end], DECISION_COLORS[act]
+                    ax.plot(p.x, p.y, "o", ms=11, mfc="none", mec=color, mew=2.5)
+                    left = p.x > sum(spec.workspace.x_m) / 2  # keep the text inside the map
+                    ax.annotate(
+                        f"{rid} {act}s {rec.t_s[start]:.1f}–{rec.t_s[end]:.1f} s",
+                        p[:2],
+                        xytext=(-10 if left else 10, -20),
+                        textcoords="offset points",
+                        ha="right" if left else "left",
+                        fontsize=9.5,
+                        color=color,
+                        bbox={"fc": "white", "ec": "none", "alpha": 0.8, "pad": 1},
+                    )
+            hit = [poses[k] for k, v in enumerate(rec.intervened[rid]) if v]
+            if hit:
+                xs, ys = [p.x for p in hit], [p.y for p in hit]
+                ax.plot(xs, ys, ls="none", gid=f"interventions:{rid}", **STOP_MARKER)
+        handles += [
+            Line2D([], [], color=DECISION_COLORS[a], lw=5, alpha=0.75, label=a)
+            for a in DECISION_COLORS
+        ]
+        handles += [
+            Line2D([], [], ls="none", label="safety filter stop", **STOP_MARKER),
+            Patch(**STOP_BAR, label="held by the filter"),
+            Line2D(
+                [],
+                [],
+                ls="none",
+                marker="o",
+                ms=12,
+                mfc="none",
+                mec="#555555",
+                label=f"footprint every {every:g} s",
+            ),
+        ]
+        fig.legend(handles=handles, loc="outside lower center", ncol=9, frameon=False)
+        _time_series(fig, grid, spec, rec)
+        outcome = (
+            f"success in {r['time_s']:.1f} s"
+            if r["success"]
+            else f"failure (timeout {r['time_s']:.0f} s)"
+        )
+        fig.suptitle(
+            f"{spec.title} ({scenario.name}) × {r['method']} · seed {r['seed']} trial {r['trial']}"
+            f" · {outcome}",
+            fontsize=14,
+            fontweight="bold",
+        )
+    return fig
+
+
+def _time_series(fig: Figure, grid, spec, rec: Recording) -> None:
+    ticks_t = rec.t_s[:-1]
+    ax_d = fig.add_subplot(grid[0, 1])
+    pair = "–".join(rec.ids) if len(rec.ids) == 2 else "closest pair"
+    ax_d.plot(rec.t_s, rec.distance_m(), color="black", lw=1.6, label=f"distance {pair}")
+    ax_d.axhline(
+        spec.d_min_m, color="#d62728", ls="--", lw=1.2, label=f"d_min = {spec.d_min_m:g} m"
+    )
+    ax_d.set_ylim(bottom=0)
+    ax_d.set_ylabel("distance (m)")
+    ax_d.legend(loc="best")
+    ax_v = fig.add_subplot(grid[1, 1], sharex=ax_d)
+    for i, rid in enumerate(rec.ids):
+        c = ROBOT_COLORS[i % len(ROBOT_COLORS)]
+        ls = ROBOT_LINESTYLES[i % len(ROBOT_LINESTYLES)]
+        ax_v.step(
+            ticks_t, rec.v_mps[rid], where="post", color=c, ls=ls, lw=1.6, label=f"{rid} speed"
+        )
+    v_max = spec.controller.v_max_mps
+    ax_v.axhline(v_max, color="#999999", ls=":", lw=1, label="v_max")
+    ax_v.set_ylim(-0.02 * v_max, 1.4 * v_max)
+    ax_v.set_ylabel("speed (m/s)")
+    ax_v.legend(loc="upper right", ncol=3)
+    ax_a = fig.add_subplot(grid[2, 1], sharex=ax_d)
+    for i, rid in enumerate(rec.ids):
+        runs = _runs(rec.actions[rid])
+        for start, end, act in runs:
+            ax_a.broken_barh(
+                [(rec.t_s[start], rec.t_s[end] - rec.t_s[start])],
+                (i - 0.35, 0.7),
+                color=DECISION_COLORS[act],
+            )
+        held = [
+            (rec.t_s[a], rec.t_s[b] - rec.t_s[a]) for a, b, v in _runs(rec.intervened[rid]) if v
+        ]
+        ax_a.broken_barh(held, (i + 0.15, 0.2), **STOP_BAR)
+    ax_a.set_yticks(range(len(rec.ids)), rec.ids)
+    ax_a.set_ylim(len(rec.ids) - 0.45, -0.55)
+    ax_a.set_xlabel("time (s)")
+    ax_a.set_ylabel("decision")
+    ax_a.set_xlim(0, rec.t_s[-1])
+    for a in (ax_d, ax_v, ax_a):
+        a.grid(True, axis="x", lw=0.4, alpha=0.6)
+
+
+# ------------------------------------------------------------------------------- animation
+
+
+def gif_instants(n_instants: int, max_frames: int = GIF_MAX_FRAMES) -> list[int]:
+    """The instants a GIF shows: evenly spread, always the first and the last, no repeats."""
+    if n_instants <= max_frames:
+        return list(range(n_instants))
+    step = (n_instants - 1) / (max_frames - 1)
+    return sorted({round(j * step) for j in range(max_frames)})
+
+
+def gif_frames(scenario: Scenario, rec: Recording) -> list:
+    """One palette image per sampled instant (Pillow).
+
+    The static map is rendered once; each frame restores it and draws only the moving artists
+    (blitting), which is about twenty times faster than redrawing the figure.
+    """
+    from PIL import Image
+
+    spec, r = scenario.spec, rec.record
+    radius = spec.footprint_radius_m
+    with matplotlib.rc_context({**FONT, "font.size": 9, "axes.labelsize": 9}):
+        fig = Figure(figsize=GIF_SIZE_IN, dpi=GIF_DPI, layout="constrained")
+        canvas = FigureCanvasAgg(fig)
+        ax = fig.add_subplot()
+        draw_layout(ax, scenario, labels=False)
+        ax.set_title(
+            f"{scenario.name} × {r['method']} · seed {r['seed']} trial {r['trial']}", fontsize=9
+        )
+        zone = ax.add_patch(_rect(spec.zone.rect, fc="#e4572e", alpha=0.35, zorder=0))
+        dynamic: list = [zone]
+        robots = []
+        for i, rid in enumerate(rec.ids):
+            c = ROBOT_COLORS[i % len(ROBOT_COLORS)]
+            (trail,) = ax.plot([], [], color=c, lw=1.2)
+            circle, heading = _footprint(ax, rec.poses[rid][0], radius, c, lw=2)
+            label = ax.text(0, 0, "", ha="center", fontsize=9, fontweight="bold", color=c)
+            label.set_bbox({"fc": "white", "alpha": 0.9, "lw": 1.5, "pad": 2})
+            robots.append((rid, trail, circle, heading, label))
+            dynamic += [trail, circle, heading, label]
+        clock = ax.text(
+            0.02, 0.975, "", transform=ax.transAxes, va="top", fontsize=10, fontweight="bold"
+        )
+        clock.set_bbox({"fc": "white", "ec": "none", "alpha": 0.9, "pad": 1})
+        dynamic.append(clock)
+        for a in dynamic:
+            a.set_animated(True)
+        canvas.draw()
+        fig.set_layout_engine("none")
+        background = canvas.copy_from_bbox(fig.bbox)
+        frames = []
+        for k in gif_instants(len(rec.t_s)):
+            occupied = False
+            for rid, trail, circle, heading, label in robots:
+                poses = rec.poses[rid]
+                p = poses[k]
+                trail.set_data([q.x for q in poses[: k + 1]], [q.y for q in poses[: k + 1]])
+                circle.center = (p.x, p.y)
+                heading.set_data(*_heading(p, radius))
+                act = rec.action_at(rid, k)
+                label.set_position((p.x, p.y + radius + 0.08))
+                stopped = k < len(rec.t_s) - 1 and rec.intervened[rid][k]
+                label.set_text(f"{rid}: {act}" + (" · filter stop" if stopped else ""))
+                label.get_bbox_patch().set_edgecolor(DECISION_COLORS[act])
+                occupied |= inside(p.x, p.y, spec.zone.rect)
+            zone.set_visible(occupied)
+            clock.set_text(f"t = {rec.t_s[k]:5.1f} s" + ("   zone occupied" if occupied else ""))
+            canvas.restore_region(background)
+            for a in dynamic:
+                ax.draw_artist(a)
+            rgba = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba())
+            frames.append(rgba.convert("RGB"))
+    # One palette for all frames keeps colours steady and lets the GIF store only what changed.
+    w, h = frames[0].size
+    montage = Image.new("RGB", (w, h * len(frames)))
+    for j, f in enumerate(frames):
+        montage.paste(f, (0, h * j))
+    palette = montage.quantize(colors=64)
+    return [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+
+
+def write_gif(scenario: Scenario, rec: Recording, path: Path) -> None:
+    frames = gif_frames(scenario, rec)
+    durations = [round(1000 / GIF_FPS)] * len(frames)
+    durations[-1] = 1500  # hold the outcome before looping
+
+    def save(tmp: str) -> None:
+        frames[0].save(
+            tmp,
+            format="GIF",
+            save_all=True,
+            append_images=frames[1:],
+            duration=durations,
+            loop=0,
+            optimize=False,
+        )
+
+    _atomic(path, save)
+
+
+# ------------------------------------------------------------------------------ campaigns
+
+
+def _pooled(cells: list[dict[str, Any]], key: str) -> dict[str, float]:
+    """Mean and population std over the trials of several cells, from their own mean ± std."""
+    n = sum(c["trials"] for c in cells)
+    mean = sum(c["trials"] * c[key]["mean"] for c in cells) / n
+    second = sum(c["trials"] * (c[key]["std"] ** 2 + c[key]["mean"] ** 2) for c in cells) / n
+    return {"mean": mean, "std": math.sqrt(max(0.0, second - mean**2))}
+
+
+def summary_table(
+    cells: list[dict[str, Any]], overall: list[dict[str, Any]]
+) -> tuple[list[str], list[str], dict[str, dict[tuple[str, str], tuple[float, float]]]]:
+    """(groups, methods, metric → (group, method) → (value, error bar)); groups end with 'overall'."""
+    groups = list(dict.fromkeys(c["scenario"] for c in cells)) + ["overall"]
+    methods = list(dict.fromkeys(c["method"] for c in cells))
+    data: dict[str, dict[tuple[str, str], tuple[float, float]]] = {
+        "success": {},
+        "time_s": {},
+        "stops": {},
+        "conflicts": {},
+    }
+    for c in cells:
+        g = (c["scenario"], c["method"])
+        data["success"][g] = (100 * c["success_rate"], 0.0)
+        for key in ("time_s", "stops", "conflicts"):
+            data[key][g] = (c[key]["mean"], c[key]["std"])
+    for line in overall:
+        m = line["method"]
+        data["success"][("overall", m)] = (100 * line["success_rate"], 0.0)
+        mine = [c for c in cells if c["method"] == m]
+        for key in ("time_s", "stops", "conflicts"):
+            p = _pooled(mine, key)
+            data[key][("overall", m)] = (p["mean"], p["std"])
+    return groups, methods, data
+
+
+def summary_figure(cells: list[dict[str, Any]], overall: list[dict[str, Any]]) -> Figure:
+    """The paper's Figure 2: four grouped bar charts, groups = scenarios + overall, bars = methods."""
+    groups, methods, data = summary_table(cells, overall)
+    panels = [
+        ("success", "Success rate (%)", "{:.0f}%"),
+        ("time_s", "Completion time (s), mean ± std", "{:.1f}"),
+        ("stops", "Safety stops per trial, mean ± std", "{:.2f}"),
+        ("conflicts", "Shared-zone conflicts per trial, mean ± std", "{:.2f}"),
+    ]
+    n_trials = sorted({c["trials"] for c in cells})
+    with matplotlib.rc_context(FONT):
+        fig = Figure(figsize=SUMMARY_SIZE_IN, dpi=DPI, layout="constrained")
+        axes = fig.subplots(2, 2)
+        width = 0.8 / len(methods)
+        for ax, (key, title, fmt) in zip(axes.flat, panels, strict=True):
+            top = 0.0
+            for j, m in enumerate(methods):
+                xs = [g + (j - (len(methods) - 1) / 2) * width for g in range(len(groups))]
+                vals = [data[key].get((grp, m), (math.nan, 0.0)) for grp in groups]
+                ys, errs = [v for v, _ in vals], [e for _, e in vals]
+                bars = ax.bar(
+                    xs,
+                    ys,
+                    width * 0.92,
+                    yerr=errs if any(errs) else None,
+                    capsize=3,
+                    color=METHOD_COLORS[j % len(METHOD_COLORS)],
+                    label=m,
+                    gid=f"{key}:{m}",
+                )
+                ax.bar_label(bars, labels=[fmt.format(y) for y in ys], fontsize=8, padding=2)
+                top = max([top, *(y + e for y, e in zip(ys, errs, strict=True) if y == y)])
+            ax.set_xticks(range(len(groups)), [g.replace("_", "\n", 1) for g in groups])
+            ax.set_title(title)
+            ax.set_ylim(0, (top or 1.0) * 1.18)
+            ax.grid(True, axis="y", lw=0.4, alpha=0.6)
+            ax.set_axisbelow(True)
+        axes[0, 0].set_ylim(0, 115)
+        handles, labels = axes[0, 0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="outside lower center", ncol=len(methods), frameon=False)
+        per = "/".join(str(n) for n in n_trials)
+        n_sc, n_m = len(groups) - 1, len(methods)
+        fig.suptitle(
+            f"{n_sc} scenario{'s' * (n_sc != 1)} × {n_m} method{'s' * (n_m != 1)}, {per} trials "
+            "per cell (mean ± population std; overall pools every trial of a method)",
+            fontsize=14,
+            fontweight="bold",
+        )
+    return fig
+
+
+# ---------------------------------------------------------------------------------- files
+
+
+def _atomic(path: Path, write: Callable[[str], None]) -> None:
+    """Let ``write`` fill a temporary file beside ``path``, then rename it: never half a file."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a picture is an ordinary file
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as exc:
+        Path(tmp).unlink(missing_ok=True)
+        raise SaRulesError(f"cannot write the picture ({exc.strerror or exc})", file=path) from None
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_png(fig: Figure, path: Path) -> None:
+    """Write ``fig`` as a PNG of exactly figsize × dpi pixels (no bbox cropping)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=fig.dpi, metadata={"Software": None})
+
+    def write(tmp: str) -> None:
+        Path(tmp).write_bytes(buf.getvalue())
+
+    _atomic(path, write)
