@@ -4,35 +4,38 @@ The engine's stages, in the order a tick runs them:
 :func:`~sa_rules.perception.perceive` → :func:`~sa_rules.projection.project` →
 :func:`~sa_rules.comprehension.evaluate` → :func:`~sa_rules.safety.filter_command`.
 The engine never imports the simulator or the CLI.
+
+The names below are imported on first use, so that importing one light module (for example
+``sa_rules.errors`` from the command line's start-up) does not load pydantic and the engine.
 """
 
-from sa_rules.common import Action, ArmState
-from sa_rules.comprehension import Decision, Evaluation, decide, evaluate
-from sa_rules.errors import SaRulesError
-from sa_rules.motion import Command, Pose
-from sa_rules.perception import perceive
-from sa_rules.projection import project
-from sa_rules.rules import RuleSet, load_rules, parse_rules
-from sa_rules.safety import Verdict, filter_command
-from sa_rules.state import Site, SituationState
+from importlib import import_module
+from typing import Any
 
-__all__ = [
-    "Action",
-    "ArmState",
-    "Command",
-    "Decision",
-    "Evaluation",
-    "Pose",
-    "RuleSet",
-    "SaRulesError",
-    "Site",
-    "SituationState",
-    "Verdict",
-    "decide",
-    "evaluate",
-    "filter_command",
-    "load_rules",
-    "parse_rules",
-    "perceive",
-    "project",
-]
+_EXPORTS = {
+    "Action": "sa_rules.common",
+    "ArmState": "sa_rules.common",
+    "Command": "sa_rules.motion",
+    "Pose": "sa_rules.motion",
+    "Decision": "sa_rules.comprehension",
+    "Evaluation": "sa_rules.comprehension",
+    "decide": "sa_rules.comprehension",
+    "evaluate": "sa_rules.comprehension",
+    "SaRulesError": "sa_rules.errors",
+    "perceive": "sa_rules.perception",
+    "project": "sa_rules.projection",
+    "RuleSet": "sa_rules.rules",
+    "load_rules": "sa_rules.rules",
+    "parse_rules": "sa_rules.rules",
+    "Verdict": "sa_rules.safety",
+    "filter_command": "sa_rules.safety",
+    "Site": "sa_rules.state",
+    "SituationState": "sa_rules.state",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(import_module(_EXPORTS[name]), name)
+    raise AttributeError(f"module 'sa_rules' has no attribute {name!r}")

@@ -200,3 +200,17 @@ def test_installed_command_resolves_shipped_names_from_any_directory(tmp_path):
     )
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout)["robots"]["r2"]["path"] == "recovery"
+
+
+def test_help_imports_neither_the_engine_nor_matplotlib():
+    """`sa-rules --help` stays light: pydantic, numpy and matplotlib load only when a command runs."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys; from click.testing import CliRunner; from cli.main import main; "
+        "CliRunner().invoke(main, ['--help']); "
+        "print(sorted(m for m in ('pydantic', 'numpy', 'matplotlib') if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
