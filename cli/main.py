@@ -156,7 +156,13 @@ def run(scenario: str, rules: str, seed: int, trial: int, as_json: bool) -> None
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
-    help="Write results: .json (cells, overall, trials) or .csv (per-trial rows).",
+    help="Write results: .json (cells, overall, trials), .csv (per-trial rows), or .jsonl (a "
+    "trial log: each finished trial appended and flushed at once, resumable).",
+)
+@click.option(
+    "--resume",
+    is_flag=True,
+    help="Continue the campaign logged in --out FILE.jsonl: run only its missing trials.",
 )
 @click.option(
     "--paper/--no-paper",
@@ -185,7 +191,7 @@ def run(scenario: str, rules: str, seed: int, trial: int, as_json: bool) -> None
     help="Also draw the comparison chart (success, time, stops, conflicts) as a .png.",
 )
 def trials(
-    scenarios, methods, trials, seeds, workers, out, paper, fmt, show_coverage, plot_path
+    scenarios, methods, trials, seeds, workers, out, resume, paper, fmt, show_coverage, plot_path
 ) -> None:
     """Run a campaign (default: the paper's 3 scenarios × 3 methods × 100 trials over 5 seeds)
     and print Table I: mean ± std per scenario and method, best values bold, and the overall
@@ -196,10 +202,12 @@ def trials(
     from cli.render import markdown_table, print_table
     from sim.campaign import aggregate, plan, run_jobs
     from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS
-    from sim.results import write_results
+    from sim.results import TrialLog, write_results
 
-    if out is not None and out.suffix not in (".json", ".csv"):
-        raise SaRulesError(f"must end in .json or .csv (got '{out.name}')", field="--out")
+    if out is not None and out.suffix not in (".json", ".csv", ".jsonl"):
+        raise SaRulesError(f"must end in .json, .csv or .jsonl (got '{out.name}')", field="--out")
+    if resume and (out is None or out.suffix != ".jsonl"):
+        raise SaRulesError("needs --out FILE.jsonl (the trial log to continue)", field="--resume")
     if out is not None and not out.parent.is_dir():
         raise SaRulesError(f"'{out.parent}' is not an existing directory", field="--out")
     if out is not None and not os.access(out.parent, os.W_OK):
@@ -210,6 +218,19 @@ def trials(
     base_seeds = list(range(min(seeds, trials)))
     jobs = plan(scs, rss, trials, base_seeds)
     workers = workers or os.cpu_count() or 1
+    protocol = {
+        "scenarios": [
+            {"name": s.name, "file": Path(s.source).name, "sha256": s.sha256} for s in scs
+        ],
+        "methods": [{"name": r.name, "file": Path(r.source).name, "sha256": r.sha256} for r in rss],
+        "trials_per_cell": trials,
+        "base_seeds": base_seeds,
+        "trial_seeding": "trial k of a cell: base seed k % seeds, index k // seeds; numpy default_rng([seed, index])",
+    }
+    name = {x.source: x.name for x in [*scs, *rss]}
+    keys = [(name[j.scenario], name[j.rules], j.seed, j.trial) for j in jobs]
+    log = TrialLog(out, protocol, resume) if out is not None and out.suffix == ".jsonl" else None
+    pending = [j for j, k in zip(jobs, keys, strict=True) if log is None or k not in log.done]
     console = Console(stderr=True)
     with Progress(
         TextColumn("[bold]trials"),
@@ -220,8 +241,31 @@ def trials(
         transient=True,
         disable=not console.is_terminal,
     ) as bar:
-        task = bar.add_task("trials", total=len(jobs))
-        records = run_jobs(jobs, workers, on_result=lambda _r: bar.advance(task))
+        task = bar.add_task("trials", total=len(jobs), completed=len(jobs) - len(pending))
+
+        def finished(rec: dict) -> None:
+            if log is not None:
+                log.append(rec)
+            bar.advance(task)
+
+        try:
+            new = run_jobs(pending, workers, on_result=finished)
+        except KeyboardInterrupt:
+            saved = (
+                f"; {len(log.done)} of {len(jobs)} trials are saved in {out}, run the same command with --resume to finish"
+                if log
+                else ""
+            )
+            click.echo(f"interrupted{saved}", err=True)
+            sys.exit(130)
+        finally:
+            if log is not None:
+                log.close()
+    records = [log.done[k] for k in keys] if log is not None else new
+    if log is not None:
+        click.echo(
+            f"{len(pending)} trials run, {len(jobs) - len(pending)} resumed from {out}", err=True
+        )
     cells, overall = aggregate(records)
     if fmt == "markdown":
         click.echo(markdown_table(cells, overall, paper))
@@ -237,18 +281,7 @@ def trials(
         print_coverage(
             Console(width=160) if fmt == "markdown" else Console(), rule_coverage(records, rss)
         )
-    if out is not None:
-        protocol = {
-            "scenarios": [
-                {"name": s.name, "file": Path(s.source).name, "sha256": s.sha256} for s in scs
-            ],
-            "methods": [
-                {"name": r.name, "file": Path(r.source).name, "sha256": r.sha256} for r in rss
-            ],
-            "trials_per_cell": trials,
-            "base_seeds": base_seeds,
-            "trial_seeding": "trial k of a cell: base seed k % seeds, index k // seeds; numpy default_rng([seed, index])",
-        }
+    if out is not None and log is None:
         write_results(out, protocol, records)
         click.echo(f"wrote {len(records)} trials to {out}", err=True)
     if plot_path is not None:

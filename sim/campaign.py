@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import signal
 from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -60,12 +61,22 @@ def run_jobs(
                 on_result(results[-1])
         return results
     chunk = max(1, min(20, len(jobs) // (workers * 8) or 1))
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+    try:
         for rec in pool.map(run_job, jobs, chunksize=chunk):
             results.append(rec)
             if on_result:
                 on_result(rec)
+    except BaseException:  # Ctrl-C: stop at once, keep what has been handed to on_result
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
     return results
+
+
+def _ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which stops the pool and reports what was saved."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _mean_std(xs: list[float]) -> dict[str, float]:
