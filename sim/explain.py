@@ -205,7 +205,9 @@ def first_divergence(
         for e in entries:
             if robot is None or e["robot"] == robot:
                 done = e["situation"]["at_goal"]
-                out.setdefault(e["tick"], {})[e["robot"]] = "(at goal)" if done else e["decision"]["action"]
+                out.setdefault(e["tick"], {})[e["robot"]] = (
+                    "(at goal)" if done else e["decision"]["action"]
+                )
         return out
 
     in_a, in_b = actions(a), actions(b)

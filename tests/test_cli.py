@@ -154,7 +154,7 @@ def test_trials_refuses_a_bad_output_name_before_running(tmp_path):
     """An --out that is neither .json nor .csv fails at once and writes nothing."""
     out = tmp_path / "r.txt"
     res = CliRunner().invoke(main, ["trials", "--out", str(out)])
-    assert res.exit_code == 2 and "must end in .json or .csv" in res.output
+    assert res.exit_code == 2 and "must end in .json, .csv or .jsonl" in res.output
     assert not out.exists()
 
 
