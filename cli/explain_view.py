@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from rich.columns import Columns
 from rich.console import Console, Group
 from rich.panel import Panel
+from rich.table import Table
 from rich.text import Text
 
 ACTION_STYLE = {"proceed": "green", "yield": "yellow", "wait": "cyan", "recover": "magenta"}
@@ -147,16 +147,18 @@ def compare(
     if tick is None:
         console.print("The two rule sets make the same decisions at every tick.")
     else:
-        console.print(
-            f"First divergence at tick {tick} (t = {at_a[0]['t_s'] if at_a else at_b[0]['t_s']:.2f} s):"
-        )
-        for ea, eb in zip(at_a, at_b, strict=False):
-            console.print(
-                Columns(
-                    [Panel(entry(ea), title=ha["rules"]), Panel(entry(eb), title=hb["rules"])],
-                    equal=True,
-                    expand=True,
-                )
-            )
+        t_s = (at_a or at_b)[0]["t_s"]
+        console.print(f"First divergence at tick {tick} (t = {t_s:.2f} s):")
+        by_robot_a = {e["robot"]: e for e in at_a}
+        by_robot_b = {e["robot"]: e for e in at_b}
+        for rid in dict.fromkeys([*by_robot_a, *by_robot_b]):
+            grid = Table.grid(expand=True, padding=(0, 1))
+            grid.add_column(ratio=1)
+            grid.add_column(ratio=1)
+            grid.add_row(*(
+                Panel(entry(side[rid]) if rid in side else Text("(trial over)"), title=h["rules"])
+                for side, h in ((by_robot_a, ha), (by_robot_b, hb))
+            ))  # fmt: skip
+            console.print(grid)
     console.print(outcome(ra))
     console.print(outcome(rb))

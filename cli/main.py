@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 from pathlib import Path
@@ -369,6 +370,8 @@ def _window(text: str | None, option: str, cast: type) -> tuple | None:
         if not sep:
             raise ValueError
         window = (cast(lo) if lo else None, cast(hi) if hi else None)
+        if any(w is not None and not math.isfinite(w) for w in window):
+            raise ValueError
     except ValueError:
         raise SaRulesError(
             f"expected START:END, e.g. 120:180 or 12.5: (got '{text}')", field=option
@@ -446,6 +449,12 @@ def explain(
         "ticks": _window(ticks, "--ticks", int),
         "time": _window(time_window, "--time", float),
     }
+    narrowed = ticks is not None or time_window is not None or rule_id is not None
+    if other is not None and (narrowed or changes is not None):
+        raise SaRulesError(
+            "shows the first divergence; it takes no --ticks, --time, --rule, --changes or --all",
+            field="--compare",
+        )
     console = Console()
     if other is not None:
         ro = _rules(other)
@@ -467,8 +476,8 @@ def explain(
             view.compare(console, ha, hb, tick, at_a, at_b, ra, rb)
         return
     h, entries, rec = trace_trial(sc, rs, seed, trial)
-    if changes is None:
-        changes = fmt == "rich"
+    if changes is None:  # the terminal view shows changes only, unless a window or rule is asked
+        changes = fmt == "rich" and not narrowed
     shown = select(entries, robot=robot, changes=changes, rule=rule_id, **window)
     if fmt == "jsonl":
         click.echo(json.dumps(h))

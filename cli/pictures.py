@@ -84,6 +84,8 @@ class Recording:
         for rid in self.ids:
             done = t.state.robots[rid].at_goal
             act = AT_GOAL if done else t.evaluations[rid].decision.action.value
+            if act == "proceed" and t.state.robots[rid].on_recovery:
+                act = "recover"  # proceeding along the recovery path is drawn as recovery
             self.actions.setdefault(rid, []).append(act)
             self.intervened.setdefault(rid, []).append(t.verdicts[rid].intervened)
             self.v_mps.setdefault(rid, []).append(t.verdicts[rid].command.v)
@@ -398,7 +400,8 @@ def gif_frames(scenario: Scenario, rec: Recording) -> list:
                 heading.set_data(*_heading(p, radius))
                 act = rec.action_at(rid, k)
                 label.set_position((p.x, p.y + radius + 0.08))
-                stopped = k < len(rec.t_s) - 1 and rec.intervened[rid][k]
+                flags = rec.intervened[rid]
+                stopped = flags[min(k, len(flags) - 1)]
                 label.set_text(f"{rid}: {act}" + (" · filter stop" if stopped else ""))
                 label.get_bbox_patch().set_edgecolor(DECISION_COLORS[act])
                 occupied |= inside(p.x, p.y, spec.zone.rect)
@@ -531,12 +534,13 @@ def summary_figure(cells: list[dict[str, Any]], overall: list[dict[str, Any]]) -
 
 def _atomic(path: Path, write: Callable[[str], None]) -> None:
     """Let ``write`` fill a temporary file beside ``path``, then rename it: never half a file."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a picture is an ordinary file
+    tmp = str(path) + ".tmp"
     try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+        os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes it private; a picture is an ordinary file
         write(tmp)
         os.replace(tmp, path)
     except OSError as exc:

@@ -163,7 +163,9 @@ _VALUE_ORDER = (
     "zone.approaching", "zone.on_route", "zone.distance_m", "route.blocked", "route.obstacles",
     "route.has_recovery", "route.on_recovery", "route.remaining_m", "route.waypoints_left",
 )  # fmt: skip
-assert _VALUE_ORDER == tuple(_ROBOT_KEYS), "robot_values() must list every RobotFacts field in order"
+assert _VALUE_ORDER == tuple(_ROBOT_KEYS), (
+    "robot_values() must list every RobotFacts field in order"
+)
 _DISTANCE = _VALUE_ORDER.index("distance_m")
 
 

@@ -270,3 +270,23 @@ def _model_at(model: type[BaseModel], loc: Path_) -> type[BaseModel] | None:
                 break
             current = args[-1]
     return current if isinstance(current, type) and issubclass(current, BaseModel) else None
+
+
+def kind_of(data: Any) -> str | None:
+    """What a parsed file is, told by its keys: 'rule set', 'rule test', 'scenario' or None."""
+    if not isinstance(data, dict):
+        return None
+    if isinstance(data.get("rules"), str):
+        return "rule test"
+    if "rules" in data:
+        return "rule set"
+    if "robots" in data:
+        return "scenario"
+    return None
+
+
+def expect_kind(doc: Located, kind: str) -> None:
+    """Refuse a file of another kind with one line that says what it is."""
+    found = kind_of(doc.data)
+    if found is not None and found != kind:
+        raise SaRulesError(f"is a {found} file, not a {kind}", file=doc.file, line=1)

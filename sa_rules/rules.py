@@ -19,7 +19,7 @@ from sa_rules.common import Action
 from sa_rules.conditions import Condition, ConditionError
 from sa_rules.errors import SaRulesError
 from sa_rules.facts import FIELD_TYPES
-from sa_rules.loading import Located, parse_yaml, read_yaml, validate_all
+from sa_rules.loading import Located, expect_kind, parse_yaml, read_yaml, validate_all
 
 RULE_ID = r"^[a-z0-9][a-z0-9_-]*$"
 
@@ -115,6 +115,7 @@ def parse_rules(text: str, file: str = "<string>") -> RuleSet:
 
 def compile_rules(doc: Located) -> RuleSet:
     """Compile a parsed rule set file; the first problem is raised."""
+    expect_kind(doc, "rule set")
     ruleset, problems = compile_all(doc)
     if problems:
         raise problems[0]

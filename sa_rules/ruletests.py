@@ -28,13 +28,13 @@ from enum import Enum
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from sa_rules.common import Action
 from sa_rules.comprehension import decide
 from sa_rules.errors import SaRulesError, did_you_mean
 from sa_rules.facts import FIELDS, default_facts
-from sa_rules.loading import Located, read_yaml, validate
+from sa_rules.loading import Located, expect_kind, kind_of, read_yaml, validate
 from sa_rules.rules import RuleSet, load_rules
 
 EXPECT_KEYS = ("action", "rule", "carried")
@@ -137,6 +137,7 @@ def _check_rule_id(doc: Located, where: tuple, ruleset: RuleSet, rid: str | None
 def run_file(path: str | Path) -> tuple[RuleSet, list[CaseResult]]:
     """Run every case of one rule test file."""
     doc = read_yaml(path)
+    expect_kind(doc, "rule test")
     spec = validate(RuleTestFile, doc)
     ruleset = _resolve_rules(doc, spec.rules)
     results = []
@@ -145,6 +146,9 @@ def run_file(path: str | Path) -> tuple[RuleSet, list[CaseResult]]:
         items.append((("cases", i), c.name, c.given, c.held, c.expect.model_dump()))
     for i, t in enumerate(spec.tables):
         facts_cols = [c for c in t.columns if c not in EXPECT_KEYS]
+        repeated = sorted({c for c in t.columns if t.columns.count(c) > 1})
+        if repeated:
+            raise doc.error(("tables", i, "columns"), f"repeated column {', '.join(repeated)}")
         if "action" not in t.columns or "rule" not in t.columns:
             raise doc.error(("tables", i, "columns"), "columns must include 'action' and 'rule'")
         for r, row in enumerate(t.rows):
@@ -159,10 +163,11 @@ def run_file(path: str | Path) -> tuple[RuleSet, list[CaseResult]]:
                 expect = Expect.model_validate(
                     {k: values[k] for k in EXPECT_KEYS if k in values}
                 ).model_dump()
-            except Exception:
+            except ValidationError as exc:
+                err = exc.errors(include_url=False)[0]
                 raise doc.error(
                     ("tables", i, "rows", r),
-                    f"action must be one of {[a.value for a in Action]} (got {values['action']!r})",
+                    f"{err['loc'][0]}: {err['msg'][0].lower()}{err['msg'][1:]} (got {err.get('input')!r})",
                 ) from None
             label = ", ".join(f"{k}={_yaml(values[k])}" for k in facts_cols)
             items.append((("tables", i, "rows", r), f"{t.name} [{label}]", given, t.held, expect))
@@ -218,10 +223,19 @@ def discover(paths: list[Path]) -> list[Path]:
     """Test files under ``paths`` (directories are searched for ``*.yaml``)."""
     out: list[Path] = []
     for p in paths:
-        if p.is_dir():
-            out += sorted(p.glob("*.yaml"))
+        if (
+            p.is_dir()
+        ):  # the rule test files in it (rule sets and scenarios beside them are skipped)
+            out += [f for f in sorted(p.glob("*.yaml")) if _is_rule_test(f)]
         else:
             out.append(p)
     if not out:
         raise SaRulesError(f"no rule test files found in {', '.join(map(str, paths))}")
     return out
+
+
+def _is_rule_test(path: Path) -> bool:
+    try:
+        return kind_of(read_yaml(path).data) == "rule test"
+    except SaRulesError:
+        return True  # let run_file report what is wrong with it

@@ -5,8 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 from sa_rules.errors import SaRulesError, UnreadableFile
-from sa_rules.loading import read_yaml, validate_all
+from sa_rules.loading import kind_of, read_yaml, validate_all
 from sa_rules.rules import compile_all, lint_rules
+from sa_rules.ruletests import RuleTestFile
 from sim.scenario import ScenarioFile, geometry_problems
 
 
@@ -23,18 +24,21 @@ def check_file(path: str | Path) -> list[SaRulesError]:
     except SaRulesError as exc:  # YAML syntax and the like: a problem in the file
         return [exc]
     data = doc.data
-    if isinstance(data, dict) and "rules" in data:
+    kind = kind_of(data)
+    if kind == "rule test":
+        problems = validate_all(RuleTestFile, doc)[1]
+    elif kind == "rule set":
         ruleset, problems = compile_all(doc)
         if ruleset is not None:
             problems += lint_rules(ruleset, doc)
-    elif isinstance(data, dict) and "robots" in data:
+    elif kind == "scenario":
         spec, problems = validate_all(ScenarioFile, doc)
         if spec is not None:
             problems = geometry_problems(spec, doc)
     else:
         problems = [
             SaRulesError(
-                "neither a rule set (no 'rules' key) nor a scenario (no 'robots' key)",
+                "neither a rule set (no 'rules' key), a rule test ('rules' naming a file) nor a scenario (no 'robots' key)",
                 file=doc.file,
                 line=1,
             )

@@ -196,22 +196,25 @@ def first_divergence(
 ) -> int | None:
     """The first tick at which a robot's action differs between two traces, if any.
 
-    A robot already at its goal takes no decision that matters, so it is skipped; ``robot``
-    restricts the comparison to one robot.
+    A robot at its goal, or in a trial that has already ended, takes no decision that matters,
+    so those count as equal; ``robot`` restricts the comparison to one robot.
     """
+    done = "(done)"
 
     def actions(entries: list[dict[str, Any]]) -> dict[int, dict[str, str]]:
         out: dict[int, dict[str, str]] = {}
         for e in entries:
             if robot is None or e["robot"] == robot:
-                done = e["situation"]["at_goal"]
+                finished = e["situation"]["at_goal"]
                 out.setdefault(e["tick"], {})[e["robot"]] = (
-                    "(at goal)" if done else e["decision"]["action"]
+                    done if finished else e["decision"]["action"]
                 )
         return out
 
     in_a, in_b = actions(a), actions(b)
+    robots = {r for ticks in (in_a, in_b) for acts in ticks.values() for r in acts}
     for tick in sorted(set(in_a) | set(in_b)):
-        if in_a.get(tick) != in_b.get(tick):
+        ta, tb = in_a.get(tick, {}), in_b.get(tick, {})
+        if any(ta.get(r, done) != tb.get(r, done) for r in robots):
             return tick
     return None

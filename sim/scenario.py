@@ -10,7 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validato
 from sa_rules.common import ArmState
 from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, distance_to_rect, inside
-from sa_rules.loading import Located, parse_yaml, read_yaml, validate
+from sa_rules.loading import Located, expect_kind, parse_yaml, read_yaml, validate
 from sa_rules.state import Site
 
 Point = tuple[float, float]
@@ -166,6 +166,7 @@ def parse_scenario(text: str, file: str = "<string>") -> Scenario:
 
 
 def _build(doc: Located) -> Scenario:
+    expect_kind(doc, "scenario")
     spec = validate(ScenarioFile, doc)
     problems = geometry_problems(spec, doc)
     if problems:
@@ -246,6 +247,21 @@ def geometry_problems(spec: ScenarioFile, doc: Located) -> list[SaRulesError]:
                         f"lies inside obstacles[{k}] inflated by the footprint (got {list(start)})",
                     )
                 )
+            for where, p in [
+                (("robots", i, "waiting_point"), r.waiting_point),
+                *((("robots", i, "waypoints", j), p) for j, p in enumerate(r.waypoints)),
+                *(
+                    (("robots", i, "recovery_path", j), p)
+                    for j, p in enumerate(r.recovery_path or [])
+                ),
+            ]:
+                if p is not None and p != r.goal and inside(*p, box):
+                    problems.append(
+                        doc.error(
+                            where,
+                            f"lies inside obstacles[{k}] inflated by the footprint (got {list(p)})",
+                        )
+                    )
             if inside(*r.goal, box):
                 problems.append(
                     doc.error(

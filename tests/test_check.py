@@ -343,7 +343,8 @@ def test_file_of_neither_kind_is_reported(here):
     res = check("other.yaml")
     assert res.exit_code == 1
     assert res.stdout.splitlines() == [
-        "other.yaml:1: neither a rule set (no 'rules' key) nor a scenario (no 'robots' key)"
+        "other.yaml:1: neither a rule set (no 'rules' key), a rule test ('rules' naming a file) "
+        "nor a scenario (no 'robots' key)"
     ]
 
 
