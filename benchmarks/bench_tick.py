@@ -1,46 +1,100 @@
-"""µs per tick (median and p99 over trials) for every shipped scenario × method.
+"""µs per tick for every shipped scenario × method: median and p99 over ticks, and the mean.
 
-    python benchmarks/bench_tick.py [--trials N]
+    python benchmarks/bench_tick.py [--trials N] [--seed S]
 
 A tick is everything a control step does for both robots: perception, projection, rule
 evaluation, decision, controller, safety filter, simulation step and metrics.
+
+Three figures per scenario × method, over ``--trials`` trials (seed S, trial 0..N-1):
+
+- per tick, traced: each tick timed through run_trial's observer hook, as the
+  perf_counter_ns difference between consecutive observer calls (the first tick of a trial
+  has no predecessor and is dropped). With an observer, run_trial passes explain=True to
+  evaluate, which evaluates every rule and computes why-nots, and it builds a Tick record:
+  this column OVERSTATES the cost of a tick.
+- per tick, no explain: the same, with sim.trial's evaluate wrapped (in this process only)
+  to force explain=False, so only the Tick record and the timestamp are extra.
+- mean, untraced: whole-trial wall time / ticks with no observer, the way campaigns run
+  (includes building the world and the trial record). This is the honest cost.
 """
 
 from __future__ import annotations
 
 import argparse
-import datetime
-import os
-import platform
-import statistics
 import time
 
+from _common import header, median, percentile
+
+import sim.trial
 from sa_rules.rules import load_rules
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
 from sim.scenario import load_scenario
 from sim.trial import run_trial
 
+_evaluate = sim.trial.evaluate
+now = time.perf_counter_ns
+
+
+def _no_explain(*args, explain=False, **kwargs):
+    return _evaluate(*args, **kwargs)
+
+
+def traced_ticks(scenario, rules, seed: int, trials: int, explain: bool) -> list[float]:
+    """µs of every tick (but each trial's first) of ``trials`` trials, timed by the observer."""
+    sim.trial.evaluate = _evaluate if explain else _no_explain
+    out: list[float] = []
+    try:
+        for k in range(trials):
+            stamps: list[int] = []
+            run_trial(scenario, rules, seed, k, observer=lambda _t, s=stamps: s.append(now()))
+            out += [(b - a) / 1e3 for a, b in zip(stamps[:-1], stamps[1:], strict=True)]
+    finally:
+        sim.trial.evaluate = _evaluate
+    return out
+
+
+def untraced_mean(scenario, rules, seed: int, trials: int) -> tuple[float, int]:
+    """Whole-trial µs per tick with no observer, and the number of ticks (after a warm-up)."""
+    run_trial(scenario, rules, seed, 0)
+    ticks, t0 = 0, time.perf_counter_ns()
+    for k in range(trials):
+        ticks += run_trial(scenario, rules, seed, k)["ticks"]
+    return (time.perf_counter_ns() - t0) / 1e3 / ticks, ticks
+
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--trials", type=int, default=10)
+    ap.add_argument(
+        "--trials", type=int, default=5, help="trials per scenario × method (default 5)"
+    )
+    ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args()
-    print(f"# {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"Python {platform.python_version()}, {datetime.date.today()}")
-    print(f"{'scenario':20s} {'method':16s} {'median µs':>10s} {'p99 µs':>8s} {'ticks':>7s}")
+    header(
+        f"bench_tick: µs per tick (both robots), {args.trials} trials per cell, seed {args.seed}"
+    )
+    print(f"{'':37s} {'traced (explain=True)':>21s}  {'traced, no explain':>19s}  {'untraced':>8s}")
+    print(
+        f"{'scenario':20s} {'method':16s} {'median':>10s} {'p99':>10s}  {'median':>9s} {'p99':>9s}"
+        f"  {'mean':>8s} {'ticks':>7s}"
+    )
     for s in PAPER_SCENARIOS:
         sc = load_scenario(resolve("scenarios", s))
         for m in PAPER_METHODS:
             rs = load_rules(resolve("rules", m))
-            per_tick = []
-            ticks = 0
-            for k in range(args.trials):
-                t0 = time.perf_counter()
-                rec = run_trial(sc, rs, 0, k)
-                per_tick.append((time.perf_counter() - t0) / rec["ticks"] * 1e6)
-                ticks += rec["ticks"]
-            q = statistics.quantiles(per_tick, n=100) if len(per_tick) > 1 else per_tick * 99
-            print(f"{s:20s} {m:16s} {statistics.median(per_tick):10.1f} {q[98]:8.1f} {ticks:7d}")
+            mean, ticks = untraced_mean(sc, rs, args.seed, args.trials)
+            ex = traced_ticks(sc, rs, args.seed, args.trials, explain=True)
+            no = traced_ticks(sc, rs, args.seed, args.trials, explain=False)
+            print(
+                f"{s:20s} {m:16s} {median(ex):10.1f} {percentile(ex, 99):10.1f}  "
+                f"{median(no):9.1f} {percentile(no, 99):9.1f}  {mean:8.1f} {ticks:7d}"
+            )
+    print(
+        "\n# µs per tick. traced = per-tick times from the observer hook (median, p99 over ticks);"
+    )
+    print(
+        "# explain=True also evaluates every rule and its why-not, so it overstates; untraced mean"
+    )
+    print("# = whole-trial time / ticks without an observer, as campaigns run.")
 
 
 if __name__ == "__main__":

@@ -268,20 +268,18 @@ def trials(
             f"{len(pending)} trials run, {len(jobs) - len(pending)} resumed from {out}", err=True
         )
     cells, overall = aggregate(records)
+    out_console = Console()
+    if not out_console.is_terminal:  # logs and pipes: do not wrap tables at 80 columns
+        out_console = Console(width=160)
     if fmt == "markdown":
         click.echo(markdown_table(cells, overall, paper))
     else:
-        out_console = Console()
-        if not out_console.is_terminal:  # logs and pipes: do not wrap the table at 80 columns
-            out_console = Console(width=160)
         print_table(out_console, cells, overall, paper)
     if show_coverage:
         from cli.render import print_coverage
         from sim.campaign import rule_coverage
 
-        print_coverage(
-            Console(width=160) if fmt == "markdown" else Console(), rule_coverage(records, rss)
-        )
+        print_coverage(out_console, rule_coverage(records, rss))
     if out is not None and log is None:
         write_results(out, protocol, records)
         click.echo(f"wrote {len(records)} trials to {out}", err=True)
