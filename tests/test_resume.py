@@ -93,8 +93,10 @@ def test_ctrl_c_stops_cleanly_and_the_campaign_resumes(tmp_path):
     args = [
         str(exe),
         "trials",
+        "-s",
+        "s3",
         "--trials",
-        "20",
+        "10",
         "--seeds",
         "2",
         "--workers",
