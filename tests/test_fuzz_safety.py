@@ -1,0 +1,314 @@
+"""The safety filter's promise, as a property over random layouts (issue 5).
+
+A fast derandomized subset of ``python tools/fuzz_safety.py --trials 10000``: the same layout
+generator, the same per-tick invariants (separation, obstacles, walls, command = requested or
+zero, idempotence, finiteness, determinism), over a few dozen layouts with a short timeout.
+The rest of the file makes sure the checks cannot pass vacuously: the generator's layouts are
+valid, the adversary really drives at the other robot and the filter really stops it, and the
+checker does flag an unfiltered adversary and hand-made bad ticks.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from concurrent.futures import ProcessPoolExecutor
+
+import pytest
+from fuzz_layouts import fuzz_safety as fz
+from fuzz_layouts import layout_seeds
+from hypothesis import HealthCheck, given, settings
+
+from sa_rules.geometry import inside, signed_distance, wrap_angle
+from sa_rules.motion import STOP, Command, Pose
+from sa_rules.safety import Verdict, filter_command
+
+TIMEOUT_S = 6.0
+"""Short trials for the suite; the tool's campaign uses fz.TIMEOUT_S (20 s)."""
+SEEDS = list(range(12))
+FAST = settings(
+    derandomize=True,
+    max_examples=30,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow],
+)
+
+
+def assert_clean(summary: dict) -> None:
+    assert not summary["violations"], (
+        f"layout {summary['layout_seed']} {summary['policy']}: {summary['violations']}\n"
+        + "\n".join(summary["messages"])
+        + f"\nreproduce: python tools/fuzz_safety.py --layout {summary['layout_seed']} "
+        f"--policy {summary['policy']} --timeout {TIMEOUT_S:g}"
+    )
+    assert summary["ticks"] > 0
+
+
+# --- the generator ----------------------------------------------------------------------------
+
+
+@FAST
+@given(layout_seeds())
+def test_generator_emits_only_valid_layouts(seed):
+    """Every layout passes the scenario model and geometry_problems, inside 4 m x 4 m."""
+    text, attempts = fz.layout_doc(seed, TIMEOUT_S)
+    doc = json.loads(text)
+    assert attempts >= 1
+    assert fz.layout_problems(doc) == []
+    assert json.loads(fz.layout_doc.__wrapped__(seed, TIMEOUT_S)[0]) == doc  # seeded: same again
+    scenario = fz.make_layout(seed, TIMEOUT_S)
+    spec = scenario.spec
+    assert scenario.source == "<fuzz>" and spec.timeout_s == TIMEOUT_S
+    assert 0 <= len(spec.obstacles) <= 3 and len(spec.robots) == 2
+    ws = spec.workspace.rect
+    assert (ws.xmin, ws.ymin, ws.xmax, ws.ymax) == (0.0, 0.0, 4.0, 4.0)
+    z = spec.zone.rect
+    assert 0.0 <= z.xmin < z.xmax <= 4.0 and 0.0 <= z.ymin < z.ymax <= 4.0
+    for r in spec.robots:
+        assert 1 <= len(r.waypoints) <= 3
+        for p in [(r.start.x_m, r.start.y_m), r.goal, *r.waypoints]:
+            assert inside(*p, ws)
+        for box in scenario.site.inflated_obstacles:
+            assert signed_distance(r.start.x_m, r.start.y_m, box) > 0.0
+    a, b = spec.robots
+    gap = math.dist((a.start.x_m, a.start.y_m), (b.start.x_m, b.start.y_m))
+    assert gap >= 2 * spec.footprint_radius_m
+
+
+def test_validity_check_is_not_vacuous():
+    """layout_problems rejects what the scenario rules reject (so the test above means something)."""
+    doc = json.loads(fz.layout_doc(0, TIMEOUT_S)[0])
+    assert fz.layout_problems(doc) == []
+    r1, r2 = doc["robots"]
+    bad = json.loads(json.dumps(doc))
+    bad["robots"][1]["start"] = dict(r1["start"])  # overlaps robot r1
+    assert any("overlaps robot" in p for p in fz.layout_problems(bad))
+    bad = json.loads(json.dumps(doc))
+    bad["robots"][0]["goal"] = [4.5, 1.0]
+    assert any("inside the workspace" in p for p in fz.layout_problems(bad))
+    bad = json.loads(json.dumps(doc))
+    bad["obstacles"] = [
+        {"center": [r2["start"]["x_m"], r2["start"]["y_m"]], "length_m": 0.2, "width_m": 0.2}
+    ]
+    assert any("inside obstacles[0]" in p for p in fz.layout_problems(bad))
+    bad = json.loads(json.dumps(doc))
+    bad["robots"][0]["waypoints"] = []
+    assert fz.layout_problems(bad)
+
+
+def test_layouts_are_varied():
+    """Over a few dozen seeds the generator covers obstacles, close starts and varied parameters."""
+    specs = [fz.make_layout(s, TIMEOUT_S).spec for s in range(40)]
+    assert {len(s.obstacles) for s in specs} == {0, 1, 2, 3}
+    assert len({s.dt_s for s in specs}) == 3
+    close = 0
+    for s in specs:
+        a, b = s.robots
+        close += math.dist((a.start.x_m, a.start.y_m), (b.start.x_m, b.start.y_m)) < s.d_min_m
+    assert close >= 2
+    assert sum(s.robots[0].recovery_path is not None for s in specs) >= 5
+
+
+# --- the invariants, every policy -------------------------------------------------------------
+
+
+@pytest.mark.parametrize("policy", fz.POLICIES)
+@pytest.mark.parametrize("seed", SEEDS)
+def test_invariants_fixed_seeds(seed, policy):
+    """Every tick of (layout, policy) keeps every invariant, and a rerun gives an == record."""
+    assert_clean(fz.check_trial(seed, policy, TIMEOUT_S))
+
+
+@FAST
+@given(layout_seeds())
+def test_invariants_random_layouts_adversarial(seed):
+    """The adversary (cheap: it ends once both robots are held) over hypothesis' layout seeds."""
+    assert_clean(fz.check_trial(seed, fz.ADVERSARIAL, TIMEOUT_S))
+
+
+@settings(derandomize=True, max_examples=8, deadline=None)
+@given(layout_seeds())
+def test_invariants_random_layouts_situation_aware(seed):
+    assert_clean(fz.check_trial(seed, "situation_aware", TIMEOUT_S))
+
+
+def test_campaign_plan_and_cli(capsys):
+    """Trial k runs layout k // 4 under policy k % 4; the CLI prints the counts and exits 0."""
+    assert [fz.trial_plan(k, 0) for k in range(5)] == [
+        (0, "independent"),
+        (0, "fixed_priority"),
+        (0, "situation_aware"),
+        (0, "adversarial"),
+        (1, "independent"),
+    ]
+    assert fz.trial_plan(7, 3) == (3_000_001, "adversarial")
+    assert fz.main(["--trials", "8", "--workers", "1", "--timeout", "3"]) == 0
+    out = capsys.readouterr().out
+    assert "fuzz_safety: 8 trials = 2 random layouts" in out
+    assert (
+        "violations: distance 0, obstacle 0, wall 0, command 0, idempotent 0, finite 0, determinism 0"
+        in out
+    )
+    assert "wall time:" in out
+
+
+def test_same_results_across_worker_counts():
+    """A process pool gives the very records (digests) a serial run gives."""
+    jobs = [(k, 0, 1, 3.0) for k in range(8)]
+    serial = [fz._job(j) for j in jobs]
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        parallel = list(pool.map(fz._job, jobs, chunksize=1))
+    assert [r["digest"] for r in parallel] == [r["digest"] for r in serial]
+    assert parallel == serial
+
+
+# --- not vacuous ------------------------------------------------------------------------------
+
+
+class Recording(fz.Checker):
+    """A checker that also keeps every tick's poses, requests and verdicts."""
+
+    def __init__(self, scenario, start):
+        super().__init__(scenario, start)
+        self.seen = []
+
+    def tick(self, tick, before, requested, verdicts, after, extra=None):
+        self.seen.append((before, requested, verdicts))
+        super().tick(tick, before, requested, verdicts, after, extra)
+
+
+def test_adversary_drives_at_the_other_robot_and_the_filter_stops_it():
+    """Every request is full speed, turning toward the other; most close in; the filter stops them."""
+    layouts_stopped = robots_closing = robots = 0
+    for seed in SEEDS:
+        scenario = fz.make_layout(seed, TIMEOUT_S)
+        c, dt = scenario.spec.controller, scenario.spec.dt_s
+        chk = Recording(scenario, _start(scenario, seed))
+        rec = fz.run_adversarial(scenario, seed, chk)
+        assert not chk.violations, chk.messages
+        assert len(chk.seen) == rec["ticks"] > 0
+        for before, requested, _ in chk.seen:
+            (a, pa), (b, pb) = before.items()
+            for me, other in ((pa, pb), (pb, pa)):
+                cmd = requested[a if me is pa else b]
+                bearing = wrap_angle(math.atan2(other.y - me.y, other.x - me.x) - me.theta)
+                assert cmd.v == c.v_max_mps
+                assert abs(cmd.omega) <= c.omega_max_radps
+                assert cmd.omega * bearing >= 0.0  # turns toward the other robot
+                assert abs(cmd.omega * dt) <= abs(bearing) + 1e-12  # never past it
+        for stats in rec["robots"].values():
+            assert stats["requests"] == rec["ticks"]
+            robots += 1
+            robots_closing += stats["closing_requests"] > 0
+        stopped = sum(v.reason == "robot" for _, _, vs in chk.seen for v in vs.values())
+        assert stopped == sum(s["stopped_robot"] for s in rec["robots"].values())
+        layouts_stopped += stopped > 0
+    assert robots_closing >= 0.6 * robots  # some start facing away and are held before closing in
+    assert layouts_stopped >= len(SEEDS) // 2
+    # the request itself: v_max, and the turn is toward the other robot, at most omega_max
+    other = Pose(1.0, 3.0, 0.0)
+    assert fz.toward(Pose(1.0, 1.0, 0.0), other, 0.3, 1.0, 0.1) == Command(0.3, 1.0)  # left
+    assert fz.toward(Pose(1.0, 1.0, math.pi), other, 0.3, 1.0, 0.1) == Command(0.3, -1.0)  # right
+    assert fz.toward(Pose(1.0, 1.0, math.pi / 2), other, 0.3, 1.0, 0.1) == Command(0.3, 0.0)
+    small = fz.toward(Pose(1.0, 1.0, math.pi / 2 + 0.05), other, 0.3, 1.0, 0.1)
+    assert small.v == 0.3 and small.omega == pytest.approx(-0.5)  # exactly aligned next step
+
+
+def test_unfiltered_adversary_is_caught(monkeypatch):
+    """Without the filter the adversary collides, and the checker reports it."""
+    monkeypatch.setattr(fz, "filter_command", lambda pose, req, others, site: Verdict(False, req))
+    caught = 0
+    for seed in SEEDS[:6]:
+        scenario = fz.make_layout(seed, TIMEOUT_S)
+        checker = fz.Checker(scenario, _start(scenario, seed))
+        fz.run_adversarial(scenario, seed, checker)
+        caught += checker.violations["distance"] > 0
+    assert caught >= 4
+
+
+def _start(scenario, seed):
+    world = fz.World(scenario, fz.trial_rng(seed, 0))
+    return {b.id: b.pose for b in world.bodies}
+
+
+def test_checker_flags_each_kind_of_bad_tick():
+    """Hand-made ticks that break each invariant are each reported under the right name."""
+    scenario = fz.make_layout(5, TIMEOUT_S)
+    dt = scenario.spec.dt_s
+    start = _start(scenario, 5)
+    (r1, p1), (r2, p2) = start.items()
+    fast = Command(0.2, 0.1)
+
+    def run(requested, verdicts, after):
+        chk = fz.Checker(scenario, start)
+        chk.tick(0, start, requested, verdicts, after)
+        return chk.violations
+
+    still = {r1: STOP, r2: STOP}
+    ok = run(still, {r: Verdict(False, STOP) for r in start}, start)
+    assert not ok
+    # executed faster than requested (and not the request): 'command'
+    v = run(
+        still, {r1: Verdict(False, fast), r2: Verdict(False, STOP)}, _moved(start, r1, fast, dt)
+    )
+    assert v["command"] >= 1
+    # the world moved a robot that was told to stop: 'command'
+    v = run(still, {r: Verdict(False, STOP) for r in start}, _moved(start, r1, fast, dt))
+    assert v["command"] == 1
+    # NaN in a pose: 'finite'
+    v = run(
+        still, {r: Verdict(False, STOP) for r in start}, {**start, r1: Pose(math.nan, 0.0, 0.0)}
+    )
+    assert v["finite"] >= 1
+    # teleported onto the other robot: 'distance'
+    v = run(still, {r: Verdict(False, STOP) for r in start}, {**start, r1: p2})
+    assert v["distance"] == 1
+    # out through the wall: 'wall'
+    v = run(still, {r: Verdict(False, STOP) for r in start}, {**start, r1: Pose(-0.5, 2.0, 0.0)})
+    assert v["wall"] == 1
+    chk = fz.Checker(scenario, start)
+    chk.record({"x": [1.0, {"y": math.inf}]})
+    assert chk.violations["finite"] >= 1
+
+
+def test_checker_flags_obstacle_entry():
+    """A centre inside an inflated box it did not start in: 'obstacle'."""
+    seed = next(s for s in range(100) if fz.make_layout(s, TIMEOUT_S).spec.obstacles)
+    scenario = fz.make_layout(seed, TIMEOUT_S)
+    start = _start(scenario, seed)
+    box = scenario.site.inflated_obstacles[0]
+    centre = Pose((box.xmin + box.xmax) / 2, (box.ymin + box.ymax) / 2, 0.0)
+    r1 = next(iter(start))
+    chk = fz.Checker(scenario, start)
+    chk.tick(
+        0,
+        start,
+        dict.fromkeys(start, STOP),
+        {r: Verdict(False, STOP) for r in start},
+        {**start, r1: centre},
+    )
+    assert chk.violations["obstacle"] == 1
+
+
+def _moved(poses, rid, cmd, dt):
+    from sa_rules.motion import step
+
+    x, y, th = step(poses[rid], cmd, dt)
+    return {**poses, rid: Pose(x, y, wrap_angle(th))}
+
+
+def test_real_filter_is_idempotent_on_its_own_output():
+    """Filtering a tick's executed commands again, by hand, on a layout where it intervenes."""
+    for seed in SEEDS:
+        scenario = fz.make_layout(seed, TIMEOUT_S)
+        start = _start(scenario, seed)
+        c, dt = scenario.spec.controller, scenario.spec.dt_s
+        (a, pa), (b, pb) = start.items()
+        req = {
+            a: fz.toward(pa, pb, c.v_max_mps, c.omega_max_radps, dt),
+            b: fz.toward(pb, pa, c.v_max_mps, c.omega_max_radps, dt),
+        }
+        for me, other in ((a, b), (b, a)):
+            others = [(other, start[other], req[other])]
+            v = filter_command(start[me], req[me], others, scenario.site)
+            assert filter_command(start[me], v.command, others, scenario.site).command == v.command

@@ -1,0 +1,698 @@
+"""Fuzz the safety filter's promise over random layouts (issue 5, "tested as a property").
+
+    python tools/fuzz_safety.py --trials 10000 [--seed 0] [--workers 2]
+    python tools/fuzz_safety.py --layout 1234 --policy adversarial     # replay one trial
+
+How trials are counted: trial ``k`` (0 <= k < --trials) runs layout number ``k // 4`` under
+policy ``POLICIES[k % 4]``: the three shipped rule sets through ``sim.trial.run_trial``, then
+the adversarial loop. So ``--trials 10000`` is 2,500 random layouts x 4 policies = 10,000
+trials. Layout number ``i`` has the layout seed ``seed * 1_000_000 + i``; the layout is drawn
+with ``numpy.random.default_rng(layout_seed)`` and the trial's start perturbation comes from
+``run_trial(..., seed=layout_seed, trial=0)`` (the adversarial loop uses the same generator,
+so all four policies start from the same poses).
+
+Invariants checked on every tick of every trial (see :class:`Checker`):
+
+* ``distance``: the robots' centres never come closer than ``min(d_min, d0) - slack``, where
+  ``d0`` is their initial distance and ``slack`` the sum of both robots' largest step travel
+  (``2 * v_max * dt``). The tighter bound without slack is counted too (``strict distance``,
+  for information; the filter's design keeps it as well).
+* ``obstacle``: no centre enters an obstacle box inflated by the footprint that it was not
+  already inside at the start; inside one it started in, it never gets deeper than at the start.
+* ``wall`` (extra): no centre leaves the free space (workspace shrunk by the footprint) unless it
+  started outside it (start perturbation), and then it never gets farther out.
+* ``command``: the executed command is the requested one or zero (never faster, in v or ω), the
+  verdict's ``intervened`` flag says which, and the world integrated exactly that command.
+* ``idempotent``: filtering the executed command again (same inputs) returns it unchanged; so does
+  filtering it against the other robot's *executed* command instead of its requested one.
+* ``finite``: no NaN or infinity in poses, commands, verdicts, the situation state (walked
+  field by field), or the trial record (walked as JSON, and ``json.dumps(allow_nan=False)``).
+* ``determinism``: a rerun of the same (layout seed, policy), without an observer, gives an
+  ``==`` record with identical JSON text. Across worker counts: the printed digest of all records
+  does not depend on --workers.
+
+Exit status 1 when any invariant was violated.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import math
+import sys
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from functools import cache, lru_cache
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+import numpy as np  # noqa: E402
+from pydantic import BaseModel  # noqa: E402
+
+from sa_rules.common import Action, ArmState  # noqa: E402
+from sa_rules.geometry import distance_to_rect, signed_distance, wrap_angle  # noqa: E402
+from sa_rules.loading import Located  # noqa: E402
+from sa_rules.motion import STOP, Command, Pose, step  # noqa: E402
+from sa_rules.rules import RuleSet, load_rules  # noqa: E402
+from sa_rules.safety import Verdict, filter_command  # noqa: E402
+from sim.catalog import PAPER_METHODS, resolve  # noqa: E402
+from sim.scenario import Scenario, ScenarioFile, geometry_problems  # noqa: E402
+from sim.trial import Tick, run_trial, trial_rng  # noqa: E402
+from sim.world import World  # noqa: E402
+
+ADVERSARIAL = "adversarial"
+POLICIES = (*PAPER_METHODS, ADVERSARIAL)
+INVARIANTS = ("distance", "obstacle", "wall", "command", "idempotent", "finite", "determinism")
+TIMEOUT_S = 20.0
+WORKSPACE = 4.0
+TOL = 1e-9
+"""Float slack on the geometric invariants (the filter itself compares with 1e-12 margins)."""
+LAYOUT_ATTEMPTS = 10_000
+
+
+def layout_seed_of(base_seed: int, layout_index: int) -> int:
+    return base_seed * 1_000_000 + layout_index
+
+
+def trial_plan(k: int, base_seed: int) -> tuple[int, str]:
+    """Trial ``k`` -> (layout seed, policy)."""
+    return layout_seed_of(base_seed, k // len(POLICIES)), POLICIES[k % len(POLICIES)]
+
+
+# --- layouts ----------------------------------------------------------------------------------
+
+
+def _draw_layout(rng: np.random.Generator, name: str, timeout_s: float) -> dict[str, Any]:
+    """One candidate scenario document (it may be invalid; the caller validates)."""
+
+    def u(a: float, b: float) -> float:
+        return float(rng.uniform(a, b))
+
+    dt = float(rng.choice([0.05, 0.1, 0.2], p=[0.1, 0.5, 0.4]))
+    fp = u(0.1, 0.3)
+    d_min = u(max(0.2, 1.5 * fp), 0.9)
+    horizon = u(max(dt, 0.3), 2.0)
+    lo, hi = fp, WORKSPACE - fp  # the free space for robot centres
+
+    def free_point() -> list[float]:
+        return [u(lo, hi), u(lo, hi)]
+
+    zl, zw = u(0.3, 2.0), u(0.3, 2.0)
+    zone = {
+        "center": [u(zl / 2, WORKSPACE - zl / 2), u(zw / 2, WORKSPACE - zw / 2)],
+        "length_m": zl,
+        "width_m": zw,
+        "approach_m": u(0.2, 1.5),
+    }
+    obstacles = [
+        {"center": [u(0.2, 3.8), u(0.2, 3.8)], "length_m": u(0.1, 1.0), "width_m": u(0.1, 1.0)}
+        for _ in range(int(rng.integers(0, 4)))
+    ]
+    starts = [free_point(), free_point()]
+    if rng.random() < 0.2:  # start close together, possibly closer than d_min
+        a = starts[0]
+        d, bearing = u(2 * fp + 0.01, d_min + 0.3), u(-math.pi, math.pi)
+        starts[1] = [a[0] + d * math.cos(bearing), a[1] + d * math.sin(bearing)]
+    goals = [free_point(), free_point()]
+    if rng.random() < 0.25:  # head-on: each drives to the other's start
+        goals = [
+            [starts[1][0] + u(-0.1, 0.1), starts[1][1] + u(-0.1, 0.1)],
+            [starts[0][0] + u(-0.1, 0.1), starts[0][1] + u(-0.1, 0.1)],
+        ]
+    through_zone = rng.random() < 0.5  # both routes cross the shared zone
+    if obstacles and rng.random() < 0.3:  # put the first box on robot 1's straight route
+        f = u(0.3, 0.7)
+        s, g = starts[0], goals[0]
+        obstacles[0]["center"] = [s[0] + f * (g[0] - s[0]), s[1] + f * (g[1] - s[1])]
+    vmax, wmax = u(0.15, 0.5), u(0.5, 2.5)
+
+    def via(s: list[float], g: list[float]) -> list[float]:
+        """A waypoint near the segment s-g (a random one now and then), kept off the walls."""
+        if rng.random() < 0.2:
+            return free_point()
+        f, off = u(0.15, 0.85), u(-0.6, 0.6)
+        dx, dy = g[0] - s[0], g[1] - s[1]
+        n = math.hypot(dx, dy) or 1.0
+        x, y = s[0] + f * dx - off * dy / n, s[1] + f * dy + off * dx / n
+        return [min(max(x, lo), hi), min(max(y, lo), hi)]
+
+    robots = []
+    for i in range(2):
+        wps = [via(starts[i], goals[i]) for _ in range(int(rng.integers(1, 4)))]
+        if through_zone:
+            wps[len(wps) // 2] = [
+                zone["center"][0] + u(-0.1, 0.1),
+                zone["center"][1] + u(-0.1, 0.1),
+            ]
+        robot: dict[str, Any] = {
+            "id": f"r{i + 1}",
+            "start": {"x_m": starts[i][0], "y_m": starts[i][1], "heading_deg": u(-180, 180)},
+            "goal": goals[i],
+            "waypoints": wps,
+            "load": int(rng.integers(0, 2)),
+            "arm": str(rng.choice([a.value for a in ArmState if a is not ArmState.WAITING])),
+            "urgency": u(0.0, 1.0),
+        }
+        if rng.random() < 0.7:
+            robot["waiting_point"] = free_point()
+        if rng.random() < 0.5:
+            robot["recovery_path"] = [free_point() for _ in range(int(rng.integers(1, 4)))]
+        robots.append(robot)
+    return {
+        "name": name,
+        "title": f"fuzz layout {name}",
+        "dt_s": dt,
+        "timeout_s": timeout_s,
+        "d_min_m": d_min,
+        "horizon_s": horizon,
+        "footprint_radius_m": fp,
+        "controller": {
+            "v_max_mps": vmax,
+            "omega_max_radps": wmax,
+            "k_v": u(0.5, 2.0),
+            "k_omega": u(1.0, 4.0),
+        },
+        "zone": zone,
+        "obstacles": obstacles,
+        "robots": robots,
+    }
+
+
+def layout_problems(doc: dict[str, Any]) -> list[str]:
+    """Why ``doc`` is not a valid scenario (empty when it is), via the project's own checks."""
+    try:
+        spec = ScenarioFile.model_validate(doc)
+    except Exception as exc:  # pydantic ValidationError
+        return [str(exc).splitlines()[0]]
+    return [str(e) for e in geometry_problems(spec, Located(doc, {}, "<fuzz>", ""))]
+
+
+@lru_cache(maxsize=64)
+def layout_doc(layout_seed: int, timeout_s: float = TIMEOUT_S) -> tuple[str, int]:
+    """(JSON text of the layout, number of candidates drawn): the first valid candidate."""
+    rng = np.random.default_rng(layout_seed)
+    name = f"fuzz_{layout_seed}"
+    for attempt in range(1, LAYOUT_ATTEMPTS + 1):
+        doc = _draw_layout(rng, name, timeout_s)
+        if not layout_problems(doc):
+            return json.dumps(doc), attempt
+    raise RuntimeError(f"no valid layout for seed {layout_seed} in {LAYOUT_ATTEMPTS} attempts")
+
+
+def make_layout(layout_seed: int, timeout_s: float = TIMEOUT_S) -> Scenario:
+    """The scenario of ``layout_seed``: valid by construction (``geometry_problems`` is empty)."""
+    doc = json.loads(layout_doc(layout_seed, timeout_s)[0])
+    return Scenario(ScenarioFile.model_validate(doc), source="<fuzz>", sha256="")
+
+
+@cache
+def shipped_rules(method: str) -> RuleSet:
+    return load_rules(resolve("rules", method))
+
+
+# --- invariants -------------------------------------------------------------------------------
+
+
+_LEAF = (str, bool, int, type(None))
+
+
+def all_finite(obj: Any) -> bool:
+    """Whether every float inside ``obj`` (models, dataclass verdicts, containers) is finite.
+
+    The fast check that runs on every tick; :func:`nonfinite` finds the path when it fails.
+    """
+    stack = [obj]
+    pop, push = stack.pop, stack.extend
+    while stack:
+        o = pop()
+        t = type(o)
+        if t is float:
+            if o - o != 0.0:  # inf - inf and nan - nan are nan
+                return False
+        elif t is dict:
+            push(o.values())
+        elif isinstance(o, (tuple, list)):  # Pose and Command are NamedTuples
+            push(o)
+        elif isinstance(o, BaseModel):
+            push(o.__dict__.values())
+        elif t is Verdict:
+            push((o.command, o.predicted_m, o.in_s))
+        elif not isinstance(o, _LEAF):
+            return False
+    return True
+
+
+def nonfinite(obj: Any, path: str = "") -> str | None:
+    """The path of the first NaN/infinite float inside ``obj`` (models, containers), or None."""
+    if isinstance(obj, float):
+        return None if math.isfinite(obj) else f"{path} = {obj}"
+    if isinstance(obj, _LEAF):
+        return None
+    if isinstance(obj, dict):
+        for k, v in obj.items():
+            if (p := nonfinite(v, f"{path}.{k}")) is not None:
+                return p
+        return None
+    if isinstance(obj, (list, tuple)):
+        for i, v in enumerate(obj):
+            if (p := nonfinite(v, f"{path}[{i}]")) is not None:
+                return p
+        return None
+    if isinstance(obj, BaseModel):
+        return nonfinite(obj.__dict__, path)
+    if isinstance(obj, Verdict):
+        return nonfinite([obj.command, obj.predicted_m, obj.in_s], path)
+    return f"{path}: unexpected type {type(obj).__name__}"
+
+
+class Checker:
+    """Checks every tick of one trial against the invariants; collects violations."""
+
+    MAX_KEPT = 5  # violation messages kept per invariant (all are counted)
+
+    def __init__(self, scenario: Scenario, start: dict[str, Pose]) -> None:
+        spec, site = scenario.spec, scenario.site
+        self.site = site
+        self.dt = spec.dt_s
+        self.ids = list(start)
+        self.violations: Counter[str] = Counter()
+        self.messages: list[str] = []
+        self.ticks = 0
+        self.strict_distance = 0
+        self.interventions: Counter[str] = Counter()
+        a, b = (start[i] for i in self.ids)
+        self.d0 = math.hypot(a.x - b.x, a.y - b.y)
+        self.bound = min(site.d_min_m, self.d0)
+        self.slack = 2 * spec.controller.v_max_mps * spec.dt_s
+        self.min_distance = self.d0
+        self.min_margin = math.inf
+        """Smallest distance minus the slack-free bound (negative: the strict bound broke)."""
+        boxes = site.inflated_obstacles
+        self.box0 = {r: [signed_distance(p.x, p.y, box) for box in boxes] for r, p in start.items()}
+        free = site.free_space
+        self.wall0 = {r: distance_to_rect(p.x, p.y, free) for r, p in start.items()}
+        for r, p in start.items():
+            self._finite(f"start pose {r}", p, -1)
+
+    def fail(self, invariant: str, tick: int, message: str) -> None:
+        self.violations[invariant] += 1
+        if sum(1 for m in self.messages if m.startswith(invariant + ":")) < self.MAX_KEPT:
+            self.messages.append(f"{invariant}: tick {tick}: {message}")
+
+    def _finite(self, what: str, obj: Any, tick: int) -> None:
+        if not all_finite(obj):
+            self.fail("finite", tick, f"{what}{nonfinite(obj)}")
+
+    def tick(
+        self,
+        tick: int,
+        before: dict[str, Pose],
+        requested: dict[str, Command],
+        verdicts: dict[str, Verdict],
+        after: dict[str, Pose],
+        extra: dict[str, Any] | None = None,
+    ) -> None:
+        self.ticks += 1
+        site = self.site
+        for name, obj in (("requested", requested), ("verdicts", verdicts), ("after", after)):
+            self._finite(name, obj, tick)
+        for name, obj in (extra or {}).items():
+            self._finite(name, obj, tick)
+        executed = {r: v.command for r, v in verdicts.items()}
+        for r in self.ids:
+            req, v, cmd = requested[r], verdicts[r], executed[r]
+            if v.reason is not None:
+                self.interventions[v.reason] += 1
+            # (c) the requested command or zero, never faster; the flag says which
+            if cmd != req and cmd != STOP:
+                self.fail("command", tick, f"{r}: executed {cmd} is neither {req} nor STOP")
+            if abs(cmd.v) > abs(req.v) or abs(cmd.omega) > abs(req.omega):
+                self.fail("command", tick, f"{r}: executed {cmd} faster than requested {req}")
+            if v.intervened != (cmd != req):
+                self.fail("command", tick, f"{r}: intervened={v.intervened} but {req} -> {cmd}")
+            x, y, th = step(before[r], cmd, self.dt)
+            if (after[r].x, after[r].y) != (x, y) or after[r].theta != wrap_angle(th):
+                self.fail(
+                    "command", tick, f"{r}: world moved {before[r]} -> {after[r]} under {cmd}"
+                )
+            # (c) idempotent: the same inputs, and the other robot's executed command instead
+            others = [(o, before[o], requested[o]) for o in self.ids if o != r]
+            again = filter_command(before[r], cmd, others, site)
+            if again.command != cmd:
+                self.fail("idempotent", tick, f"{r}: refiltering {cmd} gave {again.command}")
+            others_exec = [(o, before[o], executed[o]) for o in self.ids if o != r]
+            if (
+                others_exec != others
+                and (again := filter_command(before[r], cmd, others_exec, site)).command != cmd
+            ):
+                self.fail(
+                    "idempotent",
+                    tick,
+                    f"{r}: {cmd} refused against the others' executed commands ({again.render()})",
+                )
+            # (b) obstacles, and the walls
+            p = after[r]
+            for i, box in enumerate(site.inflated_obstacles):
+                s, s0 = signed_distance(p.x, p.y, box), self.box0[r][i]
+                if s < min(0.0, s0) - TOL:
+                    what = "entered" if s0 >= 0.0 else f"went deeper (start {s0:.6f}) into"
+                    self.fail(
+                        "obstacle",
+                        tick,
+                        f"{r} {what} inflated obstacles[{i}] {box}: signed distance {s:.6f} at "
+                        f"({p.x:.6f}, {p.y:.6f})",
+                    )
+            out, out0 = distance_to_rect(p.x, p.y, site.free_space), self.wall0[r]
+            if out > out0 + TOL:
+                self.fail(
+                    "wall", tick, f"{r} {out:.6f} m outside the free space (start {out0:.6f})"
+                )
+        # (a) robot separation
+        a, b = (after[i] for i in self.ids)
+        d = math.hypot(a.x - b.x, a.y - b.y)
+        self.min_distance = min(self.min_distance, d)
+        self.min_margin = min(self.min_margin, d - self.bound)
+        if d < self.bound - TOL:
+            self.strict_distance += 1
+        if d < self.bound - self.slack - TOL:
+            self.fail(
+                "distance",
+                tick,
+                f"distance {d:.6f} < min(d_min {site.d_min_m:.6f}, start {self.d0:.6f}) - slack "
+                f"{self.slack:.6f}; poses {before} -> {after}, requested {requested}, "
+                f"executed {executed}",
+            )
+
+    def record(self, rec: dict[str, Any]) -> None:
+        self._finite("record", rec, -1)
+        try:
+            json.dumps(rec, allow_nan=False)
+        except ValueError as exc:
+            self.fail("finite", -1, f"record does not serialise as strict JSON: {exc}")
+
+
+# --- trials -----------------------------------------------------------------------------------
+
+
+def run_method(scenario: Scenario, method: str, layout_seed: int) -> tuple[dict, Checker]:
+    """``run_trial`` under a shipped rule set, every tick checked through the observer hook."""
+    checker: list[Checker] = []
+
+    def observe(t: Tick) -> None:
+        before = {r: o.pose for r, o in t.state.robots.items()}
+        if not checker:
+            checker.append(Checker(scenario, before))
+        checker[0].tick(
+            t.tick,
+            before,
+            t.requested,
+            t.verdicts,
+            t.poses,
+            {"state": t.state, "nominal": t.nominal},
+        )
+
+    rec = run_trial(scenario, shipped_rules(method), seed=layout_seed, trial=0, observer=observe)
+    if not checker:  # no tick ran (cannot happen for valid fuzz layouts; keep the check honest)
+        world = World(scenario, trial_rng(layout_seed, 0))
+        checker.append(Checker(scenario, {b.id: b.pose for b in world.bodies}))
+    checker[0].record(rec)
+    return rec, checker[0]
+
+
+def toward(pose: Pose, target: Pose, v_max: float, omega_max: float, dt: float) -> Command:
+    """Drive straight at ``target``: full speed, turning toward it at up to omega_max."""
+    err = wrap_angle(math.atan2(target.y - pose.y, target.x - pose.x) - pose.theta)
+    return Command(v_max, min(max(err / dt, -omega_max), omega_max))
+
+
+def run_adversarial(
+    scenario: Scenario, layout_seed: int, checker: Checker | None = None
+) -> dict[str, Any]:
+    """Each tick each robot requests a command straight at the other; sim/trial.py's filter call.
+
+    The loop is a pure function of the poses, so it ends early once a tick leaves every pose
+    unchanged (the robots are held: the rest of the trial would repeat that tick).
+    """
+    spec, site = scenario.spec, scenario.site
+    world = World(scenario, trial_rng(layout_seed, 0))
+    dt, c = spec.dt_s, spec.controller
+    bodies = world.bodies
+    ids = [b.id for b in bodies]
+    keys = ("requests", "closing_requests", "stopped_robot", "stopped_obstacle", "stopped_wall")
+    stats = {r: Counter(dict.fromkeys(keys, 0)) for r in ids}
+    min_d = math.inf
+    n_ticks = round(spec.timeout_s / dt)
+    tick = 0
+    while tick < n_ticks:
+        before = {b.id: b.pose for b in bodies}
+        requested = {
+            b.id: toward(b.pose, o.pose, c.v_max_mps, c.omega_max_radps, dt)
+            for b in bodies
+            for o in bodies
+            if o is not b
+        }
+        verdicts = {
+            b.id: filter_command(
+                b.pose,
+                requested[b.id],
+                [(o.id, o.pose, requested[o.id]) for o in bodies if o is not b],
+                site,
+            )
+            for b in bodies
+        }
+        world.step(
+            {r: v.command for r, v in verdicts.items()},
+            dict.fromkeys(ids, Action.PROCEED),
+            (tick + 1) * dt,
+        )
+        after = {b.id: b.pose for b in bodies}
+        for b in bodies:
+            s = stats[b.id]
+            s["requests"] += 1
+            o = next(x for x in bodies if x is not b)
+            p, q, other = before[b.id], step(before[b.id], requested[b.id], dt), before[o.id]
+            if math.hypot(q.x - other.x, q.y - other.y) < math.hypot(p.x - other.x, p.y - other.y):
+                s["closing_requests"] += 1
+            v = verdicts[b.id]
+            if v.intervened:
+                s[f"stopped_{v.reason}"] += 1
+        a, b2 = after[ids[0]], after[ids[1]]
+        min_d = min(min_d, math.hypot(a.x - b2.x, a.y - b2.y))
+        if checker is not None:
+            checker.tick(tick, before, requested, verdicts, after)
+        tick += 1
+        if after == before:
+            break
+    return {
+        "scenario": scenario.name,
+        "method": ADVERSARIAL,
+        "seed": layout_seed,
+        "ticks": tick,
+        "held": tick < n_ticks,
+        "min_distance_m": min_d,
+        "robots": {
+            b.id: {"final_pose": list(b.pose), **{k: stats[b.id][k] for k in keys}} for b in bodies
+        },
+    }
+
+
+def run_policy(scenario: Scenario, policy: str, layout_seed: int) -> tuple[dict, Checker]:
+    if policy == ADVERSARIAL:
+        world = World(scenario, trial_rng(layout_seed, 0))
+        checker = Checker(scenario, {b.id: b.pose for b in world.bodies})
+        rec = run_adversarial(scenario, layout_seed, checker)
+        checker.record(rec)
+        return rec, checker
+    return run_method(scenario, policy, layout_seed)
+
+
+def rerun(scenario: Scenario, policy: str, layout_seed: int) -> dict[str, Any]:
+    """The same trial again, unobserved (the way campaigns run it)."""
+    if policy == ADVERSARIAL:
+        return run_adversarial(scenario, layout_seed)
+    return run_trial(scenario, shipped_rules(policy), seed=layout_seed, trial=0)
+
+
+def check_trial(
+    layout_seed: int, policy: str, timeout_s: float = TIMEOUT_S, rerun_it: bool = True
+) -> dict:
+    """Run (layout seed, policy) with every invariant checked; a small picklable summary."""
+    scenario = make_layout(layout_seed, timeout_s)
+    rec, chk = run_policy(scenario, policy, layout_seed)
+    text = json.dumps(rec)
+    if rerun_it:
+        again = rerun(scenario, policy, layout_seed)
+        if again != rec or json.dumps(again) != text:
+            chk.fail("determinism", -1, f"rerun differs: {rec} != {again}")
+    return {
+        "layout_seed": layout_seed,
+        "policy": policy,
+        "ticks": chk.ticks,
+        "violations": dict(chk.violations),
+        "messages": chk.messages,
+        "strict_distance": chk.strict_distance,
+        "min_margin": chk.min_margin,
+        "started_close": chk.d0 < scenario.spec.d_min_m,
+        "near_miss": chk.min_distance < scenario.spec.d_min_m + 0.1,
+        "interventions": dict(chk.interventions),
+        "success": rec.get("success"),
+        "digest": hashlib.sha256(text.encode()).hexdigest(),
+    }
+
+
+def fuzz_trial(
+    k: int, base_seed: int = 0, rerun_every: int = 1, timeout_s: float = TIMEOUT_S
+) -> dict:
+    """Run and check trial ``k`` of the campaign (see the module docstring for the plan)."""
+    layout_seed, policy = trial_plan(k, base_seed)
+    out = check_trial(layout_seed, policy, timeout_s, bool(rerun_every) and k % rerun_every == 0)
+    return {"trial": k, **out}
+
+
+def _job(args: tuple[int, int, int, float]) -> dict:
+    return fuzz_trial(*args)
+
+
+# --- the command line -------------------------------------------------------------------------
+
+
+def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> int:
+    total = Counter()
+    ticks = Counter()
+    inter = Counter()
+    strict = Counter()
+    close = Counter()
+    near = Counter()
+    success = Counter()
+    per_policy = Counter()
+    margin = {(p, c): math.inf for p in POLICIES for c in (False, True)}
+    bad: list[dict] = []
+    for r in results:
+        p = r["policy"]
+        per_policy[p] += 1
+        ticks[p] += r["ticks"]
+        total.update(r["violations"])
+        for reason, n in r["interventions"].items():
+            inter[(p, reason)] += n
+        strict[p] += r["strict_distance"] > 0
+        close[p] += r["started_close"]
+        near[p] += r["near_miss"]
+        success[p] += bool(r["success"])
+        key = (p, r["started_close"])
+        margin[key] = min(margin[key], r["min_margin"])
+        if r["violations"]:
+            bad.append(r)
+    digest = hashlib.sha256("".join(r["digest"] for r in results).encode()).hexdigest()
+    layouts = len({r["layout_seed"] for r in results})
+    print(
+        f"fuzz_safety: {len(results)} trials = {layouts} random layouts x policies "
+        f"({', '.join(POLICIES)}), trial k -> layout k // {len(POLICIES)}, policy k % {len(POLICIES)}; "
+        f"base seed {args.seed}, timeout {args.timeout:g} s, {args.workers} worker(s)"
+    )
+    print(f"ticks checked: {sum(ticks.values())}")
+    print(
+        f"{'policy':<17}{'trials':>7}{'ticks':>9}{'success':>8}{'close':>7}{'near':>6}"
+        f"{'stop:robot':>11}{'stop:obst':>10}{'stop:wall':>10}{'margin far':>12}{'margin close':>13}"
+    )
+    for p in POLICIES:
+        if not per_policy[p]:
+            continue
+        print(
+            f"{p:<17}{per_policy[p]:>7}{ticks[p]:>9}{success[p] if p != ADVERSARIAL else '-':>8}"
+            f"{close[p]:>7}{near[p]:>6}{inter[(p, 'robot')]:>11}{inter[(p, 'obstacle')]:>10}"
+            f"{inter[(p, 'wall')]:>10}{margin[(p, False)]:>12.6f}{margin[(p, True)]:>13.6f}"
+        )
+    print(
+        "  success: both robots arrived; close: trials that started closer than d_min; near: came "
+        "within d_min + 0.1 m; stop:*: robot-ticks on which the filter replaced a request by zero; "
+        "margin far / close: smallest distance reached minus d_min (trials that started at least "
+        "d_min apart) / minus the starting distance (trials that started closer); the distance "
+        "invariant allows down to -slack"
+    )
+    print(
+        "violations: "
+        + ", ".join(f"{inv} {total[inv]}" for inv in INVARIANTS)
+        + f"  (trials with any violation: {len(bad)})"
+    )
+    print(
+        "info: trials below the slack-free bound min(d_min, d0): "
+        + ", ".join(f"{p} {strict[p]}" for p in POLICIES)
+    )
+    for r in bad[:20]:
+        print(
+            f"VIOLATION trial {r['trial']} layout {r['layout_seed']} {r['policy']}: {r['violations']}"
+        )
+        for m in r["messages"][:3]:
+            print(f"    {m}")
+        print(
+            f"    reproduce: python tools/fuzz_safety.py --layout {r['layout_seed']} "
+            f"--policy {r['policy']} --timeout {args.timeout:g}"
+        )
+    if len(bad) > 20:
+        print(f"... and {len(bad) - 20} more violating trials")
+    print(f"violating layout seeds: {sorted({r['layout_seed'] for r in bad}) or 'none'}")
+    print(f"records digest: {digest}")
+    print(f"wall time: {wall_s:.1f} s ({len(results) / max(wall_s, 1e-9):.0f} trials/s)")
+    return 1 if bad else 0
+
+
+def replay(args: argparse.Namespace) -> int:
+    text, attempts = layout_doc(args.layout, args.timeout)
+    print(f"layout {args.layout} (valid after {attempts} candidate(s)):")
+    print(json.dumps(json.loads(text), indent=1))
+    scenario = make_layout(args.layout, args.timeout)
+    status = 0
+    for policy in [args.policy] if args.policy else POLICIES:
+        rec, chk = run_policy(scenario, policy, args.layout)
+        if rerun(scenario, policy, args.layout) != rec:
+            chk.fail("determinism", -1, "rerun differs")
+        print(
+            f"\n{policy}: {chk.ticks} ticks, d0 {chk.d0:.6f}, min distance {chk.min_distance:.6f}, "
+            f"bound {chk.bound:.6f} - slack {chk.slack:.6f}, interventions {dict(chk.interventions)}"
+        )
+        print(f"  violations: {dict(chk.violations) or 'none'}")
+        for m in chk.messages:
+            print(f"    {m}")
+        status |= bool(chk.violations)
+    return status
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument(
+        "--trials", type=int, default=10_000, help="total trials (layouts x 4 policies)"
+    )
+    ap.add_argument("--seed", type=int, default=0, help="base seed of the layout seeds")
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--timeout", type=float, default=TIMEOUT_S, help="timeout_s of every layout")
+    ap.add_argument(
+        "--rerun-every", type=int, default=1, help="determinism rerun of every K-th trial (0: none)"
+    )
+    ap.add_argument("--layout", type=int, help="replay one layout seed verbosely, then exit")
+    ap.add_argument("--policy", choices=POLICIES, help="with --layout: only this policy")
+    args = ap.parse_args(argv)
+    if args.layout is not None:
+        return replay(args)
+    jobs = [(k, args.seed, args.rerun_every, args.timeout) for k in range(args.trials)]
+    t0 = time.perf_counter()
+    if args.workers <= 1:
+        results = [_job(j) for j in jobs]
+    else:
+        # whole layouts per chunk (4 consecutive trials share one cached layout)
+        chunk = max(
+            len(POLICIES),
+            min(40, len(jobs) // (args.workers * 16)) // len(POLICIES) * len(POLICIES),
+        )
+        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+            results = list(pool.map(_job, jobs, chunksize=chunk))
+    return summarise(results, time.perf_counter() - t0, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
