@@ -42,6 +42,18 @@ def main() -> None:
     """
 
 
+def _one_trial(command):
+    """The arguments that name one trial: SCENARIO, --rules, --seed, --trial."""
+    for decorate in reversed([
+        click.argument("scenario"),
+        click.option("--rules", "-r", "rules", required=True, metavar="METHOD", help="Rule set: shipped name or path."),
+        click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed."),
+        click.option("--trial", default=0, show_default=True, type=click.IntRange(min=0), help="Trial index within the seed."),
+    ]):  # fmt: skip
+        command = decorate(command)
+    return command
+
+
 def _scenario(name: str):
     from sim.catalog import resolve
     from sim.scenario import load_scenario
@@ -69,12 +81,13 @@ def _rules(name: str):
     return load_rules(resolve("rules", name))
 
 
-def _picture(path: Path | None, suffix: str, option: str) -> Path | None:
-    """Check a picture path before any work is done: its suffix, and a writable directory."""
+def _output(path: Path | None, suffixes: tuple[str, ...], option: str) -> Path | None:
+    """Check an output path before any work is done: its suffix, and a writable directory."""
     if path is None:
         return None
-    if path.suffix.lower() != suffix:
-        raise SaRulesError(f"must end in {suffix} (got '{path.name}')", field=option)
+    if path.suffix.lower() not in suffixes:
+        names = ", ".join(suffixes[:-1]) + (" or " if len(suffixes) > 1 else "") + suffixes[-1]
+        raise SaRulesError(f"must end in {names} (got '{path.name}')", field=option)
     if not path.parent.is_dir():
         raise SaRulesError(f"'{path.parent}' is not an existing directory", field=option)
     if not os.access(path.parent, os.W_OK):
@@ -83,23 +96,7 @@ def _picture(path: Path | None, suffix: str, option: str) -> Path | None:
 
 
 @main.command()
-@click.argument("scenario")
-@click.option(
-    "--rules",
-    "-r",
-    "rules",
-    required=True,
-    metavar="METHOD",
-    help="Rule set: shipped name or path.",
-)
-@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed.")
-@click.option(
-    "--trial",
-    default=0,
-    show_default=True,
-    type=click.IntRange(min=0),
-    help="Trial index within the seed.",
-)
+@_one_trial
 @click.option("--json", "as_json", is_flag=True, help="Print the trial record as JSON.")
 def run(scenario: str, rules: str, seed: int, trial: int, as_json: bool) -> None:
     """Run one trial of SCENARIO under the rule set METHOD."""
@@ -205,15 +202,10 @@ def trials(
     from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS
     from sim.results import TrialLog, write_results
 
-    if out is not None and out.suffix not in (".json", ".csv", ".jsonl"):
-        raise SaRulesError(f"must end in .json, .csv or .jsonl (got '{out.name}')", field="--out")
+    _output(out, (".json", ".csv", ".jsonl"), "--out")
     if resume and (out is None or out.suffix != ".jsonl"):
         raise SaRulesError("needs --out FILE.jsonl (the trial log to continue)", field="--resume")
-    if out is not None and not out.parent.is_dir():
-        raise SaRulesError(f"'{out.parent}' is not an existing directory", field="--out")
-    if out is not None and not os.access(out.parent, os.W_OK):
-        raise SaRulesError(f"directory '{out.parent}' is not writable", field="--out")
-    _picture(plot_path, ".png", "--plot")
+    _output(plot_path, (".png",), "--plot")
     scs = _distinct([_scenario(s) for s in scenarios or PAPER_SCENARIOS], "scenario")
     rss = _distinct([_rules(m) for m in methods or PAPER_METHODS], "rule set")
     base_seeds = list(range(min(seeds, trials)))
@@ -319,8 +311,8 @@ def trials(
 def plot(scenario, rules, seed, trial, out, gif, scenario_only) -> None:
     """Draw one trial of SCENARIO under METHOD: where each robot went, what it decided where,
     where the safety filter stopped it, and how close the robots came."""
-    _picture(out, ".png", "--out")
-    _picture(gif, ".gif", "--gif")
+    _output(out, (".png",), "--out")
+    _output(gif, (".gif",), "--gif")
     if scenario_only:
         if gif is not None or rules is not None:
             bad = "--gif" if gif is not None else "--rules"
@@ -380,23 +372,7 @@ def _window(text: str | None, option: str, cast: type) -> tuple | None:
 
 
 @main.command()
-@click.argument("scenario")
-@click.option(
-    "--rules",
-    "-r",
-    "rules",
-    required=True,
-    metavar="METHOD",
-    help="Rule set: shipped name or path.",
-)
-@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed.")
-@click.option(
-    "--trial",
-    default=0,
-    show_default=True,
-    type=click.IntRange(min=0),
-    help="Trial index within the seed.",
-)
+@_one_trial
 @click.option("--robot", help="Only this robot.")
 @click.option(
     "--ticks",
