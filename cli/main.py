@@ -42,16 +42,20 @@ def main() -> None:
     """
 
 
-def _one_trial(command):
+def _one_trial(command=None, *, rules_required: bool = True):
     """The arguments that name one trial: SCENARIO, --rules, --seed, --trial."""
-    for decorate in reversed([
-        click.argument("scenario"),
-        click.option("--rules", "-r", "rules", required=True, metavar="METHOD", help="Rule set: shipped name or path."),
-        click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed."),
-        click.option("--trial", default=0, show_default=True, type=click.IntRange(min=0), help="Trial index within the seed."),
-    ]):  # fmt: skip
-        command = decorate(command)
-    return command
+
+    def apply(command):
+        for decorate in reversed([
+            click.argument("scenario"),
+            click.option("--rules", "-r", "rules", required=rules_required, metavar="METHOD", help="Rule set: shipped name or path."),
+            click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed."),
+            click.option("--trial", default=0, show_default=True, type=click.IntRange(min=0), help="Trial index within the seed."),
+        ]):  # fmt: skip
+            command = decorate(command)
+        return command
+
+    return apply(command) if command is not None else apply
 
 
 def _scenario(name: str):
@@ -283,16 +287,7 @@ def trials(
 
 
 @main.command()
-@click.argument("scenario")
-@click.option("--rules", "-r", "rules", metavar="METHOD", help="Rule set: shipped name or path.")
-@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed.")
-@click.option(
-    "--trial",
-    default=0,
-    show_default=True,
-    type=click.IntRange(min=0),
-    help="Trial index within the seed.",
-)
+@_one_trial(rules_required=False)
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),

@@ -147,9 +147,13 @@ def priority_holders(
 
 
 def nearest_other(state: SituationState, rid: str) -> str:
+    """The robot ``other.*`` refers to: the nearest one (ties: the lower index)."""
+    others = [o for o in state.robots if o != rid]
+    if len(others) == 1:
+        return others[0]
     me = state.robots[rid].pose
     return min(
-        (o for o in state.robots if o != rid),
+        others,
         key=lambda o: (
             math.hypot(state.robots[o].pose.x - me.x, state.robots[o].pose.y - me.y),
             state.robots[o].index,
@@ -196,7 +200,7 @@ def build_facts(
     shared = {"zone.occupied": state.zone.occupied, "zone.occupants": len(state.zone.inside)}
     out = {}
     for rid, r in robots.items():
-        oid = nearest_other(state, rid) if len(robots) > 2 else next(o for o in robots if o != rid)
+        oid = nearest_other(state, rid)
         o = robots[oid].pose
         theirs = own[oid].copy()
         theirs[_DISTANCE] = math.hypot(o.x - r.pose.x, o.y - r.pose.y)

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from sa_rules.conditions import WhyNot
+from sa_rules.facts import nearest_other
 from sa_rules.rules import RuleSet
 from sim.scenario import Scenario
 from sim.trial import Tick, run_trial
@@ -71,7 +72,10 @@ def tick_entries(t: Tick) -> list[dict[str, Any]]:
                         "obstacles": t.state.obstacles.on_route[rid],
                         "on_recovery": f["self.route.on_recovery"],
                     },
-                    "other": {"robot": _other(t, rid), "distance_m": _r(f["other.distance_m"])},
+                    "other": {
+                        "robot": nearest_other(t.state, rid),
+                        "distance_m": _r(f["other.distance_m"]),
+                    },
                     "projection": {
                         "min_distance_m": _r(p.min_distance_m),
                         "robot_conflict": p.robot_conflict,
@@ -120,12 +124,6 @@ def tick_entries(t: Tick) -> list[dict[str, Any]]:
             }
         )
     return out
-
-
-def _other(t: Tick, rid: str) -> str:
-    me = t.state.robots[rid].pose
-    others = [(o.index, o.id, o.pose) for o in t.state.robots.values() if o.id != rid]
-    return min(others, key=lambda o: ((o[2].x - me.x) ** 2 + (o[2].y - me.y) ** 2, o[0]))[1]
 
 
 def header(scenario: Scenario, rules: RuleSet, seed: int, trial: int) -> dict[str, Any]:
