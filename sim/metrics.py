@@ -70,17 +70,19 @@ class Metrics:
         state: SituationState,
         evals: dict[str, Evaluation],
         verdicts: dict[str, Verdict],
+        ticks: int = 1,
     ) -> None:
+        """Account for one tick, or for ``ticks`` identical ones (a trial's fast-forward)."""
         for rid, tally in self.robots.items():
             if state.robots[rid].at_goal:
                 continue
             d = evals[rid].decision
-            tally.action_ticks[d.action.value] += 1
-            tally.rule_ticks[d.rule or "(default)"] += 1
+            tally.action_ticks[d.action.value] += ticks
+            tally.rule_ticks[d.rule or "(default)"] += ticks
             tally.last_action, tally.last_rule = d.action.value, d.rule
             v = verdicts[rid]
             if v.intervened:
-                tally.stopped_ticks += 1
+                tally.stopped_ticks += ticks
                 if not tally.stopping:
                     tally.stop_events.append(
                         {"t_s": round(state.t_s, 6), "until_s": None, "reason": v.render()}

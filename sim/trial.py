@@ -46,8 +46,18 @@ def run_trial(
     trial: int = 0,
     *,
     observer: Callable[[Tick], None] | None = None,
+    fast_forward: bool = True,
 ) -> dict[str, Any]:
-    """Run one trial to completion or timeout and return its record."""
+    """Run one trial to completion or timeout and return its record.
+
+    A tick is a function of the trial's dynamic state (poses, commands, actions, path progress,
+    latches, safety-stop flags) and of nothing else, time included. So when a tick leaves that
+    state exactly as it found it (the robots are standing still: waiting behind an occupied
+    zone, stopped for good by the filter), every later tick would repeat it, and with
+    ``fast_forward`` the remaining ticks are counted in one go instead of computed. The record
+    is the same either way (a test runs every shipped cell both ways); an ``observer`` sees
+    every tick, so it turns fast-forwarding off.
+    """
     spec, site = scenario.spec, scenario.site
     world = World(scenario, trial_rng(seed, trial))
     initial = {
@@ -59,9 +69,11 @@ def run_trial(
     latches: dict[str, str | None] = {}
     n_ticks = round(spec.timeout_s / spec.dt_s)
     explain = observer is not None
+    fast_forward = fast_forward and not explain
     tick = 0
     while tick < n_ticks and not all(b.at_goal for b in world.bodies):
         t = tick * spec.dt_s
+        before = _dynamic_state(world, latches, metrics) if fast_forward else None
         state = perceive(t, [b.observe() for b in world.bodies], site)
         nominal = {b.id: b.nominal() for b in world.bodies}
         state = project(state, nominal, site)
@@ -88,7 +100,23 @@ def run_trial(
             poses = {b.id: b.pose for b in world.bodies}
             observer(Tick(tick, state, nominal, evals, requested, verdicts, poses))
         tick += 1
+        if (
+            before is not None
+            and tick < n_ticks
+            and _dynamic_state(world, latches, metrics) == before
+        ):
+            metrics.update(state, evals, verdicts, ticks=n_ticks - tick)
+            tick = n_ticks
     return _record(scenario, rules, seed, trial, world, metrics, initial, tick)
+
+
+def _dynamic_state(world: World, latches: dict[str, str | None], metrics: Metrics) -> tuple:
+    """Everything a tick reads that can change from one tick to the next."""
+    return (
+        [(b.pose, b.command, b.action, b.wp, b.on_recovery, b.at_goal) for b in world.bodies],
+        latches,
+        [t.stopping for t in metrics.robots.values()],
+    )
 
 
 def _record(scenario, rules, seed, trial, world, metrics, initial, ticks) -> dict[str, Any]:

@@ -314,6 +314,29 @@ def test_run_trial_observer_does_not_change_record():
     assert run_trial(sc, rs, 0, 0) == observed("s3_blocked_path", "situation_aware")[0]
 
 
+@pytest.mark.parametrize("method", METHOD_NAMES)
+@pytest.mark.parametrize("scenario_name", SCENARIO_NAMES)
+def test_fast_forward_gives_the_record_of_every_tick_computed(scenario_name, method):
+    """Counting the ticks of a standing-still state in one go changes nothing in the record."""
+    sc, rs = scenario(scenario_name), ruleset(method)
+    for seed, trial in ((0, 0), (1, 3)):
+        assert run_trial(sc, rs, seed, trial) == run_trial(sc, rs, seed, trial, fast_forward=False)
+
+
+def test_fast_forward_skips_the_ticks_of_a_deadlock(monkeypatch):
+    """S3 independent: r2 stands at the pallet until the timeout; those ticks are not computed."""
+    import sim.trial
+
+    calls = []
+    evaluate = sim.trial.evaluate
+    monkeypatch.setattr(sim.trial, "evaluate", lambda *a, **k: calls.append(1) or evaluate(*a, **k))
+    sc, rs = scenario("s3_blocked_path"), ruleset("independent")
+    rec = run_trial(sc, rs, 0, 0)
+    assert not rec["success"] and rec["ticks"] == round(sc.spec.timeout_s / sc.spec.dt_s)
+    assert len(calls) < rec["ticks"] / 2
+    assert rec["robots"]["r2"]["stopped_s"] > 0.5 * sc.spec.timeout_s  # counted, not computed
+
+
 def test_different_trials_perturb_initial_poses():
     """Different trial indices (or seeds) start from different perturbed poses."""
     sc, rs = scenario("s2_intersection"), ruleset("situation_aware")
