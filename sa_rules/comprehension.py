@@ -9,20 +9,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from sa_rules.common import Action
 from sa_rules.conditions import WhyNot
 from sa_rules.facts import Score, build_facts, priority_holders, score
-from sa_rules.rules import RuleSet
+from sa_rules.rules import Decision, RuleSet
 from sa_rules.state import SituationState
-
-
-@dataclass(frozen=True, slots=True)
-class Decision:
-    action: Action
-    rule: str | None
-    """The id of the rule that decided, or ``None`` for the rule set's default action."""
-    carried: bool = False
-    """True when a held rule decided because its release condition did not hold yet."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -48,6 +38,7 @@ class Evaluation:
     latch: str | None
     """The held rule carried into the next tick, if any."""
     facts: dict[str, Any]
+    """The facts the rules read (every fact when explaining)."""
     rules: tuple[RuleResult, ...] | None = None
     """Every rule's result, in order (only when explaining)."""
 
@@ -69,7 +60,7 @@ def evaluate(
         for rid, r in state.robots.items()
     }
     holders = priority_holders(state, scores, ruleset.tie_margin)
-    all_facts = build_facts(state, scores, holders)
+    all_facts = build_facts(state, scores, holders, None if explain else ruleset.reads)
     out = {}
     for rid in state.robots:
         facts = all_facts[rid]
@@ -88,6 +79,13 @@ def decide(
     With ``explain``, every rule is evaluated and reported (the rules after the deciding one
     too, so a trace shows what else would have fired), each false one with its why-not.
     """
+    if not explain:  # the hot path: the rules' generated functions, stop at the first that fires
+        for rule_id, when, hold, fires, carries in ruleset.plan:
+            if when(facts):
+                return fires, None
+            if hold is not None and rule_id == latched and not hold(facts):
+                return carries, None
+        return Decision(ruleset.default_action, None), None
     decision: Decision | None = None
     results: list[RuleResult] = []
     for rule in ruleset.rules:
@@ -97,19 +95,16 @@ def decide(
         fired = now or (held and not released)
         if fired and decision is None:
             decision = Decision(rule.action, rule.id, carried=not now)
-            if not explain:
-                return decision, None
-        if explain:
-            results.append(
-                RuleResult(
-                    rule.id,
-                    fired,
-                    carried=fired and not now,
-                    why_not=None if fired else rule.when.why_not(facts),
-                    released=released,
-                    decided=decision is not None and decision.rule == rule.id,
-                )
+        results.append(
+            RuleResult(
+                rule.id,
+                fired,
+                carried=fired and not now,
+                why_not=None if fired else rule.when.why_not(facts),
+                released=released,
+                decided=decision is not None and decision.rule == rule.id,
             )
+        )
     if decision is None:
         decision = Decision(ruleset.default_action, None)
-    return decision, tuple(results) if explain else None
+    return decision, tuple(results)

@@ -503,6 +503,78 @@ def _compatible(a: Any, b: Any) -> bool:
     )
 
 
+# --------------------------------------------------------------------------- generated code
+
+_CMP = {"<": "<", "<=": "<=", ">": ">", ">=": ">=", "==": "==", "!=": "!="}
+_ARITH = {"+": ("+", 5), "-": ("-", 5), "*": ("*", 6)}
+_ATOM = 8  # precedence levels: or 1, and 2, not 3, comparisons 4, + - 5, * 6, unary - 7
+
+
+class _Emitter:
+    """Python source of one function for a type-checked tree (the fast form of a condition).
+
+    The source is built from the node kinds alone: operators come from the fixed tables above,
+    and every literal and field path is handed to the function as a named constant (``_c0``,
+    ``_c1``, ...), so no character of the condition's text reaches the code. Parentheses are
+    written only where Python's precedence differs from the tree, so that a long chain stays
+    flat. The closures of the checker stay the reference: a test keeps the two equal.
+    """
+
+    def __init__(self) -> None:
+        self.constants: dict[str, Any] = {}
+
+    def const(self, value: Any) -> str:
+        name = f"_c{len(self.constants)}"
+        self.constants[name] = value
+        return name
+
+    def operand(self, node: Node, at_least: int) -> str:
+        src, level = self.emit(node)
+        return src if level >= at_least else f"({src})"
+
+    def emit(self, node: Node) -> tuple[str, int]:
+        if isinstance(node, Literal):
+            return self.const(node.value), _ATOM
+        if isinstance(node, PathRef):
+            return f"f[{self.const(node.path)}]", _ATOM
+        if isinstance(node, Call):
+            fn = {"abs": "abs", "min": "min", "max": "max"}[node.name]
+            return f"{fn}({', '.join(self.emit(a)[0] for a in node.args)})", _ATOM
+        if isinstance(node, Unary):
+            if node.op == "not":
+                return "not " + self.operand(node.operand, 3), 3
+            return "-" + self.operand(node.operand, 7), 7
+        if isinstance(node, BoolChain):
+            level = {"or": 1, "and": 2}[node.op]
+            return f" {node.op} ".join(self.operand(i, level + 1) for i in node.items), level
+        assert isinstance(node, Binary)
+        if node.op == "in":
+            allowed = self.const(frozenset(i.value for i in node.right.items))  # type: ignore[attr-defined]
+            return f"{self.operand(node.left, 5)} in {allowed}", 4
+        if node.op == "/":
+            return f"_div({self.emit(node.left)[0]}, {self.emit(node.right)[0]})", _ATOM
+        if node.op in _CMP:
+            return f"{self.operand(node.left, 5)} {_CMP[node.op]} {self.operand(node.right, 5)}", 4
+        op, level = _ARITH[node.op]
+        return f"{self.operand(node.left, level)} {op} {self.operand(node.right, level + 1)}", level
+
+
+def _generate(tree: Node, name: str) -> Callable[[Facts], Any]:
+    """One plain function for the whole tree; the closures when Python's compiler refuses it.
+
+    (A condition within the language's limits can still nest deeper than CPython's parser
+    allows once ``/`` chains become calls; such a pathological tree keeps its closures.)
+    """
+    emitter = _Emitter()
+    try:
+        body, _ = emitter.emit(tree)
+        code = compile(f"lambda f: {body}", name, "eval")
+    except (SyntaxError, RecursionError, MemoryError):
+        return tree.fn
+    namespace = {"__builtins__": {}, "abs": abs, "min": min, "max": max, "_div": _div}
+    return eval(code, {**namespace, **emitter.constants})  # noqa: S307 - generated source, see _Emitter
+
+
 # --------------------------------------------------------------------------- public API
 
 
@@ -529,9 +601,12 @@ def _fmt(v: Any) -> str:
 
 
 class Condition:
-    """A compiled, type-checked boolean condition."""
+    """A compiled, type-checked boolean condition.
 
-    __slots__ = ("text", "tree", "_fn")
+    ``fn`` is its fast form: one generated function of the facts, truthy when it holds.
+    """
+
+    __slots__ = ("text", "tree", "fn")
 
     def __init__(self, text: str, fields: Mapping[str, FieldType]) -> None:
         text = str(text)
@@ -543,10 +618,10 @@ class Condition:
                 f"a condition must be true or false, '{text}' is {_type_name(tree.type)}"
             )
         self.tree = tree
-        self._fn = tree.fn
+        self.fn = _generate(tree, f"<condition {text[:60]!r}>")
 
     def __call__(self, facts: Facts) -> bool:
-        return bool(self._fn(facts))
+        return bool(self.fn(facts))
 
     @property
     def paths(self) -> list[str]:
@@ -562,7 +637,7 @@ class Condition:
     @property
     def constant(self) -> bool | None:
         """The condition's value when it reads no field at all, else ``None``."""
-        return bool(self._fn({})) if not self.tree.paths() else None
+        return bool(self.fn({})) if not self.tree.paths() else None
 
     def why_not(self, facts: Facts) -> WhyNot | None:
         """``None`` when the condition holds; else the first failing clause and its values."""

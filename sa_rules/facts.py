@@ -11,7 +11,10 @@ mapping built by :func:`build_facts`.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from enum import Enum
+from functools import lru_cache
+from operator import attrgetter
 from typing import Any, NamedTuple
 
 from pydantic import BaseModel, Field
@@ -106,9 +109,6 @@ FIELDS: dict[str, tuple[type, str]] = {
 FIELD_TYPES: dict[str, type] = {path: t for path, (t, _) in FIELDS.items()}
 
 _ROBOT_KEYS = [p[len("self.") :] for p in FIELDS if p.startswith("self.")]
-_SELF_KEYS = ["self." + k for k in _ROBOT_KEYS]
-_OTHER_KEYS = ["other." + k for k in _ROBOT_KEYS]
-_PROJ_KEYS = [p for p in FIELDS if p.startswith("projection.")]
 
 
 class Score(NamedTuple):
@@ -161,58 +161,95 @@ def nearest_other(state: SituationState, rid: str) -> str:
     )
 
 
-_VALUE_ORDER = (
-    "index", "x_m", "y_m", "heading_rad", "v_mps", "omega_radps", "distance_m", "loaded", "load",
-    "arm", "urgency", "at_goal", "action", "score", "has_priority", "zone.inside",
-    "zone.approaching", "zone.on_route", "zone.distance_m", "route.blocked", "route.obstacles",
-    "route.has_recovery", "route.on_recovery", "route.remaining_m", "route.waypoints_left",
-)  # fmt: skip
-assert _VALUE_ORDER == tuple(_ROBOT_KEYS), (
-    "robot_values() must list every RobotFacts field in order"
-)
-_DISTANCE = _VALUE_ORDER.index("distance_m")
+def _route_m(state: SituationState, rid: str) -> float:
+    return polyline_length(route_of(state.robots[rid]))
 
 
-def robot_values(state: SituationState, rid: str, s: Score, has_priority: bool) -> list[Any]:
-    """The values of one robot's facts, in the order of :data:`_VALUE_ORDER`.
+RobotGetter = Callable[[SituationState, str, Score, bool], Any]
+ROBOT_FACTS: dict[str, RobotGetter] = {
+    "index": lambda st, rid, s, hp: st.robots[rid].index,
+    "x_m": lambda st, rid, s, hp: st.robots[rid].pose.x,
+    "y_m": lambda st, rid, s, hp: st.robots[rid].pose.y,
+    "heading_rad": lambda st, rid, s, hp: st.robots[rid].pose.theta,
+    "v_mps": lambda st, rid, s, hp: st.robots[rid].velocity.v,
+    "omega_radps": lambda st, rid, s, hp: st.robots[rid].velocity.omega,
+    "distance_m": lambda st, rid, s, hp: 0.0,  # for other.*, build_facts measures it
+    "loaded": lambda st, rid, s, hp: st.robots[rid].load == 1,
+    "load": lambda st, rid, s, hp: st.robots[rid].load,
+    "arm": lambda st, rid, s, hp: st.robots[rid].arm,
+    "urgency": lambda st, rid, s, hp: st.robots[rid].urgency,
+    "at_goal": lambda st, rid, s, hp: st.robots[rid].at_goal,
+    "action": lambda st, rid, s, hp: st.robots[rid].action,
+    "score": lambda st, rid, s, hp: s.total,
+    "has_priority": lambda st, rid, s, hp: hp,
+    "zone.inside": lambda st, rid, s, hp: rid in st.zone.inside,
+    "zone.approaching": lambda st, rid, s, hp: rid in st.zone.approaching,
+    "zone.on_route": lambda st, rid, s, hp: rid in st.zone.on_route,
+    "zone.distance_m": lambda st, rid, s, hp: st.zone.distance_m[rid],
+    "route.blocked": lambda st, rid, s, hp: bool(st.obstacles.on_route[rid]),
+    "route.obstacles": lambda st, rid, s, hp: len(st.obstacles.on_route[rid]),
+    "route.has_recovery": lambda st, rid, s, hp: st.robots[rid].has_recovery,
+    "route.on_recovery": lambda st, rid, s, hp: st.robots[rid].on_recovery,
+    "route.remaining_m": lambda st, rid, s, hp: _route_m(st, rid),
+    "route.waypoints_left": lambda st, rid, s, hp: len(st.robots[rid].waypoints),
+}
+"""How each ``self.*`` / ``other.*`` fact is read off S_t, for one robot."""
+SHARED_FACTS: dict[str, Callable[[Any], Any]] = {
+    "occupied": lambda zone: zone.occupied,
+    "occupants": lambda zone: len(zone.inside),
+}
+assert list(ROBOT_FACTS) == _ROBOT_KEYS, "ROBOT_FACTS must list every RobotFacts field in order"
 
-    ``distance_m`` (to the other robot) is 0 here; :func:`build_facts` fills it in for ``other``.
-    """
-    r = state.robots[rid]
-    z = state.zone
-    pose, vel = r.pose, r.velocity
-    blocking = state.obstacles.on_route[rid]
-    return [
-        r.index, pose.x, pose.y, pose.theta, vel.v, vel.omega, 0.0, r.load == 1, r.load,
-        r.arm, r.urgency, r.at_goal, r.action, s.total, has_priority, rid in z.inside,
-        rid in z.approaching, rid in z.on_route, z.distance_m[rid], bool(blocking), len(blocking),
-        r.has_recovery, r.on_recovery, polyline_length(route_of(r)), len(r.waypoints),
-    ]  # fmt: skip
+_SELF, _OTHER, _SHARED, _PROJECTION = range(4)
+
+
+@lru_cache(maxsize=64)
+def _reader(paths: tuple[str, ...]) -> tuple[tuple[str, int, Any], ...]:
+    """For each path (in FIELDS order): its namespace and how to read it."""
+    out = []
+    for path in (p for p in FIELDS if p in set(paths)):
+        ns, _, name = path.partition(".")
+        if ns in ("self", "other"):
+            out.append((path, _SELF if ns == "self" else _OTHER, ROBOT_FACTS[name]))
+        elif ns == "zone":
+            out.append((path, _SHARED, SHARED_FACTS[name]))
+        else:
+            out.append((path, _PROJECTION, attrgetter(name)))
+    return tuple(out)
 
 
 def build_facts(
-    state: SituationState, scores: dict[str, Score], holders: set[str]
+    state: SituationState,
+    scores: dict[str, Score],
+    holders: set[str],
+    paths: tuple[str, ...] | None = None,
 ) -> dict[str, dict[str, Any]]:
-    """The flat fact mapping each robot's rules read this tick."""
+    """The fact mapping each robot's rules read this tick: ``paths`` only (default: all).
+
+    A rule set reads a handful of the facts; building only those (``RuleSet.reads``) is most
+    of what this stage costs.
+    """
     assert state.conflicts is not None, "project() must run before the facts are built"
-    robots = state.robots
-    own = {rid: robot_values(state, rid, scores[rid], rid in holders) for rid in robots}
-    shared = {"zone.occupied": state.zone.occupied, "zone.occupants": len(state.zone.inside)}
+    reader = _reader(tuple(FIELDS) if paths is None else paths)
+    robots, zone = state.robots, state.zone
     out = {}
     for rid, r in robots.items():
         oid = nearest_other(state, rid)
-        o = robots[oid].pose
-        theirs = own[oid].copy()
-        theirs[_DISTANCE] = math.hypot(o.x - r.pose.x, o.y - r.pose.y)
-        facts = dict(zip(_SELF_KEYS, own[rid], strict=True))
-        facts.update(zip(_OTHER_KEYS, theirs, strict=True))
-        facts.update(shared)
-        p = state.conflicts.robots[rid]
-        facts["projection.robot_conflict"] = p.robot_conflict
-        facts["projection.obstacle_conflict"] = p.obstacle_conflict
-        facts["projection.zone_conflict"] = p.zone_conflict
-        facts["projection.min_distance_m"] = p.min_distance_m
-        facts["projection.cost"] = p.cost
+        projection = state.conflicts.robots[rid]
+        facts: dict[str, Any] = {}
+        for path, ns, read in reader:
+            if ns == _SELF:
+                facts[path] = read(state, rid, scores[rid], rid in holders)
+            elif ns == _OTHER:
+                if path == "other.distance_m":
+                    o = robots[oid].pose
+                    facts[path] = math.hypot(o.x - r.pose.x, o.y - r.pose.y)
+                else:
+                    facts[path] = read(state, oid, scores[oid], oid in holders)
+            elif ns == _SHARED:
+                facts[path] = read(zone)
+            else:
+                facts[path] = read(projection)
         out[rid] = facts
     return out
 

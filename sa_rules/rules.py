@@ -9,6 +9,7 @@ condition holds, though earlier rules can still take over.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -72,6 +73,15 @@ class RuleSetFile(_Strict):
     default_action: Action = Field(Action.PROCEED, description="The action when no rule fires.")
 
 
+@dataclass(frozen=True, slots=True)
+class Decision:
+    action: Action
+    rule: str | None
+    """The id of the rule that decided, or ``None`` for the rule set's default action."""
+    carried: bool = False
+    """True when a held rule decided because its release condition did not hold yet."""
+
+
 @dataclass(frozen=True)
 class Rule:
     id: str
@@ -102,6 +112,27 @@ class RuleSet:
     @cached_property
     def by_id(self) -> dict[str, Rule]:
         return {r.id: r for r in self.rules}
+
+    @cached_property
+    def plan(self) -> tuple[tuple[str, Callable, Callable | None, Decision, Decision], ...]:
+        """What the hot path runs, per rule: id, the generated ``when`` and ``hold_until``
+        functions, and the decisions it makes when it fires and when it is carried."""
+        return tuple(
+            (
+                r.id,
+                r.when.fn,
+                None if r.hold_until is None else r.hold_until.fn,
+                Decision(r.action, r.id),
+                Decision(r.action, r.id, carried=True),
+            )
+            for r in self.rules
+        )
+
+    @cached_property
+    def reads(self) -> tuple[str, ...]:
+        """Every fact path a condition of the rule set reads."""
+        conditions = [c for r in self.rules for c in (r.when, r.hold_until) if c is not None]
+        return tuple(dict.fromkeys(p for c in conditions for p in c.paths))
 
 
 def load_rules(path: str | Path) -> RuleSet:
