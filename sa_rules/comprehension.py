@@ -7,7 +7,7 @@ is in) come in and go out explicitly, so the caller owns all state across ticks.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from sa_rules.conditions import WhyNot
 from sa_rules.facts import Score, build_facts, priority_holders, score
@@ -28,9 +28,8 @@ class RuleResult:
     """This rule chose the action (the first that fired)."""
 
 
-@dataclass(frozen=True, slots=True)
-class Evaluation:
-    """Everything comprehension concluded for one robot this tick."""
+class Evaluation(NamedTuple):
+    """Everything comprehension concluded for one robot this tick (a named tuple: cheap to make)."""
 
     score: Score
     has_priority: bool
@@ -65,8 +64,7 @@ def evaluate(
     for rid in state.robots:
         facts = all_facts[rid]
         decision, results = decide(ruleset, facts, latches.get(rid), explain=explain)
-        rule = ruleset.by_id.get(decision.rule) if decision.rule else None
-        latch = decision.rule if rule is not None and rule.hold_until is not None else None
+        latch = decision.rule if decision.rule in ruleset.latching else None
         out[rid] = Evaluation(scores[rid], rid in holders, decision, latch, facts, results)
     return out
 

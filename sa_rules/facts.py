@@ -136,14 +136,19 @@ def priority_holders(
 ) -> set[str]:
     """The robot(s) with priority: highest score; within ``tie_margin``, the lower index wins."""
     robots = state.robots
-
-    def beats(i: str, j: str) -> bool:
-        pi, pj = scores[i].total, scores[j].total
-        if abs(pi - pj) <= tie_margin:
-            return robots[i].index < robots[j].index
-        return pi > pj
-
-    return {i for i in robots if all(beats(i, j) for j in robots if j != i)}
+    holders = set()
+    for i in robots:
+        pi = scores[i].total
+        for j in robots:
+            if j == i:
+                continue
+            pj = scores[j].total
+            beats = robots[i].index < robots[j].index if abs(pi - pj) <= tie_margin else pi > pj
+            if not beats:
+                break
+        else:
+            holders.add(i)
+    return holders
 
 
 def nearest_other(state: SituationState, rid: str) -> str:

@@ -36,54 +36,68 @@ def wrap_angle(a: float) -> float:
 
 def inside(x: float, y: float, r: Rect) -> bool:
     """The paper's rectangle test (eq. 2): |x − x_z| ≤ l_z/2 and |y − y_z| ≤ w_z/2."""
-    return r.xmin <= x <= r.xmax and r.ymin <= y <= r.ymax
+    xmin, ymin, xmax, ymax = r
+    return xmin <= x <= xmax and ymin <= y <= ymax
 
 
 def distance_to_rect(x: float, y: float, r: Rect) -> float:
     """Euclidean distance from a point to the rectangle (0 on or inside it)."""
-    dx = max(r.xmin - x, 0.0, x - r.xmax)
-    dy = max(r.ymin - y, 0.0, y - r.ymax)
+    xmin, ymin, xmax, ymax = r
+    dx = xmin - x if x < xmin else (x - xmax if x > xmax else 0.0)
+    dy = ymin - y if y < ymin else (y - ymax if y > ymax else 0.0)
     return math.hypot(dx, dy)
 
 
 def signed_distance(x: float, y: float, r: Rect) -> float:
     """Distance to the rectangle's boundary: positive outside, negative (−depth) inside."""
-    dx = max(r.xmin - x, x - r.xmax)
-    dy = max(r.ymin - y, y - r.ymax)
+    xmin, ymin, xmax, ymax = r
+    a, b = xmin - x, x - xmax
+    dx = a if a > b else b
+    a, b = ymin - y, y - ymax
+    dy = a if a > b else b
     if dx <= 0.0 and dy <= 0.0:
-        return max(dx, dy)
-    return math.hypot(max(dx, 0.0), max(dy, 0.0))
+        return dx if dx > dy else dy
+    return math.hypot(dx if dx > 0.0 else 0.0, dy if dy > 0.0 else 0.0)
 
 
 def segment_hits_rect(x0: float, y0: float, x1: float, y1: float, r: Rect) -> bool:
-    """Whether the closed segment (x0, y0)–(x1, y1) touches the closed rectangle (Liang–Barsky)."""
+    """Whether the closed segment (x0, y0)–(x1, y1) touches the closed rectangle.
+
+    Slab clipping (Liang–Barsky): the segment's parameter range [0, 1] is cut down to where it
+    lies between x = xmin and x = xmax, then between y = ymin and y = ymax.
+    """
+    xmin, ymin, xmax, ymax = r
+    if (x0 < xmin and x1 < xmin) or (x0 > xmax and x1 > xmax):
+        return False  # both ends beyond the same side (this also settles a vertical segment)
+    if (y0 < ymin and y1 < ymin) or (y0 > ymax and y1 > ymax):
+        return False
     t0, t1 = 0.0, 1.0
     dx, dy = x1 - x0, y1 - y0
-    for p, q in ((-dx, x0 - r.xmin), (dx, r.xmax - x0), (-dy, y0 - r.ymin), (dy, r.ymax - y0)):
-        if p == 0.0:
-            if q < 0.0:
-                return False
-        else:
-            t = q / p
-            if p < 0.0:
-                if t > t1:
-                    return False
-                t0 = max(t0, t)
-            else:
-                if t < t0:
-                    return False
-                t1 = min(t1, t)
+    if dx != 0.0:
+        a, b = (xmin - x0) / dx, (xmax - x0) / dx
+        if a > b:
+            a, b = b, a
+        t0, t1 = (a if a > t0 else t0), (b if b < t1 else t1)
+    if dy != 0.0:
+        a, b = (ymin - y0) / dy, (ymax - y0) / dy
+        if a > b:
+            a, b = b, a
+        t0, t1 = (a if a > t0 else t0), (b if b < t1 else t1)
     return t0 <= t1
 
 
 def polyline_hits_rect(points: list[tuple[float, float]], r: Rect) -> bool:
     """Whether a polyline (a single point counts) touches the rectangle."""
+    if not points:
+        return False
+    x0, y0 = points[0]
     if len(points) == 1:
-        return inside(points[0][0], points[0][1], r)
-    return any(
-        segment_hits_rect(a[0], a[1], b[0], b[1], r)
-        for a, b in zip(points, points[1:], strict=False)
-    )
+        return inside(x0, y0, r)
+    for x1, y1 in points[1:]:
+        if segment_hits_rect(x0, y0, x1, y1, r):
+            return True
+        x0, y0 = x1, y1
+    return False
 
 
 def polyline_length(points: list[tuple[float, float]]) -> float:

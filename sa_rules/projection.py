@@ -9,8 +9,9 @@ already too close but separating are not flagged).
 from __future__ import annotations
 
 import math
+from operator import and_
 
-from sa_rules.geometry import distances, inside, signed_distance
+from sa_rules.geometry import distances, signed_distance
 from sa_rules.motion import Command, rollout
 from sa_rules.state import ConflictState, RobotProjection, Site, SituationState
 
@@ -22,8 +23,12 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
     ids = list(robots)
     paths = {rid: rollout(robots[rid].pose, requested[rid], dt, n) for rid in ids}
     reach = {rid: abs(requested[rid].v) * n * dt for rid in ids}
+    xmin, ymin, xmax, ymax = zone
     in_zone = {
-        rid: [inside(x, y, zone) for x, y in zip(paths[rid].xs, paths[rid].ys, strict=True)]
+        rid: [
+            xmin <= x <= xmax and ymin <= y <= ymax  # geometry.inside, inlined
+            for x, y in zip(paths[rid].xs, paths[rid].ys, strict=True)
+        ]
         if state.zone.distance_m[rid] <= reach[rid]
         else None  # the zone is farther than the horizon's travel
         for rid in ids
@@ -42,11 +47,7 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
                 robot_conflict[i] = robot_conflict[j] = True
             min_d[i], min_d[j] = min(min_d[i], d), min(min_d[j], d)
             zi, zj = in_zone[i], in_zone[j]
-            if (
-                zi is not None
-                and zj is not None
-                and any(p and q for p, q in zip(zi, zj, strict=True))
-            ):
+            if zi is not None and zj is not None and any(map(and_, zi, zj)):
                 zone_conflict[i] = zone_conflict[j] = True
     out: dict[str, RobotProjection] = {}
     for rid in ids:
@@ -57,11 +58,12 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
             if s0 > reach[rid]:  # the box is farther than the horizon's travel
                 continue
             track = paths[rid]
-            if any(
-                (s := signed_distance(x, y, box)) < 0.0 and s < s0
-                for x, y in zip(track.xs, track.ys, strict=True)
-            ):
-                obstacle_conflict = True
+            for x, y in zip(track.xs, track.ys, strict=True):
+                s = signed_distance(x, y, box)
+                if s < 0.0 and s < s0:
+                    obstacle_conflict = True
+                    break
+            if obstacle_conflict:
                 break
         out[rid] = RobotProjection.build(
             robot_conflict=robot_conflict[rid],

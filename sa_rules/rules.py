@@ -129,6 +129,11 @@ class RuleSet:
         )
 
     @cached_property
+    def latching(self) -> frozenset[str]:
+        """The ids of the rules with ``hold_until``."""
+        return frozenset(r.id for r in self.rules if r.hold_until is not None)
+
+    @cached_property
     def reads(self) -> tuple[str, ...]:
         """Every fact path a condition of the rule set reads."""
         conditions = [c for r in self.rules for c in (r.when, r.hold_until) if c is not None]

@@ -14,16 +14,15 @@ wall within the next step.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from sa_rules.geometry import distance_to_rect, distances, signed_distance
 from sa_rules.motion import STOP, Command, Pose, rollout
 from sa_rules.state import Site
 
 
-@dataclass(frozen=True, slots=True)
-class Verdict:
-    """The filter's answer for one robot and tick."""
+class Verdict(NamedTuple):
+    """The filter's answer for one robot and tick (a named tuple: several are made per tick)."""
 
     intervened: bool
     command: Command

@@ -31,12 +31,19 @@ class _Model(BaseModel):
         scenario loaded; ``model_construct`` costs more than the rest of the tick. The result
         equals ``model_validate`` of the same values (a test keeps it so).
         """
-        obj = cls.__new__(cls)
-        object.__setattr__(obj, "__dict__", values)
-        object.__setattr__(obj, "__pydantic_fields_set__", set(values))
-        object.__setattr__(obj, "__pydantic_extra__", None)
-        object.__setattr__(obj, "__pydantic_private__", None)
+        obj = _new(cls)
+        _set_dict(obj, "__dict__", values)
+        _set_fields_set(obj, set(values))
+        _set_extra(obj, None)
+        _set_private(obj, None)
         return obj
+
+
+# BaseModel's slots, set through their descriptors (a frozen model refuses __setattr__).
+_new, _set_dict = object.__new__, object.__setattr__
+_set_fields_set = vars(BaseModel)["__pydantic_fields_set__"].__set__
+_set_extra = vars(BaseModel)["__pydantic_extra__"].__set__
+_set_private = vars(BaseModel)["__pydantic_private__"].__set__
 
 
 class RobotObservation(_Model):
