@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from operator import sub
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 
 class Rect(NamedTuple):
@@ -32,6 +32,11 @@ def wrap_angle(a: float) -> float:
     """``a`` wrapped to [-π, π)."""
     w = (a + math.pi) % (2.0 * math.pi) - math.pi
     return -math.pi if w >= math.pi else w  # the modulo can round up to exactly 2π
+
+
+def clip(x: float, lo: float, hi: float) -> float:
+    """``min(max(x, lo), hi)``, without the builtins' cost."""
+    return lo if x < lo else (hi if x > hi else x)
 
 
 def inside(x: float, y: float, r: Rect) -> bool:
@@ -109,3 +114,25 @@ def distances(
 ) -> list[float]:
     """Sample-by-sample distances between two tracks of equal length."""
     return list(map(math.hypot, map(sub, xs, oxs), map(sub, ys, oys)))
+
+
+def enters_box(track: Any, box: Rect, s0: float, margin: float = 0.0) -> int | None:
+    """The first sample of ``track`` (``.xs``, ``.ys``) inside ``box`` and deeper than where
+    the track starts: signed distance below 0 and below ``s0 - margin``, ``s0`` being the
+    start's. ``None`` if there is none.
+
+    From outside (``s0 > margin``) that is any sample strictly inside the box, one comparison
+    per sample; from inside, the signed distance of every sample.
+    """
+    xs, ys = track.xs, track.ys
+    if s0 > margin:
+        xmin, ymin, xmax, ymax = box
+        for k, (x, y) in enumerate(zip(xs, ys, strict=True)):
+            if xmin < x < xmax and ymin < y < ymax:
+                return k
+        return None
+    for k, (x, y) in enumerate(zip(xs, ys, strict=True)):
+        s = signed_distance(x, y, box)
+        if s < 0.0 and s < s0 - margin:
+            return k
+    return None

@@ -56,10 +56,9 @@ def rollout(pose: Pose, cmd: Command, dt: float, n: int) -> Track:
         return Track((float(x),) * n, (float(y),) * n, (float(th),) * n)
     # step() inlined, with the very same arithmetic (a test checks bit-equality).
     cos, sin = math.cos, math.sin
-    xs, ys, ths = [], [], []
-    for _ in range(n):
-        x, y, th = x + v * cos(th) * dt, y + v * sin(th) * dt, th + w * dt
-        xs.append(x)
-        ys.append(y)
-        ths.append(th)
+    xs, ys, ths = [0.0] * n, [0.0] * n, [0.0] * n
+    w_dt = w * dt
+    for k in range(n):
+        x, y, th = x + v * cos(th) * dt, y + v * sin(th) * dt, th + w_dt
+        xs[k], ys[k], ths[k] = x, y, th
     return Track(tuple(xs), tuple(ys), tuple(ths))

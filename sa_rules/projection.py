@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from operator import and_
 
-from sa_rules.geometry import distances, signed_distance
+from sa_rules.geometry import distances, enters_box, signed_distance
 from sa_rules.motion import Command, rollout
 from sa_rules.state import ConflictState, RobotProjection, Site, SituationState
 
@@ -23,16 +23,18 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
     ids = list(robots)
     paths = {rid: rollout(robots[rid].pose, requested[rid], dt, n) for rid in ids}
     reach = {rid: abs(requested[rid].v) * n * dt for rid in ids}
-    xmin, ymin, xmax, ymax = zone
-    in_zone = {
-        rid: [
-            xmin <= x <= xmax and ymin <= y <= ymax  # geometry.inside, inlined
-            for x, y in zip(paths[rid].xs, paths[rid].ys, strict=True)
-        ]
-        if state.zone.distance_m[rid] <= reach[rid]
-        else None  # the zone is farther than the horizon's travel
-        for rid in ids
-    }
+    zone_near = {rid: state.zone.distance_m[rid] <= reach[rid] for rid in ids}
+    in_zone: dict[str, list[bool]] = {}  # per robot, when needed: which samples are in the zone
+
+    def samples_in_zone(rid: str) -> list[bool]:
+        if rid not in in_zone:
+            xmin, ymin, xmax, ymax = zone
+            in_zone[rid] = [
+                xmin <= x <= xmax and ymin <= y <= ymax  # geometry.inside, inlined
+                for x, y in zip(paths[rid].xs, paths[rid].ys, strict=True)
+            ]
+        return in_zone[rid]
+
     robot_conflict = dict.fromkeys(ids, False)
     zone_conflict = dict.fromkeys(ids, False)
     min_d = dict.fromkeys(ids, math.inf)
@@ -46,8 +48,12 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
             if d < d_min and d < d0:
                 robot_conflict[i] = robot_conflict[j] = True
             min_d[i], min_d[j] = min(min_d[i], d), min(min_d[j], d)
-            zi, zj = in_zone[i], in_zone[j]
-            if zi is not None and zj is not None and any(map(and_, zi, zj)):
+            # both must be able to reach the zone within the horizon
+            if (
+                zone_near[i]
+                and zone_near[j]
+                and any(map(and_, samples_in_zone(i), samples_in_zone(j)))
+            ):
                 zone_conflict[i] = zone_conflict[j] = True
     out: dict[str, RobotProjection] = {}
     for rid in ids:
@@ -57,12 +63,7 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
             s0 = signed_distance(pose.x, pose.y, box)
             if s0 > reach[rid]:  # the box is farther than the horizon's travel
                 continue
-            track = paths[rid]
-            for x, y in zip(track.xs, track.ys, strict=True):
-                s = signed_distance(x, y, box)
-                if s < 0.0 and s < s0:
-                    obstacle_conflict = True
-                    break
+            obstacle_conflict = enters_box(paths[rid], box, s0) is not None
             if obstacle_conflict:
                 break
         out[rid] = RobotProjection.build(

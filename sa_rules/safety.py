@@ -16,7 +16,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from sa_rules.geometry import distance_to_rect, distances, signed_distance
+from sa_rules.geometry import distance_to_rect, distances, enters_box, signed_distance
 from sa_rules.motion import STOP, Command, Pose, rollout
 from sa_rules.state import Site
 
@@ -74,10 +74,10 @@ def filter_command(
         s0 = signed_distance(pose.x, pose.y, box)
         if s0 > reach:  # the box is farther than the horizon's travel
             continue
-        for k, (x, y) in enumerate(zip(mine.xs, mine.ys, strict=True)):
-            s = signed_distance(x, y, box)
-            if s < 0.0 and s < s0 - 1e-12:
-                return Verdict(True, STOP, "obstacle", f"obstacle[{i}]", s, (k + 1) * dt)
+        k = enters_box(mine, box, s0, margin=1e-12)
+        if k is not None:
+            s = signed_distance(mine.xs[k], mine.ys[k], box)
+            return Verdict(True, STOP, "obstacle", f"obstacle[{i}]", s, (k + 1) * dt)
     free = site.free_space
     if free is not None:  # walls are static and a kinematic robot stops at once: one step ahead
         out0 = distance_to_rect(pose.x, pose.y, free)

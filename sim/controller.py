@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from sa_rules.geometry import wrap_angle
+from sa_rules.geometry import clip, wrap_angle
 from sa_rules.motion import Command, Pose
 from sim.scenario import Controller
 
@@ -14,10 +14,10 @@ def track(pose: Pose, target: tuple[float, float], gains: Controller) -> Command
     dx, dy = target[0] - pose.x, target[1] - pose.y
     e_d = math.hypot(dx, dy)
     e_theta = wrap_angle(math.atan2(dy, dx) - pose.theta)
-    v = min(max(gains.k_v * e_d, 0.0), gains.v_max_mps)
+    v = clip(gains.k_v * e_d, 0.0, gains.v_max_mps)
     if abs(e_theta) > gains.heading_slowdown_rad:
         v *= gains.slowdown_factor
-    w = min(max(gains.k_omega * e_theta, -gains.omega_max_radps), gains.omega_max_radps)
+    w = clip(gains.k_omega * e_theta, -gains.omega_max_radps, gains.omega_max_radps)
     return Command(v, w)
 
 
@@ -25,7 +25,8 @@ def advance(pose: Pose, path: list[tuple[float, float]], index: int, gains: Cont
     """The active waypoint index after skipping every reached intermediate waypoint."""
     while (
         index < len(path) - 1
-        and math.dist((pose.x, pose.y), path[index]) <= gains.waypoint_tolerance_m
+        and math.hypot(pose.x - path[index][0], pose.y - path[index][1])
+        <= gains.waypoint_tolerance_m
     ):
         index += 1
     return index

@@ -79,7 +79,9 @@ def run_trial(
         state = project(state, nominal, site)
         evals = evaluate(rules, state, latches, explain=explain)
         latches = {rid: e.latch for rid, e in evals.items()}
-        requested = {b.id: b.command_for(evals[b.id].decision.action) for b in world.bodies}
+        requested = {
+            b.id: b.command_for(evals[b.id].decision.action, nominal[b.id]) for b in world.bodies
+        }
         verdicts = {
             b.id: filter_command(
                 b.pose,

@@ -30,9 +30,8 @@ class Body:
     action: Action = Action.PROCEED
     arrived_s: float | None = None
 
-    @property
-    def id(self) -> str:
-        return self.spec.id
+    def __post_init__(self) -> None:
+        self.id: str = self.spec.id
 
     @property
     def at_goal(self) -> bool:
@@ -66,8 +65,9 @@ class Body:
             return STOP
         return track(self.pose, self.path[self.wp], self.gains)
 
-    def command_for(self, action: Action) -> Command:
-        """Turn a decision into a requested command."""
+    def command_for(self, action: Action, nominal: Command | None = None) -> Command:
+        """Turn a decision into a requested command (``nominal``: this tick's :meth:`nominal`,
+        when the caller has it already)."""
         if self.at_goal:
             return STOP
         if action is Action.YIELD:
@@ -82,7 +82,8 @@ class Body:
             return track(self.pose, target, self.gains)
         if action is Action.RECOVER and not self.on_recovery and self.spec.recovery is not None:
             self.path, self.wp, self.on_recovery = self.spec.recovery, 0, True
-        return self.nominal()
+            return self.nominal()  # the new path's
+        return self.nominal() if nominal is None else nominal
 
 
 class World:
@@ -115,9 +116,9 @@ class World:
             b.action = actions[b.id]
             b.wp = advance(b.pose, b.path, b.wp, b.gains)
             if (
-                not b.at_goal
+                b.arrived_s is None
                 and b.wp == len(b.path) - 1
-                and math.dist((x, y), b.spec.goal) <= goal_tol
+                and math.hypot(x - b.spec.goal[0], y - b.spec.goal[1]) <= goal_tol
             ):
                 b.arrived_s = t_next
                 b.command = STOP
