@@ -14,7 +14,6 @@ import math
 from collections.abc import Callable
 from enum import Enum
 from functools import lru_cache
-from operator import attrgetter
 from typing import Any, NamedTuple
 
 from pydantic import BaseModel, Field
@@ -166,68 +165,89 @@ def nearest_other(state: SituationState, rid: str) -> str:
     )
 
 
-def _route_m(state: SituationState, rid: str) -> float:
-    return polyline_length(route_of(state.robots[rid]))
-
-
-RobotGetter = Callable[[SituationState, str, Score, bool], Any]
-ROBOT_FACTS: dict[str, RobotGetter] = {
-    "index": lambda st, rid, s, hp: st.robots[rid].index,
-    "x_m": lambda st, rid, s, hp: st.robots[rid].pose.x,
-    "y_m": lambda st, rid, s, hp: st.robots[rid].pose.y,
-    "heading_rad": lambda st, rid, s, hp: st.robots[rid].pose.theta,
-    "v_mps": lambda st, rid, s, hp: st.robots[rid].velocity.v,
-    "omega_radps": lambda st, rid, s, hp: st.robots[rid].velocity.omega,
-    "distance_m": lambda st, rid, s, hp: 0.0,  # for other.*, build_facts measures it
-    "loaded": lambda st, rid, s, hp: st.robots[rid].load == 1,
-    "load": lambda st, rid, s, hp: st.robots[rid].load,
-    "arm": lambda st, rid, s, hp: st.robots[rid].arm,
-    "urgency": lambda st, rid, s, hp: st.robots[rid].urgency,
-    "at_goal": lambda st, rid, s, hp: st.robots[rid].at_goal,
-    "action": lambda st, rid, s, hp: st.robots[rid].action,
-    "score": lambda st, rid, s, hp: s.total,
-    "has_priority": lambda st, rid, s, hp: hp,
-    "zone.inside": lambda st, rid, s, hp: rid in st.zone.inside,
-    "zone.approaching": lambda st, rid, s, hp: rid in st.zone.approaching,
-    "zone.on_route": lambda st, rid, s, hp: rid in st.zone.on_route,
-    "zone.distance_m": lambda st, rid, s, hp: st.zone.distance_m[rid],
-    "route.blocked": lambda st, rid, s, hp: bool(st.obstacles.on_route[rid]),
-    "route.obstacles": lambda st, rid, s, hp: len(st.obstacles.on_route[rid]),
-    "route.has_recovery": lambda st, rid, s, hp: st.robots[rid].has_recovery,
-    "route.on_recovery": lambda st, rid, s, hp: st.robots[rid].on_recovery,
-    "route.remaining_m": lambda st, rid, s, hp: _route_m(st, rid),
-    "route.waypoints_left": lambda st, rid, s, hp: len(st.robots[rid].waypoints),
+ROBOT_FACTS: dict[str, str] = {
+    "index": "{R}.index",
+    "x_m": "{R}.pose.x",
+    "y_m": "{R}.pose.y",
+    "heading_rad": "{R}.pose.theta",
+    "v_mps": "{R}.velocity.v",
+    "omega_radps": "{R}.velocity.omega",
+    "distance_m": "{DISTANCE}",
+    "loaded": "{R}.load == 1",
+    "load": "{R}.load",
+    "arm": "{R}.arm",
+    "urgency": "{R}.urgency",
+    "at_goal": "{R}.at_goal",
+    "action": "{R}.action",
+    "score": "{S}.total",
+    "has_priority": "{HP}",
+    "zone.inside": "{ID} in z.inside",
+    "zone.approaching": "{ID} in z.approaching",
+    "zone.on_route": "{ID} in z.on_route",
+    "zone.distance_m": "z.distance_m[{ID}]",
+    "route.blocked": "bool(st.obstacles.on_route[{ID}])",
+    "route.obstacles": "len(st.obstacles.on_route[{ID}])",
+    "route.has_recovery": "{R}.has_recovery",
+    "route.on_recovery": "{R}.on_recovery",
+    "route.remaining_m": "polyline_length(route_of({R}))",
+    "route.waypoints_left": "len({R}.waypoints)",
 }
-"""How each ``self.*`` / ``other.*`` fact is read off S_t, for one robot."""
-SHARED_FACTS: dict[str, Callable[[Any], Any]] = {
-    "occupied": lambda zone: zone.occupied,
-    "occupants": lambda zone: len(zone.inside),
-}
+"""How each ``self.*`` / ``other.*`` fact is read off S_t: an expression over the robot's
+observation ``R``, its id ``ID``, its score ``S`` and priority ``HP``, the zone state ``z``
+and the state ``st``."""
 assert list(ROBOT_FACTS) == _ROBOT_KEYS, "ROBOT_FACTS must list every RobotFacts field in order"
+_ROLES = {
+    "self": {"R": "me", "ID": "rid", "S": "s_me", "HP": "hp_me", "DISTANCE": "0.0"},
+    "other": {
+        "R": "it",
+        "ID": "oid",
+        "S": "s_it",
+        "HP": "hp_it",
+        "DISTANCE": "hypot(it.pose.x - me.pose.x, it.pose.y - me.pose.y)",
+    },
+}
+SHARED_FACTS = {"occupied": "z.occupied", "occupants": "len(z.inside)"}
+PROJECTION_FACTS = {name: f"p.{name}" for name in ProjectionFacts.model_fields}
 
-_SELF, _OTHER, _SHARED, _PROJECTION = range(4)
+
+def _expression(path: str) -> str:
+    ns, _, name = path.partition(".")
+    if ns in _ROLES:
+        return ROBOT_FACTS[name].format(**_ROLES[ns])
+    return (SHARED_FACTS if ns == "zone" else PROJECTION_FACTS)[name]
 
 
 @lru_cache(maxsize=64)
-def _reader(paths: tuple[str, ...]) -> tuple[tuple[str, int, Any], ...]:
-    """For each path (in FIELDS order): its namespace and how to read it."""
-    out = []
-    for path in (p for p in FIELDS if p in set(paths)):
-        ns, _, name = path.partition(".")
-        if ns in ("self", "other"):
-            out.append((path, _SELF if ns == "self" else _OTHER, ROBOT_FACTS[name]))
-        elif ns == "zone":
-            out.append((path, _SHARED, SHARED_FACTS[name]))
-        else:
-            out.append((path, _PROJECTION, attrgetter(name)))
-    return tuple(out)
+def fact_builder(paths: frozenset[str] | None = None) -> Callable[..., dict[str, Any]]:
+    """One generated function that builds the facts ``paths`` (default: all) of one robot.
+
+    Its source is the expressions above (ours, not a rule file's: a path only selects one)
+    for the selected paths, in :data:`FIELDS` order, so that a rule set that reads ten facts
+    pays for ten attribute reads and no more.
+    """
+    selected = [p for p in FIELDS if paths is None or p in paths]
+    entries = ", ".join(f"{p!r}: {_expression(p)}" for p in selected)
+    source = (
+        "def build(st, rid, oid, s_me, s_it, hp_me, hp_it):\n"
+        "    me, it, z = st.robots[rid], st.robots[oid], st.zone\n"
+        "    p = st.conflicts.robots[rid]\n"
+        f"    return {{{entries}}}\n"
+    )
+    namespace = {
+        "__builtins__": {"len": len, "bool": bool},
+        "hypot": math.hypot,
+        "polyline_length": polyline_length,
+        "route_of": route_of,
+    }
+    exec(compile(source, "<sa_rules.facts builder>", "exec"), namespace)  # noqa: S102 - our source
+    return namespace["build"]
 
 
 def build_facts(
     state: SituationState,
     scores: dict[str, Score],
     holders: set[str],
-    paths: tuple[str, ...] | None = None,
+    paths: frozenset[str] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """The fact mapping each robot's rules read this tick: ``paths`` only (default: all).
 
@@ -235,27 +255,11 @@ def build_facts(
     of what this stage costs.
     """
     assert state.conflicts is not None, "project() must run before the facts are built"
-    reader = _reader(tuple(FIELDS) if paths is None else paths)
-    robots, zone = state.robots, state.zone
+    build = fact_builder(paths)
     out = {}
-    for rid, r in robots.items():
+    for rid in state.robots:
         oid = nearest_other(state, rid)
-        projection = state.conflicts.robots[rid]
-        facts: dict[str, Any] = {}
-        for path, ns, read in reader:
-            if ns == _SELF:
-                facts[path] = read(state, rid, scores[rid], rid in holders)
-            elif ns == _OTHER:
-                if path == "other.distance_m":
-                    o = robots[oid].pose
-                    facts[path] = math.hypot(o.x - r.pose.x, o.y - r.pose.y)
-                else:
-                    facts[path] = read(state, oid, scores[oid], oid in holders)
-            elif ns == _SHARED:
-                facts[path] = read(zone)
-            else:
-                facts[path] = read(projection)
-        out[rid] = facts
+        out[rid] = build(state, rid, oid, scores[rid], scores[oid], rid in holders, oid in holders)
     return out
 
 

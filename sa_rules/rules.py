@@ -134,10 +134,10 @@ class RuleSet:
         return frozenset(r.id for r in self.rules if r.hold_until is not None)
 
     @cached_property
-    def reads(self) -> tuple[str, ...]:
+    def reads(self) -> frozenset[str]:
         """Every fact path a condition of the rule set reads."""
         conditions = [c for r in self.rules for c in (r.when, r.hold_until) if c is not None]
-        return tuple(dict.fromkeys(p for c in conditions for p in c.paths))
+        return frozenset(p for c in conditions for p in c.paths)
 
 
 def load_rules(path: str | Path) -> RuleSet:

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from sa_rules.comprehension import Evaluation, evaluate
-from sa_rules.motion import Command, Pose
+from sa_rules.motion import STOP, Command, Pose
 from sa_rules.perception import perceive
 from sa_rules.projection import project
 from sa_rules.rules import RuleSet
@@ -71,9 +71,9 @@ def run_trial(
     explain = observer is not None
     fast_forward = fast_forward and not explain
     tick = 0
+    before = None  # the dynamic state this tick starts from, when it may be a fixed point
     while tick < n_ticks and not all(b.at_goal for b in world.bodies):
         t = tick * spec.dt_s
-        before = _dynamic_state(world, latches, metrics) if fast_forward else None
         state = perceive(t, [b.observe() for b in world.bodies], site)
         nominal = {b.id: b.nominal() for b in world.bodies}
         state = project(state, nominal, site)
@@ -102,13 +102,15 @@ def run_trial(
             poses = {b.id: b.pose for b in world.bodies}
             observer(Tick(tick, state, nominal, evals, requested, verdicts, poses))
         tick += 1
-        if (
-            before is not None
-            and tick < n_ticks
-            and _dynamic_state(world, latches, metrics) == before
-        ):
-            metrics.update(state, evals, verdicts, ticks=n_ticks - tick)
-            tick = n_ticks
+        # Only a tick in which no robot moved can have left the state as it found it.
+        if fast_forward and all(v.command == STOP for v in verdicts.values()):
+            after = _dynamic_state(world, latches, metrics)
+            if after == before and tick < n_ticks:
+                metrics.update(state, evals, verdicts, ticks=n_ticks - tick)
+                tick = n_ticks
+            before = after
+        else:
+            before = None
     return _record(scenario, rules, seed, trial, world, metrics, initial, tick)
 
 
