@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
+import math
 import re
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from sa_rules.common import ArmState
-from sa_rules.conditions import MAX_DEPTH, MAX_LENGTH, Condition, ConditionError, WhyNot
+from sa_rules.conditions import (
+    MAX_DEPTH,
+    MAX_LENGTH,
+    Condition,
+    ConditionError,
+    WhyNot,
+    _generate,
+)
 from sa_rules.facts import FIELD_TYPES
 
 # A small vocabulary for evaluation tests; the rejection tests use the real one (FIELD_TYPES).
@@ -569,3 +579,109 @@ def test_flat_chain_of_45_terms_is_accepted():
 def test_unexpected_character_column_after_blanks():
     """The column of an unexpected character is where the character stands."""
     rejects("p  @", "unexpected character '@' (at column 4)", F)
+
+
+# --- the generated function against the checker's closures -----------------------------------
+
+_NUMBERS = st.sampled_from(["0", "1", "2.5", "0.25", "1e3", "x", "y", "n"])
+_BOOLS = st.sampled_from(["p", "q", "r", "true", "false", "arm == 'sensing'", "'waiting' == arm"])
+
+
+def _numeric(inner: st.SearchStrategy[str]) -> st.SearchStrategy[str]:
+    return st.one_of(
+        st.tuples(inner, st.sampled_from(["+", "-", "*", "/"]), inner).map(" ".join),
+        inner.map(lambda e: f"-{e}"),
+        inner.map(lambda e: f"({e})"),
+        inner.map(lambda e: f"abs({e})"),
+        st.tuples(st.sampled_from(["min", "max"]), inner, inner).map(
+            lambda t: f"{t[0]}({t[1]}, {t[2]})"
+        ),
+    )
+
+
+NUMERIC = st.recursive(_NUMBERS, _numeric, max_leaves=6)
+
+
+def _boolean(inner: st.SearchStrategy[str]) -> st.SearchStrategy[str]:
+    comparison = st.tuples(
+        NUMERIC, st.sampled_from(["<", "<=", ">", ">=", "==", "!="]), NUMERIC
+    ).map(" ".join)
+    return st.one_of(
+        comparison,
+        st.tuples(inner, st.sampled_from(["and", "or"]), inner).map(" ".join),
+        inner.map(lambda e: f"not {e}"),
+        inner.map(lambda e: f"({e})"),
+        inner.map(lambda e: f"({e}) == p"),
+        NUMERIC.map(lambda e: f"{e} in [1, 2.5, 0]"),
+        st.just("arm in ['sensing', 'waiting']"),
+    )
+
+
+BOOLEAN = st.recursive(_BOOLS, _boolean, max_leaves=8)
+FACT_VALUES = st.fixed_dictionaries(
+    {
+        "p": st.booleans(),
+        "q": st.booleans(),
+        "r": st.booleans(),
+        "x": st.floats(-3, 3, allow_nan=False) | st.sampled_from([0.0, -0.0, 1.0, 2.5]),
+        "y": st.floats(-3, 3, allow_nan=False) | st.sampled_from([0.0, 1.0]),
+        "n": st.integers(0, 3),
+        "arm": st.sampled_from(list(ArmState)),
+    }
+)
+
+
+def _same(a, b) -> bool:
+    return a == b or (a != a and b != b)  # NaN (inf - inf) equals NaN here
+
+
+@given(BOOLEAN, FACT_VALUES)
+def test_generated_function_equals_the_closures(text, values):
+    """Condition.fn (generated source) and the tree's closures agree, value and type."""
+    c = Condition(text, F)
+    assert c.fn is not c.tree.fn  # the generated form, not the fallback
+    fast, reference = c.fn(values), c.tree.fn(values)
+    assert _same(fast, reference) and type(fast) is type(reference)
+
+
+@given(NUMERIC, FACT_VALUES)
+def test_generated_arithmetic_equals_the_closures(expr, values):
+    """Arithmetic keeps its order of operations bit for bit (flat chains, division by zero)."""
+    tree = Condition(f"{expr} < x", F).tree.left
+    fast, reference = _generate(tree, "<test>")(values), tree.fn(values)
+    assert _same(fast, reference) and math.copysign(1, fast) == math.copysign(1, reference)
+
+
+def test_precedence_survives_generation():
+    """Parentheses the tree needs are written, those it does not are dropped, as Python reads them."""
+    cases = {
+        "not (p and q)": {"p": True, "q": False},
+        "not p and q": {"p": False, "q": True},
+        "x - (y - 1) > 0": {"x": 0.5, "y": 1.0},
+        "-(x + 1) < 0": {"x": 0.0},
+        "(x < 1) == p": {"x": 0.0, "p": True},
+        "x / y / 2 == 1": {"x": 8.0, "y": 4.0},
+        "2 * x / 4 == 1": {"x": 2.0},
+    }
+    for text, values in cases.items():
+        c = Condition(text, F)
+        assert c.fn(facts(**values)) == c.tree.fn(facts(**values)) is True, text
+
+
+def test_a_tree_too_deep_for_python_keeps_its_closures():
+    """Nested '/' chains become nested calls deeper than CPython's parser takes: closures run it."""
+    group = "1"
+    for _ in range(MAX_DEPTH - 1):
+        group = f"({group} / 1 / 1 / 1 / 1 / 1 / 1)"
+    c = Condition(f"{group} == 1", F)
+    assert c.fn is c.tree.fn
+    assert c(facts()) is True
+
+
+def test_generated_source_holds_no_text_of_the_condition():
+    """Field paths and literals reach the generated function as constants, never as source."""
+    c = Condition("self.arm == 'sensing' and self.x_m < 1.5", FIELD_TYPES)
+    code = c.fn.__code__
+    assert "sensing" not in repr(code.co_consts) and 1.5 not in code.co_consts
+    assert not any("self" in n or "sensing" in n for n in code.co_names + code.co_varnames)
+    assert c.fn.__globals__["__builtins__"] == {}

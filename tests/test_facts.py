@@ -1,0 +1,154 @@
+"""sa_rules.facts and the decision hot path: the facts a rule reads, and the first-match rule.
+
+The engine builds only the facts a rule set reads, with one generated function, and decides
+with the rules' generated functions; a trace builds every fact and evaluates every rule. These
+tests hold the fast forms to the slow ones and to a plain reading of S_t.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import cache
+from pathlib import Path
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from sa_rules.common import Action
+from sa_rules.comprehension import decide, evaluate
+from sa_rules.facts import FIELDS, build_facts, default_facts, nearest_other, priority_holders
+from sa_rules.geometry import polyline_length
+from sa_rules.rules import load_rules
+from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS
+from sim.scenario import load_scenario
+from sim.trial import run_trial
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@cache
+def ruleset(name: str):
+    return load_rules(ROOT / "rules" / f"{name}.yaml")
+
+
+@cache
+def ticks(scenario: str, method: str):
+    """Every tick of trial (0, 1) of a shipped cell, as the observer sees it."""
+    out: list = []
+    sc = load_scenario(ROOT / "scenarios" / f"{scenario}.yaml")
+    run_trial(sc, ruleset(method), 0, 1, observer=out.append)
+    return out
+
+
+def plainly(state, rid: str, scores, holders) -> dict:
+    """The facts of robot ``rid``, read off S_t the long way (the reference)."""
+    oid = nearest_other(state, rid)
+    out = {}
+    for role, who in (("self", rid), ("other", oid)):
+        r = state.robots[who]
+        blocking = state.obstacles.on_route[who]
+        values = {
+            "index": r.index,
+            "x_m": r.pose.x,
+            "y_m": r.pose.y,
+            "heading_rad": r.pose.theta,
+            "v_mps": r.velocity.v,
+            "omega_radps": r.velocity.omega,
+            "distance_m": 0.0
+            if role == "self"
+            else math.dist(
+                (r.pose.x, r.pose.y), (state.robots[rid].pose.x, state.robots[rid].pose.y)
+            ),
+            "loaded": r.load == 1,
+            "load": r.load,
+            "arm": r.arm,
+            "urgency": r.urgency,
+            "at_goal": r.at_goal,
+            "action": r.action,
+            "score": scores[who].total,
+            "has_priority": who in holders,
+            "zone.inside": who in state.zone.inside,
+            "zone.approaching": who in state.zone.approaching,
+            "zone.on_route": who in state.zone.on_route,
+            "zone.distance_m": state.zone.distance_m[who],
+            "route.blocked": len(blocking) > 0,
+            "route.obstacles": len(blocking),
+            "route.has_recovery": r.has_recovery,
+            "route.on_recovery": r.on_recovery,
+            "route.remaining_m": polyline_length([(r.pose.x, r.pose.y), *r.waypoints]),
+            "route.waypoints_left": len(r.waypoints),
+        }
+        out.update({f"{role}.{k}": v for k, v in values.items()})
+    out["zone.occupied"] = bool(state.zone.inside)
+    out["zone.occupants"] = len(state.zone.inside)
+    p = state.conflicts.robots[rid]
+    for name in ("robot_conflict", "obstacle_conflict", "zone_conflict", "min_distance_m", "cost"):
+        out[f"projection.{name}"] = getattr(p, name)
+    return out
+
+
+CELLS = [(s, m) for s in PAPER_SCENARIOS for m in PAPER_METHODS]
+
+
+@pytest.mark.parametrize(("scenario", "method"), CELLS)
+def test_every_fact_equals_its_plain_reading_of_the_state(scenario, method):
+    """On every tick of a real trial: each fact, value and type, in the order of FIELDS."""
+    for tick in ticks(scenario, method):
+        for rid, e in tick.evaluations.items():
+            scores = {r: x.score for r, x in tick.evaluations.items()}
+            holders = {r for r, x in tick.evaluations.items() if x.has_priority}
+            expected = plainly(tick.state, rid, scores, holders)
+            assert list(e.facts) == list(FIELDS)
+            assert e.facts == expected
+            assert [type(v) for v in e.facts.values()] == [type(v) for v in expected.values()]
+
+
+@given(st.sets(st.sampled_from(list(FIELDS)), min_size=1), st.integers(0, 50))
+def test_facts_of_some_paths_are_those_paths_of_all_facts(paths, k):
+    """build_facts(..., paths) is the restriction of the complete facts to ``paths``."""
+    tick = ticks("s3_blocked_path", "situation_aware")[k * 4]
+    state = tick.state
+    scores = {r: x.score for r, x in tick.evaluations.items()}
+    holders = priority_holders(state, scores, 0.25)
+    every = build_facts(state, scores, holders)
+    some = build_facts(state, scores, holders, frozenset(paths))
+    for rid in state.robots:
+        assert some[rid] == {p: every[rid][p] for p in FIELDS if p in paths}
+
+
+@pytest.mark.parametrize(("scenario", "method"), CELLS)
+def test_the_hot_path_reads_only_what_the_rules_read_and_decides_the_same(scenario, method):
+    """evaluate() without explain: the facts the rule set reads, the decisions of the trace."""
+    rs = ruleset(method)
+    latches: dict = {}
+    for tick in ticks(scenario, method):
+        fast = evaluate(rs, tick.state, latches)
+        for rid, e in tick.evaluations.items():
+            assert set(fast[rid].facts) == rs.reads
+            assert fast[rid].facts == {p: e.facts[p] for p in rs.reads}
+            assert (fast[rid].decision, fast[rid].latch) == (e.decision, e.latch)
+            assert (fast[rid].score, fast[rid].has_priority) == (e.score, e.has_priority)
+        latches = {rid: e.latch for rid, e in tick.evaluations.items()}
+
+
+_BOOL_FACTS = [p for p, (t, _) in FIELDS.items() if t is bool]
+
+
+@pytest.mark.parametrize("method", PAPER_METHODS)
+@given(
+    st.dictionaries(st.sampled_from(_BOOL_FACTS), st.booleans()),
+    st.sampled_from([1, 2]),
+    st.sampled_from(list(Action)),
+    st.integers(0, 5),
+)
+def test_first_match_equals_the_full_evaluation(method, flags, index, action, latch_k):
+    """decide() stops at the first rule that fires; the explaining path evaluates them all:
+    the same decision for any facts and any held rule."""
+    rs = ruleset(method)
+    facts = default_facts({**flags, "self.index": index, "self.action": action.value})
+    latched = (rs.ids + [None] * 6)[latch_k]
+    fast, none = decide(rs, facts, latched)
+    slow, results = decide(rs, facts, latched, explain=True)
+    assert none is None and fast == slow
+    assert [r.id for r in results if r.decided] == ([] if slow.rule is None else [slow.rule])
