@@ -28,6 +28,7 @@ from sa_rules.safety import Verdict
 from sa_rules.state import SituationState
 
 ADMITTING = (Action.PROCEED, Action.RECOVER)
+_NAME = {a: a.value for a in Action}
 
 
 @dataclass
@@ -77,9 +78,10 @@ class Metrics:
             if state.robots[rid].at_goal:
                 continue
             d = evals[rid].decision
-            tally.action_ticks[d.action.value] += ticks
+            action = _NAME[d.action]
+            tally.action_ticks[action] += ticks
             tally.rule_ticks[d.rule or "(default)"] += ticks
-            tally.last_action, tally.last_rule = d.action.value, d.rule
+            tally.last_action, tally.last_rule = action, d.rule
             v = verdicts[rid]
             if v.intervened:
                 tally.stopped_ticks += ticks

@@ -14,6 +14,9 @@ from sa_rules.state import RobotObservation
 from sim.controller import advance, track
 from sim.scenario import Controller, RobotSpec, Scenario
 
+# Enum members looked up once (a class attribute lookup on an Enum is slow in the hot path).
+_WAIT, _YIELD, _RECOVER, _ARM_WAITING = Action.WAIT, Action.YIELD, Action.RECOVER, ArmState.WAITING
+
 
 @dataclass
 class Body:
@@ -40,7 +43,7 @@ class Body:
     @property
     def arm(self) -> ArmState:
         """The arm signals a coordinated wait; otherwise it shows the task posture."""
-        return ArmState.WAITING if self.action is Action.WAIT else self.spec.arm
+        return _ARM_WAITING if self.action is _WAIT else self.spec.arm
 
     def observe(self) -> RobotObservation:
         return RobotObservation.build(
@@ -70,9 +73,9 @@ class Body:
         when the caller has it already)."""
         if self.at_goal:
             return STOP
-        if action is Action.YIELD:
+        if action is _YIELD:
             return STOP
-        if action is Action.WAIT:
+        if action is _WAIT:
             target = self.spec.waiting_point
             if (
                 target is None
@@ -80,7 +83,7 @@ class Body:
             ):
                 return STOP
             return track(self.pose, target, self.gains)
-        if action is Action.RECOVER and not self.on_recovery and self.spec.recovery is not None:
+        if action is _RECOVER and not self.on_recovery and self.spec.recovery is not None:
             self.path, self.wp, self.on_recovery = self.spec.recovery, 0, True
             return self.nominal()  # the new path's
         return self.nominal() if nominal is None else nominal
