@@ -14,8 +14,12 @@ Three figures per scenario × method, over ``--trials`` trials (seed S, trial 0.
   this column OVERSTATES the cost of a tick.
 - per tick, no explain: the same, with sim.trial's evaluate wrapped (in this process only)
   to force explain=False, so only the Tick record and the timestamp are extra.
-- mean, untraced: whole-trial wall time / ticks with no observer, the way campaigns run
-  (includes building the world and the trial record). This is the honest cost.
+- mean, untraced: whole-trial wall time / ticks with no observer and every tick computed
+  (``fast_forward=False``; includes building the world and the trial record).
+- campaign: the same with fast-forwarding on, the way campaigns run: a tick that leaves the
+  dynamic state unchanged (robots standing still for good) ends the computing, and the
+  remaining ticks are counted. Shown as wall time per *simulated* tick and the share of
+  ticks computed; it is not a per-tick cost, it is what a campaign pays per simulated tick.
 """
 
 from __future__ import annotations
@@ -53,13 +57,31 @@ def traced_ticks(scenario, rules, seed: int, trials: int, explain: bool) -> list
     return out
 
 
-def untraced_mean(scenario, rules, seed: int, trials: int) -> tuple[float, int]:
-    """Whole-trial µs per tick with no observer, and the number of ticks (after a warm-up)."""
-    run_trial(scenario, rules, seed, 0)
+def untraced_mean(scenario, rules, seed: int, trials: int, fast_forward: bool) -> tuple[float, int]:
+    """Whole-trial µs per simulated tick with no observer, and the ticks simulated."""
+    run_trial(scenario, rules, seed, 0)  # warm-up
     ticks, t0 = 0, time.perf_counter_ns()
     for k in range(trials):
-        ticks += run_trial(scenario, rules, seed, k)["ticks"]
+        ticks += run_trial(scenario, rules, seed, k, fast_forward=fast_forward)["ticks"]
     return (time.perf_counter_ns() - t0) / 1e3 / ticks, ticks
+
+
+def computed_ticks(scenario, rules, seed: int, trials: int) -> int:
+    """How many ticks the fast-forwarding trials compute (counted at the rule stage)."""
+    count = 0
+
+    def counting(*args, **kwargs):
+        nonlocal count
+        count += 1
+        return _evaluate(*args, **kwargs)
+
+    sim.trial.evaluate = counting
+    try:
+        for k in range(trials):
+            run_trial(scenario, rules, seed, k)
+    finally:
+        sim.trial.evaluate = _evaluate
+    return count
 
 
 def main() -> None:
@@ -72,21 +94,27 @@ def main() -> None:
     header(
         f"bench_tick: µs per tick (both robots), {args.trials} trials per cell, seed {args.seed}"
     )
-    print(f"{'':37s} {'traced (explain=True)':>21s}  {'traced, no explain':>19s}  {'untraced':>8s}")
+    print(
+        f"{'':37s} {'traced (explain=True)':>21s}  {'traced, no explain':>19s}  {'untraced':>8s}"
+        f"  {'campaign (fast-forward)':>24s}"
+    )
     print(
         f"{'scenario':20s} {'method':16s} {'median':>10s} {'p99':>10s}  {'median':>9s} {'p99':>9s}"
-        f"  {'mean':>8s} {'ticks':>7s}"
+        f"  {'mean':>8s}  {'per sim. tick':>13s} {'computed':>10s}"
     )
     for s in PAPER_SCENARIOS:
         sc = load_scenario(resolve("scenarios", s))
         for m in PAPER_METHODS:
             rs = load_rules(resolve("rules", m))
-            mean, ticks = untraced_mean(sc, rs, args.seed, args.trials)
+            mean, ticks = untraced_mean(sc, rs, args.seed, args.trials, fast_forward=False)
+            campaign, _ = untraced_mean(sc, rs, args.seed, args.trials, fast_forward=True)
+            computed = computed_ticks(sc, rs, args.seed, args.trials)
             ex = traced_ticks(sc, rs, args.seed, args.trials, explain=True)
             no = traced_ticks(sc, rs, args.seed, args.trials, explain=False)
             print(
                 f"{s:20s} {m:16s} {median(ex):10.1f} {percentile(ex, 99):10.1f}  "
-                f"{median(no):9.1f} {percentile(no, 99):9.1f}  {mean:8.1f} {ticks:7d}"
+                f"{median(no):9.1f} {percentile(no, 99):9.1f}  {mean:8.1f}  {campaign:13.1f}"
+                f" {100 * computed / ticks:9.0f}%"
             )
     print(
         "\n# µs per tick. traced = per-tick times from the observer hook (median, p99 over ticks);"
@@ -94,7 +122,8 @@ def main() -> None:
     print(
         "# explain=True also evaluates every rule and its why-not, so it overstates; untraced mean"
     )
-    print("# = whole-trial time / ticks without an observer, as campaigns run.")
+    print("# = whole-trial time / ticks without an observer, every tick computed; campaign = the")
+    print("# same with fast-forward, per simulated tick, and the share of ticks it computes.")
 
 
 if __name__ == "__main__":
