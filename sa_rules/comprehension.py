@@ -77,13 +77,8 @@ def decide(
     With ``explain``, every rule is evaluated and reported (the rules after the deciding one
     too, so a trace shows what else would have fired), each false one with its why-not.
     """
-    if not explain:  # the hot path: the rules' generated functions, stop at the first that fires
-        for rule_id, when, hold, fires, carries in ruleset.plan:
-            if when(facts):
-                return fires, None
-            if hold is not None and rule_id == latched and not hold(facts):
-                return carries, None
-        return Decision(ruleset.default_action, None), None
+    if not explain:  # the hot path: one generated function, stops at the first rule that fires
+        return ruleset.first_match(facts, latched), None
     decision: Decision | None = None
     results: list[RuleResult] = []
     for rule in ruleset.rules:

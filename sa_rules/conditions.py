@@ -568,11 +568,55 @@ def _generate(tree: Node, name: str) -> Callable[[Facts], Any]:
     emitter = _Emitter()
     try:
         body, _ = emitter.emit(tree)
-        code = compile(f"lambda f: {body}", name, "eval")
+        return _run(f"_fn = lambda f: {body}", name, emitter.constants)
     except (SyntaxError, RecursionError, MemoryError):
         return tree.fn
-    namespace = {"__builtins__": {}, "abs": abs, "min": min, "max": max, "_div": _div}
-    return eval(code, {**namespace, **emitter.constants})  # noqa: S307 - generated source, see _Emitter
+
+
+def _run(source: str, name: str, constants: dict[str, Any]) -> Any:
+    """Compile generated ``source`` that defines ``_fn``, with no builtins but the language's."""
+    code = compile(source, name, "exec")
+    namespace = {"__builtins__": {}, "abs": abs, "min": min, "max": max, "_div": _div, **constants}
+    exec(code, namespace)  # noqa: S102 - generated source, see _Emitter
+    return namespace["_fn"]
+
+
+def first_match(
+    cases: list[tuple[Condition, Condition | None, Any, Any, Any]], default: Any, name: str
+) -> Callable[[Facts, Any], Any]:
+    """One generated function for an ordered list of latching cases.
+
+    Each case is ``(when, hold_until, key, fires, carries)``. ``fn(facts, latched)`` returns
+    the ``fires`` of the first case whose ``when`` holds, or, if before that the case whose
+    ``key`` is ``latched`` is reached and its ``hold_until`` does not hold, its ``carries``;
+    else ``default``. A rule set of any size is then one call per robot and tick, each
+    condition an inline expression that stops at its first false clause. A tree Python's
+    compiler refuses falls back to a loop over the conditions' own functions.
+    """
+    emitter = _Emitter()
+    lines = ["def _fn(f, latched):"]
+    try:
+        for when, hold, key, fires, carries in cases:
+            lines.append(f"    if {emitter.emit(when.tree)[0]}:")
+            lines.append(f"        return {emitter.const(fires)}")
+            if hold is not None:
+                release = emitter.operand(hold.tree, 3)
+                lines.append(f"    if latched == {emitter.const(key)} and not {release}:")
+                lines.append(f"        return {emitter.const(carries)}")
+        lines.append(f"    return {emitter.const(default)}")
+        return _run("\n".join(lines) + "\n", name, emitter.constants)
+    except (SyntaxError, RecursionError, MemoryError):
+        pass
+
+    def loop(facts: Facts, latched: Any) -> Any:
+        for when, hold, key, fires, carries in cases:
+            if when.fn(facts):
+                return fires
+            if hold is not None and key == latched and not hold.fn(facts):
+                return carries
+        return default
+
+    return loop
 
 
 # --------------------------------------------------------------------------- public API

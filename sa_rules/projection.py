@@ -47,7 +47,10 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
             # some predicted distance below d_min and below the current one (closing only)
             if d < d_min and d < d0:
                 robot_conflict[i] = robot_conflict[j] = True
-            min_d[i], min_d[j] = min(min_d[i], d), min(min_d[j], d)
+            if d < min_d[i]:
+                min_d[i] = d
+            if d < min_d[j]:
+                min_d[j] = d
             # both must be able to reach the zone within the horizon
             if (
                 zone_near[i]

@@ -9,15 +9,16 @@ condition holds, though earlier rules can still take over.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 from sa_rules.common import Action
-from sa_rules.conditions import Condition, ConditionError
+from sa_rules.conditions import Condition, ConditionError, first_match
 from sa_rules.errors import SaRulesError
 from sa_rules.facts import FIELD_TYPES
 from sa_rules.loading import Located, expect_kind, parse_yaml, read_yaml, validate_all
@@ -114,19 +115,21 @@ class RuleSet:
         return {r.id: r for r in self.rules}
 
     @cached_property
-    def plan(self) -> tuple[tuple[str, Callable, Callable | None, Decision, Decision], ...]:
-        """What the hot path runs, per rule: id, the generated ``when`` and ``hold_until``
-        functions, and the decisions it makes when it fires and when it is carried."""
-        return tuple(
+    def first_match(self) -> Callable[[Mapping[str, Any], str | None], Decision]:
+        """The hot path: ``first_match(facts, latched)`` is the decision, from one generated
+        function for the whole rule set (see :func:`sa_rules.conditions.first_match`)."""
+        cases = [
             (
+                r.when,
+                r.hold_until,
                 r.id,
-                r.when.fn,
-                None if r.hold_until is None else r.hold_until.fn,
                 Decision(r.action, r.id),
                 Decision(r.action, r.id, carried=True),
             )
             for r in self.rules
-        )
+        ]
+        default = Decision(self.default_action, None)
+        return first_match(cases, default, f"<rule set {self.name[:60]!r}>")
 
     @cached_property
     def latching(self) -> frozenset[str]:

@@ -19,7 +19,7 @@ from sa_rules.common import Action
 from sa_rules.comprehension import decide, evaluate
 from sa_rules.facts import FIELDS, build_facts, default_facts, nearest_other, priority_holders
 from sa_rules.geometry import polyline_length
-from sa_rules.rules import load_rules
+from sa_rules.rules import load_rules, parse_rules
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS
 from sim.scenario import load_scenario
 from sim.trial import run_trial
@@ -152,3 +152,23 @@ def test_first_match_equals_the_full_evaluation(method, flags, index, action, la
     slow, results = decide(rs, facts, latched, explain=True)
     assert none is None and fast == slow
     assert [r.id for r in results if r.decided] == ([] if slow.rule is None else [slow.rule])
+
+
+def test_a_rule_set_too_deep_for_python_decides_by_the_loop():
+    """A condition whose generated code CPython refuses still decides, through the loop."""
+    deep = "1"
+    for _ in range(39):
+        deep = f"({deep} / 1 / 1 / 1 / 1 / 1 / 1)"
+    text = (
+        "name: deep\nrules:\n"
+        f"  - {{id: deep, description: d, when: '{deep} == 2', action: yield}}\n"
+        "  - {id: held, description: h, when: self.loaded, action: wait, hold_until: self.at_goal}\n"
+        "default_action: proceed\n"
+    )
+    rs = parse_rules(text, "deep.yaml")
+    assert rs.first_match.__name__ == "loop"
+    facts = default_facts({"self.loaded": True})
+    assert rs.first_match(facts, None) == decide(rs, facts, explain=True)[0]
+    released = default_facts({"self.at_goal": True})
+    assert rs.first_match(released, "held").action is Action.PROCEED
+    assert rs.first_match(default_facts(), "held").carried
