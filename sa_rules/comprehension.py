@@ -49,12 +49,24 @@ def evaluate(
     *,
     explain: bool = False,
 ) -> dict[str, Evaluation]:
-    """Score the robots and decide an action for each, from the projected state ``state``."""
-    assert state.conflicts is not None, "project() must run before evaluate()"
+    """Score the robots and decide an action for each, from the projected state ``state``.
+
+    ``state`` needs C (:func:`~sa_rules.projection.project`) when the rule set uses it (see
+    :attr:`RuleSet.uses_projection`) or when explaining; else C_i counts as 0, which is what
+    its zero weight makes of it anyway.
+    """
+    assert state.conflicts is not None or not (explain or ruleset.uses_projection), (
+        "project() must run before evaluate()"
+    )
     w = ruleset.weights
+    conflicts = state.conflicts.robots if state.conflicts is not None else None
     scores = {
         rid: score(
-            w, r.load, r.urgency, state.zone.distance_m[rid], state.conflicts.robots[rid].cost
+            w,
+            r.load,
+            r.urgency,
+            state.zone.distance_m[rid],
+            0.0 if conflicts is None else conflicts[rid].cost,
         )
         for rid, r in state.robots.items()
     }

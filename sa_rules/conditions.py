@@ -505,8 +505,10 @@ def _compatible(a: Any, b: Any) -> bool:
 
 # --------------------------------------------------------------------------- generated code
 
+# Whitelists: only these spellings of operators and functions are ever written into the source.
 _CMP = {"<": "<", "<=": "<=", ">": ">", ">=": ">=", "==": "==", "!=": "!="}
 _ARITH = {"+": ("+", 5), "-": ("-", 5), "*": ("*", 6)}
+_CALLS = {"abs": "abs", "min": "min", "max": "max"}
 _ATOM = 8  # precedence levels: or 1, and 2, not 3, comparisons 4, + - 5, * 6, unary - 7
 
 
@@ -538,7 +540,7 @@ class _Emitter:
         if isinstance(node, PathRef):
             return f"f[{self.const(node.path)}]", _ATOM
         if isinstance(node, Call):
-            fn = {"abs": "abs", "min": "min", "max": "max"}[node.name]
+            fn = _CALLS[node.name]
             return f"{fn}({', '.join(self.emit(a)[0] for a in node.args)})", _ATOM
         if isinstance(node, Unary):
             if node.op == "not":
@@ -559,7 +561,7 @@ class _Emitter:
         return f"{self.operand(node.left, level)} {op} {self.operand(node.right, level + 1)}", level
 
 
-def _generate(tree: Node, name: str) -> Callable[[Facts], Any]:
+def _generate(tree: Node, name: str = "<sa-rules condition>") -> Callable[[Facts], Any]:
     """One plain function for the whole tree; the closures when Python's compiler refuses it.
 
     (A condition within the language's limits can still nest deeper than CPython's parser
@@ -582,7 +584,9 @@ def _run(source: str, name: str, constants: dict[str, Any]) -> Any:
 
 
 def first_match(
-    cases: list[tuple[Condition, Condition | None, Any, Any, Any]], default: Any, name: str
+    cases: list[tuple[Condition, Condition | None, Any, Any, Any]],
+    default: Any,
+    name: str = "<sa-rules rule set>",
 ) -> Callable[[Facts, Any], Any]:
     """One generated function for an ordered list of latching cases.
 
@@ -662,7 +666,7 @@ class Condition:
                 f"a condition must be true or false, '{text}' is {_type_name(tree.type)}"
             )
         self.tree = tree
-        self.fn = _generate(tree, f"<condition {text[:60]!r}>")
+        self.fn = _generate(tree)
 
     def __call__(self, facts: Facts) -> bool:
         return bool(self.fn(facts))

@@ -208,6 +208,7 @@ _ROLES = {
 }
 SHARED_FACTS = {"occupied": "z.occupied", "occupants": "len(z.inside)"}
 PROJECTION_FACTS = {name: f"p.{name}" for name in ProjectionFacts.model_fields}
+PROJECTION_PATHS = frozenset(f"projection.{name}" for name in PROJECTION_FACTS)
 
 
 def _expression(path: str) -> str:
@@ -230,8 +231,12 @@ def fact_builder(paths: frozenset[str] | None = None) -> Callable[..., dict[str,
     source = (
         "def build(st, rid, oid, s_me, s_it, hp_me, hp_it):\n"
         "    me, it, z = st.robots[rid], st.robots[oid], st.zone\n"
-        "    p = st.conflicts.robots[rid]\n"
-        f"    return {{{entries}}}\n"
+        + (
+            "    p = st.conflicts.robots[rid]\n"
+            if any(p in PROJECTION_PATHS for p in selected)
+            else ""
+        )
+        + f"    return {{{entries}}}\n"
     )
     namespace = {
         "__builtins__": {"len": len, "bool": bool},
@@ -254,7 +259,9 @@ def build_facts(
     A rule set reads a handful of the facts; building only those (``RuleSet.reads``) is most
     of what this stage costs.
     """
-    assert state.conflicts is not None, "project() must run before the facts are built"
+    assert state.conflicts is not None or (paths is not None and not paths & PROJECTION_PATHS), (
+        "project() must run before projection facts are built"
+    )
     build = fact_builder(paths)
     out = {}
     for rid in state.robots:

@@ -129,7 +129,13 @@ class RuleSet:
             for r in self.rules
         ]
         default = Decision(self.default_action, None)
-        return first_match(cases, default, f"<rule set {self.name[:60]!r}>")
+        return first_match(cases, default)
+
+    @cached_property
+    def uses_projection(self) -> bool:
+        """Whether a decision can depend on the projection: a rule reads ``projection.*``, or
+        the conflict cost C_i weighs in the score (δ ≠ 0). If not, a trial need not project."""
+        return self.weights.delta != 0.0 or any(p.startswith("projection.") for p in self.reads)
 
     @cached_property
     def latching(self) -> frozenset[str]:

@@ -76,7 +76,8 @@ def run_trial(
         t = tick * spec.dt_s
         state = perceive(t, [b.observe() for b in world.bodies], site)
         nominal = {b.id: b.nominal() for b in world.bodies}
-        state = project(state, nominal, site)
+        if explain or rules.uses_projection:  # the independent baseline predicts nothing
+            state = project(state, nominal, site)
         evals = evaluate(rules, state, latches, explain=explain)
         latches = {rid: e.latch for rid, e in evals.items()}
         requested = {

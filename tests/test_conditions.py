@@ -648,7 +648,7 @@ def test_generated_function_equals_the_closures(text, values):
 def test_generated_arithmetic_equals_the_closures(expr, values):
     """Arithmetic keeps its order of operations bit for bit (flat chains, division by zero)."""
     tree = Condition(f"{expr} < x", F).tree.left
-    fast, reference = _generate(tree, "<test>")(values), tree.fn(values)
+    fast, reference = _generate(tree)(values), tree.fn(values)
     assert _same(fast, reference) and math.copysign(1, fast) == math.copysign(1, reference)
 
 

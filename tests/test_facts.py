@@ -172,3 +172,28 @@ def test_a_rule_set_too_deep_for_python_decides_by_the_loop():
     released = default_facts({"self.at_goal": True})
     assert rs.first_match(released, "held").action is Action.PROCEED
     assert rs.first_match(default_facts(), "held").carried
+
+
+def test_only_a_rule_set_that_can_use_the_projection_gets_one(monkeypatch):
+    """No rule reads projection.* and δ = 0 (independent): a campaign trial does not project;
+    the record equals the traced one, which always projects."""
+    import sim.trial
+
+    assert not ruleset("independent").uses_projection
+    assert ruleset("fixed_priority").uses_projection  # reads projection.robot_conflict
+    assert ruleset("situation_aware").uses_projection  # δ = 1 weighs C_i into the score
+    weighted = parse_rules(
+        "name: w\npriority: {weights: {delta: 0.5}}\n"
+        "rules: [{id: go, description: d, when: self.has_priority, action: proceed}]\n",
+        "w.yaml",
+    )
+    assert weighted.uses_projection
+
+    calls = []
+    project = sim.trial.project
+    monkeypatch.setattr(sim.trial, "project", lambda *a: calls.append(1) or project(*a))
+    sc = load_scenario(ROOT / "scenarios" / "s1_loaded_priority.yaml")
+    untraced = run_trial(sc, ruleset("independent"), 0, 1)
+    assert calls == []
+    assert untraced == run_trial(sc, ruleset("independent"), 0, 1, observer=lambda t: None)
+    assert calls
