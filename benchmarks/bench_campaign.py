@@ -57,7 +57,10 @@ def main() -> None:
             f"{str(same):>9s} {str(same_json):>9s}"
         )
     ticks = sum(r["ticks"] for r in serial)
-    print(f"\n# {ticks} ticks in all; serial {base / ticks * 1e6:.1f} µs per tick including set-up")
+    print(
+        f"\n# {ticks} ticks simulated; serial {base / ticks * 1e6:.1f} µs per simulated tick, set-up"
+        "\n# included (trials that stand still for good fast-forward: see bench_tick.py)"
+    )
 
 
 if __name__ == "__main__":
