@@ -37,15 +37,19 @@ def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> Situatio
             ]
         )
     return SituationState.build(
-        t_s=t_s,
-        robots={r.id: r for r in robots},
-        zone=ZoneState.build(
-            occupied=bool(inside_ids),
-            inside=inside_ids,
-            approaching=approaching,
-            on_route=on_route,
-            distance_m=dist,
-        ),
-        obstacles=ObstacleState.build(on_route=blocked),
-        conflicts=None,
+        {
+            "t_s": t_s,
+            "robots": {r.id: r for r in robots},
+            "zone": ZoneState.build(
+                {
+                    "occupied": bool(inside_ids),
+                    "inside": inside_ids,
+                    "approaching": approaching,
+                    "on_route": on_route,
+                    "distance_m": dist,
+                }
+            ),
+            "obstacles": ObstacleState.build({"on_route": blocked}),
+            "conflicts": None,
+        }
     )

@@ -70,16 +70,20 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
             if obstacle_conflict:
                 break
         out[rid] = RobotProjection.build(
-            robot_conflict=robot_conflict[rid],
-            min_distance_m=min_d[rid],
-            obstacle_conflict=obstacle_conflict,
-            zone_conflict=zone_conflict[rid],
-            cost=float(robot_conflict[rid] + zone_conflict[rid] + obstacle_conflict),
+            {
+                "robot_conflict": robot_conflict[rid],
+                "min_distance_m": min_d[rid],
+                "obstacle_conflict": obstacle_conflict,
+                "zone_conflict": zone_conflict[rid],
+                "cost": float(robot_conflict[rid] + zone_conflict[rid] + obstacle_conflict),
+            }
         )
     return SituationState.build(
-        t_s=state.t_s,
-        robots=robots,
-        zone=state.zone,
-        obstacles=state.obstacles,
-        conflicts=ConflictState.build(horizon_s=site.horizon_s, robots=out),
+        {
+            "t_s": state.t_s,
+            "robots": robots,
+            "zone": state.zone,
+            "obstacles": state.obstacles,
+            "conflicts": ConflictState.build({"horizon_s": site.horizon_s, "robots": out}),
+        }
     )

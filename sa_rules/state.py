@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Self
+from typing import Any, Self
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -24,12 +24,13 @@ class _Model(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     @classmethod
-    def build(cls, **values: object) -> Self:
+    def build(cls, values: dict[str, Any]) -> Self:
         """Make an instance from already-valid values, every field given, without validation.
 
         The hot path makes several of these per tick from values that were validated when the
         scenario loaded; ``model_construct`` costs more than the rest of the tick. The result
-        equals ``model_validate`` of the same values (a test keeps it so).
+        equals ``model_validate`` of the same values (a test keeps it so). ``values`` becomes
+        the instance's ``__dict__`` (a dict, not keywords: a keyword call costs a copy).
         """
         obj = _new(cls)
         _set_dict(obj, "__dict__", values)

@@ -70,41 +70,41 @@ def run_trial(
     n_ticks = round(spec.timeout_s / spec.dt_s)
     explain = observer is not None
     fast_forward = fast_forward and not explain
+    bodies = world.bodies
+    projecting = explain or rules.uses_projection  # the independent baseline predicts nothing
     tick = 0
     before = None  # the dynamic state this tick starts from, when it may be a fixed point
-    while tick < n_ticks and not all(b.at_goal for b in world.bodies):
+    while tick < n_ticks and not world.arrived:
         t = tick * spec.dt_s
-        state = perceive(t, [b.observe() for b in world.bodies], site)
-        nominal = {b.id: b.nominal() for b in world.bodies}
-        if explain or rules.uses_projection:  # the independent baseline predicts nothing
+        state = perceive(t, [b.observe() for b in bodies], site)
+        nominal = {b.id: b.nominal() for b in bodies}
+        if projecting:
             state = project(state, nominal, site)
         evals = evaluate(rules, state, latches, explain=explain)
-        latches = {rid: e.latch for rid, e in evals.items()}
-        requested = {
-            b.id: b.command_for(evals[b.id].decision.action, nominal[b.id]) for b in world.bodies
-        }
+        latches, requested, actions = {}, {}, {}
+        for b in bodies:
+            e = evals[b.id]
+            latches[b.id], actions[b.id] = e.latch, e.decision.action
+            requested[b.id] = b.command_for(e.decision.action, nominal[b.id])
         verdicts = {
             b.id: filter_command(
                 b.pose,
                 requested[b.id],
-                [(o.id, o.pose, requested[o.id]) for o in world.bodies if o is not b],
+                [(o.id, o.pose, requested[o.id]) for o in bodies if o is not b],
                 site,
             )
-            for b in world.bodies
+            for b in bodies
         }
         metrics.update(state, evals, verdicts)
-        world.step(
-            {rid: v.command for rid, v in verdicts.items()},
-            {rid: e.decision.action for rid, e in evals.items()},
-            (tick + 1) * spec.dt_s,
-        )
-        metrics.distance([(b.pose.x, b.pose.y) for b in world.bodies])
+        commands = {rid: v.command for rid, v in verdicts.items()}
+        world.step(commands, actions, (tick + 1) * spec.dt_s)
+        metrics.distance([(b.pose.x, b.pose.y) for b in bodies])
         if observer is not None:
             poses = {b.id: b.pose for b in world.bodies}
             observer(Tick(tick, state, nominal, evals, requested, verdicts, poses))
         tick += 1
         # Only a tick in which no robot moved can have left the state as it found it.
-        if fast_forward and all(v.command == STOP for v in verdicts.values()):
+        if fast_forward and set(commands.values()) == {STOP}:
             after = _dynamic_state(world, latches, metrics)
             if after == before and tick < n_ticks:
                 metrics.update(state, evals, verdicts, ticks=n_ticks - tick)

@@ -47,19 +47,21 @@ class Body:
 
     def observe(self) -> RobotObservation:
         return RobotObservation.build(
-            id=self.spec.id,
-            index=self.index,
-            pose=self.pose,
-            velocity=self.command,
-            load=self.spec.load,
-            arm=self.arm,
-            urgency=self.spec.urgency,
-            goal=self.spec.goal,
-            waypoints=self.path[self.wp :],
-            on_recovery=self.on_recovery,
-            has_recovery=self.spec.recovery is not None,
-            at_goal=self.at_goal,
-            action=self.action,
+            {
+                "id": self.spec.id,
+                "index": self.index,
+                "pose": self.pose,
+                "velocity": self.command,
+                "load": self.spec.load,
+                "arm": self.arm,
+                "urgency": self.spec.urgency,
+                "goal": self.spec.goal,
+                "waypoints": self.path[self.wp :],
+                "on_recovery": self.on_recovery,
+                "has_recovery": self.spec.recovery is not None,
+                "at_goal": self.at_goal,
+                "action": self.action,
+            }
         )
 
     def nominal(self) -> Command:
@@ -108,6 +110,8 @@ class World:
             path = r.default_path
             wp = advance(pose, path, 0, spec.controller)
             self.bodies.append(Body(r, i + 1, pose, spec.controller, path=path, wp=wp))
+        self.arrived = False
+        """Every robot is at its goal."""
 
     def step(self, commands: dict[str, Command], actions: dict[str, Action], t_next: float) -> None:
         goal_tol = self.scenario.spec.controller.goal_tolerance_m
@@ -125,3 +129,4 @@ class World:
             ):
                 b.arrived_s = t_next
                 b.command = STOP
+                self.arrived = all(o.at_goal for o in self.bodies)

@@ -188,19 +188,21 @@ def observation(
     if goal is None:
         goal = waypoints[-1] if waypoints else (pose.x, pose.y)
     return RobotObservation.build(
-        id=rid,
-        index=index,
-        pose=pose,
-        velocity=velocity,
-        load=load,
-        arm=arm,
-        urgency=urgency,
-        goal=tuple(goal),
-        waypoints=[tuple(p) for p in waypoints],
-        on_recovery=on_recovery,
-        has_recovery=has_recovery,
-        at_goal=at_goal,
-        action=action,
+        {
+            "id": rid,
+            "index": index,
+            "pose": pose,
+            "velocity": velocity,
+            "load": load,
+            "arm": arm,
+            "urgency": urgency,
+            "goal": tuple(goal),
+            "waypoints": [tuple(p) for p in waypoints],
+            "on_recovery": on_recovery,
+            "has_recovery": has_recovery,
+            "at_goal": at_goal,
+            "action": action,
+        }
     )
 
 

@@ -201,8 +201,8 @@ def test_perceive_keeps_time_and_robots_and_leaves_conflicts_empty():
 
 @given(observation_values())
 def test_build_equals_model_validate(values):
-    """RobotObservation.build(**v) == RobotObservation.model_validate(v) for valid values."""
-    built = RobotObservation.build(**values)
+    """RobotObservation.build(v) == RobotObservation.model_validate(v) for valid values."""
+    built = RobotObservation.build(dict(values))
     validated = RobotObservation.model_validate(values)
     assert built == validated
     assert validated == built
