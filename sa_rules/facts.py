@@ -5,7 +5,8 @@ A rule reads the situation from the deciding robot's point of view: ``self.*`` (
 the projection of this robot's requested motion found). The pydantic models below are the
 declaration — the condition checker, ``sa-rules schema`` and the docs read types and
 descriptions from them — while at run time the facts are a flat ``{"self.zone.inside": ...}``
-mapping built by :func:`build_facts`.
+mapping built by :func:`build_facts`, with one generated function for the paths a rule set
+reads (see :func:`fact_builder`).
 """
 
 from __future__ import annotations
@@ -231,11 +232,7 @@ def fact_builder(paths: frozenset[str] | None = None) -> Callable[..., dict[str,
     source = (
         "def build(st, rid, oid, s_me, s_it, hp_me, hp_it):\n"
         "    me, it, z = st.robots[rid], st.robots[oid], st.zone\n"
-        + (
-            "    p = st.conflicts.robots[rid]\n"
-            if any(p in PROJECTION_PATHS for p in selected)
-            else ""
-        )
+        + ("    p = st.conflicts.robots[rid]\n" if PROJECTION_PATHS.intersection(selected) else "")
         + f"    return {{{entries}}}\n"
     )
     namespace = {

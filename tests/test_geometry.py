@@ -12,7 +12,9 @@ from strategies import angles, coords, points, rects
 
 from sa_rules.geometry import (
     Rect,
+    clip,
     distance_to_rect,
+    enters_box,
     inside,
     polyline_hits_rect,
     polyline_length,
@@ -20,6 +22,7 @@ from sa_rules.geometry import (
     signed_distance,
     wrap_angle,
 )
+from sa_rules.motion import Track
 
 
 def _shape(pts):
@@ -277,3 +280,32 @@ def test_rect_inflated_zero_is_identity(r):
 def test_distance_matches_signed_distance_outside(x, y, r):
     """distance_to_rect is max(signed_distance, 0)."""
     assert distance_to_rect(x, y, r) == pytest.approx(max(signed_distance(x, y, r), 0.0), abs=1e-12)
+
+
+@given(
+    st.lists(points(), min_size=1, max_size=15),
+    rects(),
+    st.sampled_from([0.0, 1e-12]),
+    st.sampled_from([None, 0.0, 1e-13]),
+)
+def test_enters_box_is_the_first_sample_deeper_inside(samples, r, margin, start_override):
+    """enters_box = the first k with signed distance < 0 and < s0 − margin (its definition)."""
+    start = samples[0]
+    s0 = signed_distance(*start, r) if start_override is None else start_override
+    track = Track(tuple(p[0] for p in samples), tuple(p[1] for p in samples), (0.0,) * len(samples))
+    expected = next(
+        (
+            k
+            for k, (x, y) in enumerate(samples)
+            if signed_distance(x, y, r) < 0.0 and signed_distance(x, y, r) < s0 - margin
+        ),
+        None,
+    )
+    assert enters_box(track, r, s0, margin) == expected
+
+
+@given(st.floats(allow_nan=False), st.floats(-5, 0), st.floats(0, 5))
+def test_clip_is_min_of_max(x, lo, hi):
+    """clip(x, lo, hi) == min(max(x, lo), hi), signed zeros included."""
+    got, want = clip(x, lo, hi), min(max(x, lo), hi)
+    assert got == want and math.copysign(1, got) == math.copysign(1, want)
