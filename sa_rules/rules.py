@@ -111,10 +111,6 @@ class RuleSet:
         return [r.id for r in self.rules]
 
     @cached_property
-    def by_id(self) -> dict[str, Rule]:
-        return {r.id: r for r in self.rules}
-
-    @cached_property
     def first_match(self) -> Callable[[Mapping[str, Any], str | None], Decision]:
         """The hot path: ``first_match(facts, latched)`` is the decision, from one generated
         function for the whole rule set (see :func:`sa_rules.conditions.first_match`)."""

@@ -64,8 +64,8 @@ def filter_command(
         if gap - reach - abs(ocmd.v) * n * dt >= d_min:  # cannot come within d_min this horizon
             continue
         still = (pose.x,) * n, (pose.y,) * n
-        outcomes = (ocmd,) if ocmd == STOP else (ocmd, STOP)  # a stop request has one outcome
-        for theirs in [rollout(opose, c, dt, n) for c in outcomes]:
+        for outcome in (ocmd,) if ocmd == STOP else (ocmd, STOP):  # a stop has one outcome
+            theirs = rollout(opose, outcome, dt, n)
             moving = distances(mine.xs, mine.ys, theirs.xs, theirs.ys)
             standing = distances(*still, theirs.xs, theirs.ys)
             for k, (d, d_still) in enumerate(zip(moving, standing, strict=True)):

@@ -33,7 +33,7 @@ class _Model(BaseModel):
         the instance's ``__dict__`` (a dict, not keywords: a keyword call costs a copy).
         """
         obj = _new(cls)
-        _set_dict(obj, "__dict__", values)
+        _setattr(obj, "__dict__", values)
         _set_fields_set(obj, set(values))
         _set_extra(obj, None)
         _set_private(obj, None)
@@ -41,7 +41,7 @@ class _Model(BaseModel):
 
 
 # BaseModel's slots, set through their descriptors (a frozen model refuses __setattr__).
-_new, _set_dict = object.__new__, object.__setattr__
+_new, _setattr = object.__new__, object.__setattr__
 _set_fields_set = vars(BaseModel)["__pydantic_fields_set__"].__set__
 _set_extra = vars(BaseModel)["__pydantic_extra__"].__set__
 _set_private = vars(BaseModel)["__pydantic_private__"].__set__

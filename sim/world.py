@@ -110,8 +110,11 @@ class World:
             path = r.default_path
             wp = advance(pose, path, 0, spec.controller)
             self.bodies.append(Body(r, i + 1, pose, spec.controller, path=path, wp=wp))
-        self.arrived = False
+
+    @property
+    def arrived(self) -> bool:
         """Every robot is at its goal."""
+        return all(b.at_goal for b in self.bodies)
 
     def step(self, commands: dict[str, Command], actions: dict[str, Action], t_next: float) -> None:
         goal_tol = self.scenario.spec.controller.goal_tolerance_m
@@ -129,4 +132,3 @@ class World:
             ):
                 b.arrived_s = t_next
                 b.command = STOP
-                self.arrived = all(o.at_goal for o in self.bodies)
