@@ -544,3 +544,7 @@ def test_cmd(paths: tuple[Path, ...], show_coverage: bool, min_coverage: float |
         click.echo(f"rule coverage {pct:.1f}% is below --min-coverage {min_coverage:g}%", err=True)
         sys.exit(1)
     sys.exit(1 if failed else 0)
+
+
+# Commands that live in modules of their own register themselves on `main` when imported.
+from cli import generality, ros  # noqa: E402, F401

@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import math
-import signal
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
 from sa_rules.rules import RuleSet, load_rules
+from sim.parallel import run_all
 from sim.scenario import Scenario, load_scenario
 from sim.trial import run_trial
 
@@ -50,33 +49,14 @@ def run_job(job: Job) -> dict[str, Any]:
 
 
 def run_jobs(
-    jobs: list[Job], workers: int = 1, on_result: Callable[[dict[str, Any]], None] | None = None
+    jobs: list[Job],
+    workers: int = 1,
+    on_result: Callable[[dict[str, Any]], None] | None = None,
+    *,
+    dask: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Run ``jobs`` (in a process pool when ``workers`` > 1); results come back in job order."""
-    results: list[dict[str, Any]] = []
-    if workers <= 1:
-        for job in jobs:
-            results.append(run_job(job))
-            if on_result:
-                on_result(results[-1])
-        return results
-    chunk = max(1, min(20, len(jobs) // (workers * 8) or 1))
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
-    try:
-        for rec in pool.map(run_job, jobs, chunksize=chunk):
-            results.append(rec)
-            if on_result:
-                on_result(rec)
-    except BaseException:  # Ctrl-C: stop at once, keep what has been handed to on_result
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown()
-    return results
-
-
-def _ignore_sigint() -> None:
-    """Workers leave Ctrl-C to the parent, which stops the pool and reports what was saved."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    """Run ``jobs`` (see :mod:`sim.parallel` for where); results come back in job order."""
+    return run_all(run_job, jobs, workers, on_result, dask=dask)
 
 
 def _mean_std(xs: list[float]) -> dict[str, float]:

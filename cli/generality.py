@@ -1,0 +1,1 @@
+"""``sa-rules generate``, ``stress`` and ``tune``: how far a rule set generalises."""
