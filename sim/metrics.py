@@ -10,6 +10,9 @@ Definitions (also in the README):
   non-zero requested command with zero (one event per uninterrupted run of interventions, per
   robot). ``stopped_s`` is the total robot-time spent under such interventions. A coordinated
   yield or wait requests zero itself and is never a safety stop.
+* **deadlock_at_s** — the first time at which no robot had made progress for ``deadlock_s``
+  (a scenario parameter) while not every robot had arrived; a robot makes progress when its
+  remaining route becomes ``PROGRESS_M`` shorter than it has ever been on its current path.
 * **conflict** — 1 if at any tick two robots were inside the shared zone at once, or two robots
   were *admitted* to it at once (inside or approaching it while proceeding or recovering, i.e.
   without a yield or wait decision); else 0.
@@ -28,6 +31,7 @@ from sa_rules.safety import Verdict
 from sa_rules.state import SituationState
 
 ADMITTING = (Action.PROCEED, Action.RECOVER)
+PROGRESS_M = 0.05
 _NAME = {a: a.value for a in Action}
 
 
@@ -49,8 +53,14 @@ class RobotTally:
 
 
 class Metrics:
-    def __init__(self, robot_ids: list[str], dt: float) -> None:
+    def __init__(self, robot_ids: list[str], dt: float, deadlock_s: float = math.inf) -> None:
         self.dt = dt
+        self.deadlock_ticks = round(deadlock_s / dt) if math.isfinite(deadlock_s) else None
+        self.best: dict[tuple[str, bool], float] = {}
+        """Per robot and path (default, recovery): the shortest remaining route so far."""
+        self.progress_tick = 0
+        """The last tick after which some robot had made progress."""
+        self.deadlock_at: float | None = None
         self.robots = {rid: RobotTally() for rid in robot_ids}
         self.min_distance = math.inf
         self.conflict_at: float | None = None
@@ -65,6 +75,20 @@ class Metrics:
                 d = math.dist(poses[i], poses[j])
                 if d < self.min_distance:
                     self.min_distance = d
+
+    def progress(self, tick: int, remaining: dict[tuple[str, bool], float]) -> None:
+        """Remaining route of each robot still driving, keyed by (id, on recovery path), after
+        ``tick`` ticks; a ``tick`` past ticks not computed (fast-forward) counts them too."""
+        best = self.best
+        for key, r in remaining.items():
+            if key not in best:
+                best[key] = r
+            elif r < best[key] - PROGRESS_M:
+                best[key] = r
+                self.progress_tick = tick
+        n = self.deadlock_ticks
+        if self.deadlock_at is None and n is not None and tick - self.progress_tick >= n:
+            self.deadlock_at = (self.progress_tick + n) * self.dt
 
     def update(
         self,

@@ -29,6 +29,7 @@ CSV_COLUMNS = [
     "conflict_reason",
     "both_inside_at_s",
     "admitted_at_s",
+    "deadlock_at_s",
     "ticks",
 ]
 

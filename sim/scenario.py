@@ -126,6 +126,11 @@ class ScenarioFile(_Strict):
     footprint_radius_m: PositiveFloat = Field(
         0.2, description="Robot footprint radius; inflates obstacles."
     )
+    deadlock_s: PositiveFloat = Field(
+        10.0,
+        description="A trial is deadlocked once no robot has made progress (its remaining route "
+        "shorter by 5 cm than ever before) for this long while not every robot has arrived.",
+    )
     perturbation: Perturbation = Field(default_factory=Perturbation)
     controller: Controller = Field(default_factory=Controller)
     zone: Zone

@@ -64,8 +64,9 @@ def run_trial(
         b.id: [round(b.pose.x, 6), round(b.pose.y, 6), round(b.pose.theta, 6)] for b in world.bodies
     }
     ids = [b.id for b in world.bodies]
-    metrics = Metrics(ids, spec.dt_s)
+    metrics = Metrics(ids, spec.dt_s, spec.deadlock_s)
     metrics.distance([(b.pose.x, b.pose.y) for b in world.bodies])
+    metrics.progress(0, _remaining(world))
     latches: dict[str, str | None] = {}
     n_ticks = round(spec.timeout_s / spec.dt_s)
     explain = observer is not None
@@ -99,6 +100,7 @@ def run_trial(
         commands = {rid: v.command for rid, v in verdicts.items()}
         world.step(commands, actions, (tick + 1) * spec.dt_s)
         metrics.distance([(b.pose.x, b.pose.y) for b in bodies])
+        metrics.progress(tick + 1, _remaining(world))
         if observer is not None:
             poses = {b.id: b.pose for b in world.bodies}
             observer(Tick(tick, state, nominal, evals, requested, verdicts, poses))
@@ -109,10 +111,15 @@ def run_trial(
             if after == before and tick < n_ticks:
                 metrics.update(state, evals, verdicts, ticks=n_ticks - tick)
                 tick = n_ticks
+                metrics.progress(tick, _remaining(world))
             before = after
         else:
             before = None
     return _record(scenario, rules, seed, trial, world, metrics, initial, tick)
+
+
+def _remaining(world: World) -> dict[tuple[str, bool], float]:
+    return {(b.id, b.on_recovery): b.remaining_m() for b in world.bodies if not b.at_goal}
 
 
 def _dynamic_state(world: World, latches: dict[str, str | None], metrics: Metrics) -> tuple:
@@ -160,6 +167,7 @@ def _record(scenario, rules, seed, trial, world, metrics, initial, ticks) -> dic
         "conflict_reason": metrics.conflict_reason,
         "both_inside_at_s": _t(metrics.both_inside_at),
         "admitted_at_s": _t(metrics.admitted_at),
+        "deadlock_at_s": _t(metrics.deadlock_at),
         "ticks": ticks,
         "robots": robots,
     }

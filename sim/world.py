@@ -64,6 +64,15 @@ class Body:
             }
         )
 
+    def remaining_m(self) -> float:
+        """Length of the route still to drive: to the active waypoint, then along the path."""
+        x, y = self.pose.x, self.pose.y
+        total = 0.0
+        for px, py in self.path[self.wp :]:
+            total += math.hypot(px - x, py - y)
+            x, y = px, py
+        return total
+
     def nominal(self) -> Command:
         """The command that proceeding along the active path would request."""
         if self.at_goal:
