@@ -102,12 +102,56 @@ def _output(path: Path | None, suffixes: tuple[str, ...], option: str) -> Path |
 @main.command()
 @_one_trial
 @click.option("--json", "as_json", is_flag=True, help="Print the trial record as JSON.")
-def run(scenario: str, rules: str, seed: int, trial: int, as_json: bool) -> None:
+@click.option(
+    "--bag",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Also write the trial as a ROS 2 bag: .mcap or .db3 (sqlite3). Needs the ros extra.",
+)
+@click.option(
+    "--cmd-type",
+    type=click.Choice(["stamped", "twist"]),
+    default="stamped",
+    show_default=True,
+    help="cmd_vel as geometry_msgs/TwistStamped or plain Twist (bag and live view).",
+)
+@click.option(
+    "--live",
+    is_flag=True,
+    help="Play the trial to Foxglove over its WebSocket protocol. Needs the foxglove and ros extras.",
+)
+@click.option("--host", default="127.0.0.1", show_default=True, help="Live view: address to bind.")
+@click.option(
+    "--port",
+    default=8765,
+    show_default=True,
+    type=click.IntRange(0, 65535),
+    help="Live view: port (0: any free one).",
+)
+@click.option(
+    "--speed",
+    default=1.0,
+    show_default=True,
+    type=click.FloatRange(min=0.0, min_open=True),
+    help="Live view: multiple of wall speed.",
+)
+def run(scenario, rules, seed, trial, as_json, bag, cmd_type, live, host, port, speed) -> None:
     """Run one trial of SCENARIO under the rule set METHOD."""
     from sim.trial import run_trial
 
+    _output(bag, (".mcap", ".db3"), "--bag")
     sc, rs = _scenario(scenario), _rules(rules)
-    rec = run_trial(sc, rs, seed, trial)
+    if bag is not None:
+        from interop.bag import write_trial_bag
+
+        rec = write_trial_bag(sc, rs, bag, seed, trial, cmd_type)
+        click.echo(f"wrote {bag} ({rec['ticks']} ticks)", err=True)
+    if live:
+        from interop.live import play
+
+        rec = play(sc, rs, seed, trial, host=host, port=port, speed=speed, cmd_type=cmd_type,
+                   announce=lambda text: click.echo(text, err=True))  # fmt: skip
+    elif bag is None:
+        rec = run_trial(sc, rs, seed, trial)
     if as_json:
         click.echo(json.dumps(rec, indent=1))
         return
