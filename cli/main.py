@@ -197,7 +197,13 @@ def run(scenario, rules, seed, trial, as_json, bag, cmd_type, live, host, port, 
     "--workers",
     default=None,
     type=click.IntRange(min=1),
-    help="Worker processes. Default: the machine's cores.",
+    help="Worker processes (with --dask local: the LocalCluster's). Default: the machine's cores.",
+)
+@click.option(
+    "--dask",
+    metavar="ADDRESS|local",
+    help="Run on Dask: a scheduler at tcp://HOST:PORT, or 'local' (a LocalCluster of --workers "
+    "processes). Needs the dask extra.",
 )
 @click.option(
     "--out",
@@ -237,7 +243,18 @@ def run(scenario, rules, seed, trial, as_json, bag, cmd_type, live, host, port, 
     help="Also draw the comparison chart (success, time, stops, conflicts) as a .png.",
 )
 def trials(
-    scenarios, methods, trials, seeds, workers, out, resume, paper, fmt, show_coverage, plot_path
+    scenarios,
+    methods,
+    trials,
+    seeds,
+    workers,
+    dask,
+    out,
+    resume,
+    paper,
+    fmt,
+    show_coverage,
+    plot_path,
 ) -> None:
     """Run a campaign (default: the paper's 3 scenarios × 3 methods × 100 trials over 5 seeds)
     and print Table I: mean ± std per scenario and method, best values bold, and the overall
@@ -290,7 +307,7 @@ def trials(
             bar.advance(task)
 
         try:
-            new = run_jobs(pending, workers, on_result=finished)
+            new = run_jobs(pending, workers, on_result=finished, dask=dask)
         except KeyboardInterrupt:
             saved = (
                 f"; {len(log.done)} of {len(jobs)} trials are saved in {out}, run the same command with --resume to finish"

@@ -8,10 +8,16 @@ and each task is cheap to send (a few file paths and numbers), never a loaded ob
 
 from __future__ import annotations
 
+import logging
+import re
 import signal
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import ExitStack
 from typing import Any, TypeVar
+
+from sa_rules.errors import SaRulesError
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -23,11 +29,14 @@ def imap(
     """``fn(task)`` for every task, yielded in task order, as soon as each is known.
 
     ``workers`` ≤ 1 runs in this process; more runs a process pool of that size (tasks are
-    sent in chunks, so a pool costs microseconds per task, not milliseconds).
+    sent in chunks, so a pool costs microseconds per task, not milliseconds). ``dask`` runs
+    on Dask instead: ``"local"`` starts a LocalCluster of ``workers`` processes here, an
+    address ``tcp://HOST:PORT`` uses that scheduler's workers (see :func:`dask_imap`).
     """
     tasks = list(tasks)
     if dask is not None:
-        raise NotImplementedError("the Dask backend is not built yet")
+        yield from dask_imap(fn, tasks, workers, dask)
+        return
     if workers <= 1 or len(tasks) <= 1:
         for task in tasks:
             yield fn(task)
@@ -45,6 +54,85 @@ def imap(
 def ignore_sigint() -> None:
     """Workers leave Ctrl-C to the parent, which stops the pool and reports what was saved."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+DASK_CHUNK = 50  # tasks per Dask task at most: a Dask task costs milliseconds, a trial ~10 ms
+DASK_WINDOW = 4  # chunks in flight per worker thread: no worker idles, memory stays flat
+DASK_TIMEOUT_S = 10  # to reach the scheduler, and for a first worker to be there
+_ADDRESS = re.compile(r"tcp://(\[[0-9a-fA-F:]+\]|[\w.-]+):\d{1,5}")
+
+
+def dask_imap(fn: Callable[[T], R], tasks: list[T], workers: int, address: str) -> Iterator[R]:
+    """:func:`imap` on Dask: chunks of tasks, a bounded window of chunks in flight, in order.
+
+    Workers import ``fn`` by name, so remote workers need the same sa-rules installed (and the
+    files the tasks name at the same paths). Closing the generator (Ctrl-C) cancels what is
+    left and closes the client, and the LocalCluster if this started one.
+    """
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise SaRulesError(
+            "needs the dask extra: pip install 'sa-rules[dask]'", field="--dask"
+        ) from None
+    if address != "local" and not _ADDRESS.fullmatch(address):
+        raise SaRulesError(
+            f"expected 'local' or a scheduler address tcp://HOST:PORT (got {address!r})",
+            field="--dask",
+        )
+    if not tasks:
+        return
+    with ExitStack() as stack:
+        scheduler: Any = address
+        if address == "local":
+            scheduler = stack.enter_context(
+                LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    dashboard_address="127.0.0.1:0",  # None would still serve HTTP on *:8787
+                    silence_logs=logging.ERROR,
+                    preload=[__name__],  # workers leave Ctrl-C to us: see dask_setup
+                )
+            )
+        try:
+            client = stack.enter_context(
+                Client(scheduler, timeout=DASK_TIMEOUT_S, set_as_default=False)
+            )
+        except OSError:
+            raise SaRulesError(
+                f"cannot reach a Dask scheduler at {address} (waited {DASK_TIMEOUT_S} s)",
+                field="--dask",
+            ) from None
+        try:
+            client.wait_for_workers(1, timeout=DASK_TIMEOUT_S)
+        except TimeoutError:
+            raise SaRulesError(
+                f"the Dask scheduler at {address} has no workers (waited {DASK_TIMEOUT_S} s)",
+                field="--dask",
+            ) from None
+        threads = sum(client.nthreads().values())
+        size = max(1, min(DASK_CHUNK, len(tasks) // (threads * DASK_WINDOW)))
+        window: deque = deque()
+        try:
+            for start in range(0, len(tasks), size):
+                chunk = tasks[start : start + size]
+                window.append(client.submit(run_chunk, fn, chunk, pure=False))
+                if len(window) >= threads * DASK_WINDOW:
+                    yield from window.popleft().result()
+            while window:
+                yield from window.popleft().result()
+        finally:  # Ctrl-C or a closed generator: drop the chunks still queued
+            client.cancel(list(window))
+
+
+def dask_setup(worker: Any) -> None:
+    """Run by each LocalCluster worker as it starts (Dask's preload hook, called by name)."""
+    ignore_sigint()
+
+
+def run_chunk(fn: Callable[[T], R], chunk: list[T]) -> list[R]:
+    """One Dask task: ``fn`` over a chunk of tasks."""
+    return [fn(task) for task in chunk]
 
 
 def run_all(
