@@ -1,1 +1,243 @@
 """``sa-rules generate``, ``stress`` and ``tune``: how far a rule set generalises."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from pathlib import Path
+
+import click
+
+from cli.main import _distinct, _output, _rules, main
+from sa_rules.errors import SaRulesError
+
+
+def _family(name: str):
+    from sim.catalog import resolve
+    from sim.families import load_family
+
+    return load_family(resolve("families", name))
+
+
+@main.command()
+@click.argument("family")
+@click.option("--n", "n", default=10, show_default=True, type=click.IntRange(min=1), help="Layouts to sample.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed.")
+@click.option("--start", default=0, show_default=True, type=click.IntRange(min=0), help="Index of the first layout.")
+@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path), help="Directory for the scenario files (created if missing).")
+def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:  # fmt: skip
+    """Sample N layouts of FAMILY (a shipped family such as crossing, or a family file) as
+    ordinary scenario files FAMILY_SEED_INDEX.yaml: they pass `check` and run with every
+    command. The same family, seed and index give the same file, byte for byte."""
+    from sim.results import write_atomic
+
+    fam = _family(family)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise SaRulesError("exists and is not a directory", field="--out")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rejected = 0
+    for index in range(start, start + n):
+        sample = fam.sample(seed, index)
+        rejected += sum(sample.rejected.values())
+        write_atomic(out_dir / f"{sample.scenario.name}.yaml", sample.text)
+    click.echo(
+        f"wrote {n} layouts of {fam.name} to {out_dir} ({rejected} invalid draws rejected)",
+        err=True,
+    )
+
+
+@main.command()
+@click.argument("methods", nargs=-1, required=True, metavar="RULES...")
+@click.option("--family", "-f", "family", required=True, help="Family: shipped name (crossing, aisle, blocked, corridor, multi) or a family file.")
+@click.option("--n", "n", default=100, show_default=True, type=click.IntRange(min=1), help="Layouts to sample.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed of the layouts.")
+@click.option("--trials", default=1, show_default=True, type=click.IntRange(min=1), help="Perturbed trials per layout and rule set.")
+@click.option("--workers", default=None, type=click.IntRange(min=1), help="Worker processes. Default: the machine's cores.")
+@click.option("--dask", "dask", metavar="ADDRESS|local", help="Run on a Dask cluster (tcp://host:8786) or a local one.")
+@click.option("--search", is_flag=True, help="Spend the budget adaptively (cross-entropy over the family's draws) to find failures faster.")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), help="Write results: .json (summary and every layout) or .jsonl (a resumable log, one layout a line).")
+@click.option("--resume", is_flag=True, help="Continue the campaign logged in --out FILE.jsonl.")
+@click.option("--failures", "failures_dir", type=click.Path(file_okay=False, path_type=Path), help="Write every failing layout as a scenario file, and shrunk versions beside them.")
+@click.option("--shrink", "shrink_limit", default=3, show_default=True, type=click.IntRange(min=0), help="Failures shrunk per rule set and kind of failure (with --failures).")
+@click.option("--format", "fmt", type=click.Choice(["rich", "markdown", "json"]), default="rich", show_default=True)
+def stress(methods, family, n, seed, trials, workers, dask, search, out, resume, failures_dir, shrink_limit, fmt) -> None:  # fmt: skip
+    """Run each rule set RULES on N sampled layouts of a family, judged against the oracle.
+
+    The oracle drives the robots one at a time in every order; a layout no order solves is
+    "not shown solvable" and counts for no rule set. A trial passes when every robot arrives
+    with no zone conflict and no safety stop; a failing one is a conflict, stopped (by the
+    safety filter), deadlock (no progress for the scenario's deadlock_s) or too slow.
+    Efficiency is a passing trial's time over the oracle's best one-at-a-time time.
+    """
+    from sim.stress import StressTally
+
+    _output(out, (".json", ".jsonl"), "--out")
+    if resume and (out is None or out.suffix != ".jsonl"):
+        raise SaRulesError("needs --out FILE.jsonl (the log to continue)", field="--resume")
+    if failures_dir is not None and failures_dir.exists() and not failures_dir.is_dir():
+        raise SaRulesError("exists and is not a directory", field="--failures")
+    fam = _family(family)
+    rss = _distinct([_rules(m) for m in methods], "rule set")
+    protocol = {
+        "family": {"name": fam.name, "file": Path(fam.source).name, "sha256": fam.sha256},
+        "methods": [{"name": r.name, "file": Path(r.source).name, "sha256": r.sha256} for r in rss],
+        "layouts": n,
+        "seed": seed,
+        "trials_per_layout": trials,
+        "search": "cross-entropy" if search else None,
+    }
+    log = None
+    if out is not None and out.suffix == ".jsonl":
+        from sim.results import TrialLog
+        from sim.stress import layout_key
+
+        log = TrialLog(out, protocol, resume, key=layout_key)
+    tally = StressTally()
+    failing: list[dict] = []
+    results: list[dict] = []
+    console = _progress_console()
+    try:
+        for result in _results(fam, rss, n, seed, trials, search, workers, dask, log, console):
+            tally.add(result)
+            if failures_dir is not None and result["text"] is not None:
+                failing.append(result)
+            if out is not None and log is None:
+                results.append(result)
+    except KeyboardInterrupt:
+        saved = f"; {len(log.done)} of {n} layouts are saved in {out}, run the same command with --resume to finish" if log else ""  # fmt: skip
+        click.echo(f"interrupted{saved}", err=True)
+        sys.exit(130)
+    finally:
+        if log is not None:
+            log.close()
+    summary = {"protocol": protocol, **tally.summary()}
+    _print_stress(summary, fmt)
+    if out is not None and log is None:
+        from sim.results import write_atomic
+
+        write_atomic(out, json.dumps({**summary, "layouts_results": results}, indent=1) + "\n")
+        click.echo(f"wrote {len(results)} layouts to {out}", err=True)
+    if failures_dir is not None:
+        from cli.failures import write_failures
+
+        written = write_failures(failing, rss, failures_dir, shrink_limit, workers or os.cpu_count() or 1)
+        click.echo(f"wrote {written} failing layouts to {failures_dir} (index: failures.jsonl)", err=True)
+
+
+def _progress_console():
+    from rich.console import Console
+
+    return Console(stderr=True)
+
+
+def _results(fam, rss, n, seed, trials, search, workers, dask, log, console):
+    """Every layout's result in index order: from the log when it has it, else run."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from sim.parallel import imap
+    from sim.stress import LayoutTask, run_layout
+
+    workers = workers or os.cpu_count() or 1
+    rules = tuple(r.source for r in rss)
+    bar = Progress(
+        TextColumn("[bold]layouts"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+        console=console, transient=True, disable=not console.is_terminal,
+    )  # fmt: skip
+
+    def run(tasks):
+        done = log.done if log is not None else {}
+        todo = [t for t in tasks if (fam.name, t.seed, t.index) not in done]
+        fresh = imap(run_layout, todo, workers, dask=dask)
+        for t in tasks:
+            key = (fam.name, t.seed, t.index)
+            if key in done:
+                result = done[key]
+            else:
+                result = next(fresh)
+                if log is not None:
+                    log.append(result)
+            bar.advance(job)
+            yield result
+
+    with bar:
+        job = bar.add_task("layouts", total=n)
+        if not search:
+            yield from run([LayoutTask(fam.source, seed, i, rules, trials) for i in range(n)])
+            return
+        from sim.search import CrossEntropy
+
+        ce = CrossEntropy()
+        for lo, hi in ce.rounds(n):
+            batch = list(run([LayoutTask(fam.source, seed, i, rules, trials, ce.steer()) for i in range(lo, hi)]))
+            ce.update(batch)
+            yield from batch
+
+
+def _print_stress(summary: dict, fmt: str) -> None:
+    if fmt == "json":
+        click.echo(json.dumps(summary, indent=1))
+        return
+    head = ["Rule set", "Solvable", "Trials", "Pass", "Success", "Conflict", "Deadlock", "Safety stop", "Min dist p1 (m)", "Median efficiency", "Failures"]  # fmt: skip
+    rows = []
+    for m in summary["methods"]:
+        rows.append(
+            [
+                m["method"],
+                f"{m['solvable_layouts']}/{summary['layouts']}",
+                str(m["trials"]),
+                _pct(m["pass_rate"]),
+                _pct(m["success_rate"]),
+                _pct(m["conflict_rate"]),
+                _pct(m["deadlock_rate"]),
+                _pct(m["stop_rate"]),
+                "–" if m["min_distance_p1_m"] is None else f"{m['min_distance_p1_m']:.2f}",
+                "–" if m["median_efficiency"] is None else f"{m['median_efficiency']:.2f}",
+                ", ".join(f"{k} {v}" for k, v in m["failures"].items()) or "none",
+            ]
+        )
+    p = summary["protocol"]
+    title = (
+        f"{p['family']['name']}: {summary['layouts']} layouts (seed {p['seed']}) × "
+        f"{p['trials_per_layout']} trial{'s' * (p['trials_per_layout'] > 1)}"
+        + (", cross-entropy search" if p["search"] else "")
+    )
+    notes = [
+        f"not shown solvable: {summary['not_shown_solvable']} of {summary['layouts']} layouts"
+        + (f" ({_top(summary['not_solvable_reasons'])})" if summary["not_solvable_reasons"] else ""),
+        f"robots per layout: {', '.join(f'{k}: {v}' for k, v in summary['robots'].items())}; "
+        f"invalid draws rejected: {summary['rejected_draws']}"
+        + (f" ({_top(summary['rejected_reasons'])})" if summary["rejected_reasons"] else ""),
+        f"distinct failing layouts (per rule set and kind): {summary['distinct_failures']}",
+    ]
+    if fmt == "markdown":
+        click.echo(f"**{title}**\n")
+        click.echo("| " + " | ".join(head) + " |")
+        click.echo("|" + "---|" * len(head))
+        for r in rows:
+            click.echo("| " + " | ".join(r) + " |")
+        click.echo("\n" + "\n".join(f"- {x}" for x in notes))
+        return
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console()
+    if not console.is_terminal:
+        console = Console(width=200)
+    t = Table(title=title)
+    for h in head:
+        t.add_column(h, justify="left" if h in ("Rule set", "Failures") else "right")
+    for r in rows:
+        t.add_row(*r)
+    console.print(t)
+    for x in notes:
+        console.print(x, highlight=False)
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f}%"
+
+
+def _top(reasons: dict) -> str:
+    reason, count = next(iter(reasons.items()))
+    return f"commonest: {reason} ×{count}"

@@ -12,8 +12,9 @@ PAPER_METHODS = ("independent", "fixed_priority", "situation_aware")
 
 
 def shipped(kind: str) -> dict[str, Path]:
-    """``{'s1_loaded_priority': path, ...}`` for kind ``'scenarios'`` or ``'rules'``."""
-    root = files(kind)
+    """``{'s1_loaded_priority': path, ...}`` for kind ``'scenarios'``, ``'rules'`` or
+    ``'families'`` (scenario families, in ``scenarios/families/``)."""
+    root = files("scenarios").joinpath("families") if kind == "families" else files(kind)
     return {
         p.name[: -len(".yaml")]: Path(str(p))
         for p in root.iterdir()
@@ -34,9 +35,10 @@ def resolve(kind: str, name: str) -> Path:
     matches = [k for k in table if k.startswith(name.lower())]
     if len(matches) == 1:
         return table[matches[0]]
-    noun = "scenario" if kind == "scenarios" else "rule set"
+    noun = {"scenarios": "scenario", "rules": "rule set", "families": "family"}[kind]
     if len(matches) > 1:
-        raise SaRulesError(f"'{name}' matches several {noun}s: {', '.join(sorted(matches))}")
+        plural = "families" if kind == "families" else f"{noun}s"
+        raise SaRulesError(f"'{name}' matches several {plural}: {', '.join(sorted(matches))}")
     raise SaRulesError(
         f"unknown {noun} '{name}'{did_you_mean(name, list(table))}; shipped: {', '.join(sorted(table))}"
     )
