@@ -232,7 +232,12 @@ def parse_expression(text: str, where: str) -> Expr:
     try:
         tree = ast.parse(text.strip(), mode="eval").body
     except SyntaxError as exc:
-        raise ValueError(f"cannot parse expression {text!r} ({exc.msg})") from None
+        hint = (
+            "; in a flow collection ({...} or [...]) quote an expression that has commas"
+            if "never closed" in exc.msg
+            else ""
+        )
+        raise ValueError(f"cannot parse expression {text!r} ({exc.msg}){hint}") from None
     for node in ast.walk(tree):
         if isinstance(node, ast.Call):
             if not isinstance(node.func, ast.Name) or node.keywords:
@@ -245,7 +250,7 @@ def parse_expression(text: str, where: str) -> Expr:
                     f"known: {', '.join(FUNCTIONS)}"
                 )
         elif isinstance(node, ast.Constant):
-            if not isinstance(node.value, (int, float, str, bool)):
+            if node.value is not None and not isinstance(node.value, (int, float, str, bool)):
                 raise ValueError(f"unsupported constant {node.value!r}")
         elif isinstance(node, ast.BinOp):
             if type(node.op) not in _BIN:

@@ -163,7 +163,7 @@ class StressTally:
         self.rejected.update(result["rejected"])
         solvable = result["oracle"]["solvable"]
         if not solvable:
-            why = re.sub(r"\d+(\.\d+)?", "#", result["oracle"]["why"] or "")
+            why = re.sub(r"-?\d+(\.\d+)?", "#", result["oracle"]["why"] or "")
             self.unsolved_why[re.sub(r"^\S+ \([^)]*\): ", "", why)] += 1
             return
         self.solvable += 1
