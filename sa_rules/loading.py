@@ -273,9 +273,12 @@ def _model_at(model: type[BaseModel], loc: Path_) -> type[BaseModel] | None:
 
 
 def kind_of(data: Any) -> str | None:
-    """What a parsed file is, told by its keys: 'rule set', 'rule test', 'scenario' or None."""
+    """What a parsed file is, told by its keys: 'rule set', 'rule test', 'scenario',
+    'scenario family' or None."""
     if not isinstance(data, dict):
         return None
+    if "family" in data:
+        return "scenario family"
     if isinstance(data.get("rules"), str):
         return "rule test"
     if "rules" in data:

@@ -8,6 +8,7 @@ from sa_rules.errors import SaRulesError, UnreadableFile
 from sa_rules.loading import kind_of, read_yaml, validate_all
 from sa_rules.rules import compile_all, lint_rules
 from sa_rules.ruletests import RuleTestFile
+from sim.families import CHECK_SAMPLES, Family, FamilyFile
 from sim.scenario import ScenarioFile, geometry_problems
 
 
@@ -31,6 +32,8 @@ def check_file(path: str | Path) -> list[SaRulesError]:
         ruleset, problems = compile_all(doc)
         if ruleset is not None:
             problems += lint_rules(ruleset, doc)
+    elif kind == "scenario family":
+        problems = family_problems(doc)
     elif kind == "scenario":
         spec, problems = validate_all(ScenarioFile, doc)
         if spec is not None:
@@ -38,9 +41,25 @@ def check_file(path: str | Path) -> list[SaRulesError]:
     else:
         problems = [
             SaRulesError(
-                "neither a rule set (no 'rules' key), a rule test ('rules' naming a file) nor a scenario (no 'robots' key)",
+                "neither a rule set (no 'rules' key), a rule test ('rules' naming a file), a scenario (no 'robots' key) nor a scenario family (no 'family' key)",
                 file=doc.file,
                 line=1,
             )
         ]
     return sorted(problems, key=lambda p: p.line or 0)
+
+
+def family_problems(doc) -> list[SaRulesError]:
+    """A family's structure and expressions, then CHECK_SAMPLES draws of it: the mistakes that
+    only show when a number is drawn (``uniform(a, b)`` with a > b from named values, a
+    type or range a sample breaks) and a family that cannot make valid layouts."""
+    spec, problems = validate_all(FamilyFile, doc)
+    if spec is None:
+        return problems
+    try:
+        family = Family(spec, doc)
+        for index in range(CHECK_SAMPLES):
+            family.sample(0, index)
+    except SaRulesError as exc:
+        return [exc]
+    return []

@@ -39,8 +39,8 @@ from sa_rules.loading import Located, Path_, format_path, read_yaml, validate
 from sim.scenario import Scenario, ScenarioFile, geometry_problems
 
 MAX_EXPRESSION = 400
-MAX_ATTEMPTS = 100
-"""Draws per sample before the family is declared unable to make a valid layout."""
+CHECK_SAMPLES = 20
+"""Layouts ``sa-rules check`` draws from a family to find mistakes that only sampling shows."""
 IDENT = r"^[a-z][a-z0-9_]{0,47}$"
 
 
@@ -568,7 +568,9 @@ class Family:
     ) -> Sample:
         """The scenario of (seed, index): draws until one passes every geometry check."""
         rejected: Counter[str] = Counter()
-        for attempt in range(MAX_ATTEMPTS):
+        share = self.spec.max_invalid_share
+        attempts = math.ceil(math.log(1e-4) / math.log(share))  # P(giving up wrongly) = 1e-4
+        for attempt in range(attempts):
             source = source_for(attempt) if source_for else RandomSource(seed, index, attempt)
             try:
                 data = self.named(self.sample_data(source), seed, index)
@@ -578,8 +580,9 @@ class Family:
                 continue
             return Sample(self, seed, index, data, scenario, rejected, source.drawn)
         raise SamplingError(
-            f"no valid layout in {MAX_ATTEMPTS} draws at seed {seed} index {index} "
-            f"(commonest reason: {rejected.most_common(1)[0][0]}); widen the family's ranges",
+            f"more than {share:.0%} of draws are invalid (max_invalid_share): no valid layout in "
+            f"{attempts} draws at seed {seed} index {index}; commonest reason: "
+            f"{rejected.most_common(1)[0][0]}",
             file=self.source,
         )
 

@@ -14,7 +14,12 @@ ROOT = Path(__file__).parents[1]
 
 
 @pytest.mark.parametrize(
-    ("kind", "file"), [("rules", "rules.schema.json"), ("scenario", "scenario.schema.json")]
+    ("kind", "file"),
+    [
+        ("rules", "rules.schema.json"),
+        ("scenario", "scenario.schema.json"),
+        ("family", "family.schema.json"),
+    ],
 )
 def test_committed_schema_is_current(kind, file):
     """schemas/*.json equal `sa-rules schema KIND` (regenerate them when a model changes)."""
@@ -23,8 +28,9 @@ def test_committed_schema_is_current(kind, file):
     assert json.loads(res.output) == json.loads((ROOT / "schemas" / file).read_text())
 
 
-@pytest.mark.parametrize("folder", ["rules", "scenarios"])
+@pytest.mark.parametrize("folder", ["rules", "scenarios", "scenarios/families"])
 def test_shipped_files_point_editors_at_the_schema(folder):
     """Every shipped YAML file starts with the yaml-language-server schema line."""
+    up = "../" * len(Path(folder).parts)
     for path in (ROOT / folder).glob("*.yaml"):
-        assert path.read_text().startswith("# yaml-language-server: $schema=../schemas/")
+        assert path.read_text().startswith(f"# yaml-language-server: $schema={up}schemas/")
