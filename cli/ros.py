@@ -163,3 +163,93 @@ def _print_summary(h: dict[str, Any], s: dict[str, Any]) -> None:
             f"{r['recorded_unsafe_ticks']}{f' (first at tick {first})' if first is not None else ''}; "
             f"odometry age max {1000 * age['max']:.0f} ms, mean {1000 * age['mean']:.0f} ms"
         )
+
+
+@main.command()
+@click.option(
+    "--rosbridge",
+    "url",
+    required=True,
+    metavar="ws://HOST:PORT",
+    help="The robots' rosbridge server (ros2 launch rosbridge_server rosbridge_websocket_launch.xml).",
+)
+@click.option(
+    "--site",
+    required=True,
+    metavar="SCENARIO",
+    help="The site: a scenario (name or path) giving zone, obstacles, routes and robots.",
+)
+@click.option(
+    "--rules",
+    "-r",
+    "rules",
+    required=True,
+    metavar="METHOD",
+    help="Rule set: shipped name or path.",
+)
+@click.option(
+    "--map",
+    "topic_map",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Topic map (YAML): each robot's odom and cmd_vel topics and odom → map offset. Default: /<id>/odom in the map frame, /<id>/cmd_vel.",
+)
+@click.option(
+    "--cmd-type",
+    type=click.Choice(["stamped", "twist"]),
+    default="stamped",
+    show_default=True,
+    help="cmd_vel as TwistStamped or plain Twist.",
+)
+@click.option(
+    "--stale-s",
+    default=0.5,
+    show_default=True,
+    type=click.FloatRange(min=0.0, min_open=True),
+    help="Stop every robot when any robot's odometry is older than this.",
+)
+def bridge(url, site, rules, topic_map, cmd_type, stale_s) -> None:  # fmt: skip
+    """Drive real robots through rosbridge: subscribe each robot's odometry, publish its
+    safety-filtered cmd_vel at the control rate. Stale odometry, a lost connection, an error or
+    Ctrl-C sends zero commands to every robot and ends with a message saying why."""
+    import sys
+
+    from interop.link import Link
+    from interop.replay import load_topic_map
+    from interop.rosbridge import Bridge
+
+    sc, rs = _scenario(site), _rules(rules)
+    tmap = None if topic_map is None else load_topic_map(topic_map, sc)
+    b = Bridge(Link(sc, rs), url, topic_map=tmap, cmd_type=cmd_type, stale_s=stale_s)
+    ids = ", ".join(b.link.ids)
+    click.echo(
+        f"connected to {url}: driving {ids} on {sc.name} under {rs.name} at {1 / sc.spec.dt_s:g} Hz; Ctrl-C stops every robot",
+        err=True,
+    )
+    last: dict[str, Any] = {}
+
+    def show(step: Any) -> None:
+        for rid, d in step.decisions.items():
+            if last.get(rid) != d:
+                last[rid] = d
+                click.echo(
+                    f"t={step.tick.state.t_s:7.2f} s  {rid}  {d.action.value} ← {d.rule or '(default action)'}"
+                )
+
+    try:
+        out = b.run(on_step=show)
+    except KeyboardInterrupt:
+        click.echo(f"interrupted: zero commands sent to {ids}", err=True)
+        sys.exit(130)
+    except Exception as exc:  # the robots are stopped (Bridge.run's finally); say why, briefly
+        click.echo(
+            f"stopped after an error ({type(exc).__name__}: {exc}); zero commands sent to {ids}",
+            err=True,
+        )
+        sys.exit(1)
+    finally:
+        b.close()
+    if out.safe_stop:
+        zeros = f"; zero commands sent to {ids}" if out.zeros_sent else ""
+        click.echo(f"stopped: {out.reason}{zeros}", err=True)
+        sys.exit(1)
+    click.echo(f"done after {out.ticks} ticks: {out.reason}", err=True)

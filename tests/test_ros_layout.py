@@ -1,0 +1,48 @@
+"""Where the ROS code sits in the import graph, and what it costs the other commands."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from test_architecture import imported_modules
+
+
+def test_interop_sits_between_the_cli_and_the_simulator():
+    """cli → interop → sim → sa_rules: nothing below imports interop, interop never the CLI."""
+    for pkg in ("sa_rules", "sim"):
+        for name, mods in imported_modules(pkg).items():
+            assert not {m for m in mods if m.split(".")[0] == "interop"}, f"{pkg}/{name}"
+    for name, mods in imported_modules("interop").items():
+        assert not {m for m in mods if m.split(".")[0] == "cli"}, f"interop/{name}"
+
+
+def test_optional_ros_packages_load_only_inside_their_commands():
+    """`sa-rules --help` imports neither interop nor rosbags, roslibpy or foxglove."""
+    heavy = ("interop", "rosbags", "roslibpy", "foxglove", "websockets", "mcap")
+    code = (
+        "import sys; from click.testing import CliRunner; from cli.main import main; "
+        "CliRunner().invoke(main, ['--help']); CliRunner().invoke(main, ['run', '--help']); "
+        f"print(sorted(m for m in {heavy!r} if m in sys.modules))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
+
+
+def test_missing_extra_is_one_line(monkeypatch):
+    """Without rosbags, --bag says which extra to install."""
+    from click.testing import CliRunner
+
+    from cli.main import main
+
+    monkeypatch.setitem(sys.modules, "rosbags", None)
+    monkeypatch.setitem(sys.modules, "rosbags.typesys", None)
+    from interop import messages
+
+    messages.typestore.cache_clear()
+    try:
+        res = CliRunner().invoke(main, ["run", "s1", "-r", "independent", "--bag", "x.mcap"])
+    finally:
+        messages.typestore.cache_clear()
+    assert res.exit_code == 2
+    assert res.output.strip() == "error: needs the ros extra: pip install 'sa-rules[ros]'"
