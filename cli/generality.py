@@ -22,10 +22,24 @@ def _family(name: str):
 
 @main.command()
 @click.argument("family")
-@click.option("--n", "n", default=10, show_default=True, type=click.IntRange(min=1), help="Layouts to sample.")
+@click.option(
+    "--n", "n", default=10, show_default=True, type=click.IntRange(min=1), help="Layouts to sample."
+)
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed.")
-@click.option("--start", default=0, show_default=True, type=click.IntRange(min=0), help="Index of the first layout.")
-@click.option("--out", "out_dir", required=True, type=click.Path(file_okay=False, path_type=Path), help="Directory for the scenario files (created if missing).")
+@click.option(
+    "--start",
+    default=0,
+    show_default=True,
+    type=click.IntRange(min=0),
+    help="Index of the first layout.",
+)
+@click.option(
+    "--out",
+    "out_dir",
+    required=True,
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Directory for the scenario files (created if missing).",
+)
 def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:  # fmt: skip
     """Sample N layouts of FAMILY (a shipped family such as crossing, or a family file) as
     ordinary scenario files FAMILY_SEED_INDEX.yaml: they pass `check` and run with every
@@ -49,18 +63,79 @@ def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:
 
 @main.command()
 @click.argument("methods", nargs=-1, required=True, metavar="RULES...")
-@click.option("--family", "-f", "family", required=True, help="Family: shipped name (crossing, aisle, blocked, corridor, multi) or a family file.")
-@click.option("--n", "n", default=100, show_default=True, type=click.IntRange(min=1), help="Layouts to sample.")
-@click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed of the layouts.")
-@click.option("--trials", default=1, show_default=True, type=click.IntRange(min=1), help="Perturbed trials per layout and rule set.")
-@click.option("--workers", default=None, type=click.IntRange(min=1), help="Worker processes. Default: the machine's cores.")
-@click.option("--dask", "dask", metavar="ADDRESS|local", help="Run on a Dask cluster (tcp://host:8786) or a local one.")
-@click.option("--search", is_flag=True, help="Spend the budget adaptively (cross-entropy over the family's draws) to find failures faster.")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), help="Write results: .json (summary and every layout) or .jsonl (a resumable log, one layout a line).")
+@click.option(
+    "--family",
+    "-f",
+    "family",
+    required=True,
+    help="Family: shipped name (crossing, aisle, blocked, corridor, multi) or a family file.",
+)
+@click.option(
+    "--n",
+    "n",
+    default=100,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Layouts to sample.",
+)
+@click.option(
+    "--seed",
+    default=0,
+    show_default=True,
+    type=click.IntRange(min=0),
+    help="Base seed of the layouts.",
+)
+@click.option(
+    "--trials",
+    default=1,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Perturbed trials per layout and rule set.",
+)
+@click.option(
+    "--workers",
+    default=None,
+    type=click.IntRange(min=1),
+    help="Worker processes. Default: the machine's cores.",
+)
+@click.option(
+    "--dask",
+    "dask",
+    metavar="ADDRESS|local",
+    help="Run on a Dask cluster (tcp://host:8786) or a local one.",
+)
+@click.option(
+    "--search",
+    is_flag=True,
+    help="Spend the budget adaptively (cross-entropy over the family's draws) to find failures faster.",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Write results: .json (summary and every layout) or .jsonl (a resumable log, one layout a line).",
+)
 @click.option("--resume", is_flag=True, help="Continue the campaign logged in --out FILE.jsonl.")
-@click.option("--failures", "failures_dir", type=click.Path(file_okay=False, path_type=Path), help="Write every failing layout as a scenario file, and shrunk versions beside them.")
-@click.option("--shrink", "shrink_limit", default=3, show_default=True, type=click.IntRange(min=0), help="Failures shrunk per rule set and kind of failure (with --failures).")
-@click.option("--format", "fmt", type=click.Choice(["rich", "markdown", "json"]), default="rich", show_default=True)
+@click.option(
+    "--failures",
+    "failures_dir",
+    type=click.Path(file_okay=False, path_type=Path),
+    help="Write every failing layout as a scenario file, and shrunk versions beside them.",
+)
+@click.option(
+    "--shrink",
+    "shrink_limit",
+    default=3,
+    show_default=True,
+    type=click.IntRange(min=0),
+    help="Failures shrunk per rule set and kind of failure (with --failures).",
+)
+@click.option(
+    "--format",
+    "fmt",
+    type=click.Choice(["rich", "markdown", "json"]),
+    default="rich",
+    show_default=True,
+)
 def stress(methods, family, n, seed, trials, workers, dask, search, out, resume, failures_dir, shrink_limit, fmt) -> None:  # fmt: skip
     """Run each rule set RULES on N sampled layouts of a family, judged against the oracle.
 
@@ -121,8 +196,12 @@ def stress(methods, family, n, seed, trials, workers, dask, search, out, resume,
     if failures_dir is not None:
         from cli.failures import write_failures
 
-        written = write_failures(failing, rss, failures_dir, shrink_limit, workers or os.cpu_count() or 1)
-        click.echo(f"wrote {written} failing layouts to {failures_dir} (index: failures.jsonl)", err=True)
+        written = write_failures(
+            failing, rss, failures_dir, shrink_limit, workers or os.cpu_count() or 1
+        )
+        click.echo(
+            f"wrote {written} failing layouts to {failures_dir} (index: failures.jsonl)", err=True
+        )
 
 
 def _progress_console():
@@ -169,7 +248,14 @@ def _results(fam, rss, n, seed, trials, search, workers, dask, log, console):
 
         ce = CrossEntropy()
         for lo, hi in ce.rounds(n):
-            batch = list(run([LayoutTask(fam.source, seed, i, rules, trials, ce.steer()) for i in range(lo, hi)]))
+            batch = list(
+                run(
+                    [
+                        LayoutTask(fam.source, seed, i, rules, trials, ce.steer())
+                        for i in range(lo, hi)
+                    ]
+                )
+            )
             ce.update(batch)
             yield from batch
 
@@ -204,7 +290,9 @@ def _print_stress(summary: dict, fmt: str) -> None:
     )
     notes = [
         f"not shown solvable: {summary['not_shown_solvable']} of {summary['layouts']} layouts"
-        + (f" ({_top(summary['not_solvable_reasons'])})" if summary["not_solvable_reasons"] else ""),
+        + (
+            f" ({_top(summary['not_solvable_reasons'])})" if summary["not_solvable_reasons"] else ""
+        ),
         f"robots per layout: {', '.join(f'{k}: {v}' for k, v in summary['robots'].items())}; "
         f"invalid draws rejected: {summary['rejected_draws']}"
         + (f" ({_top(summary['rejected_reasons'])})" if summary["rejected_reasons"] else ""),
