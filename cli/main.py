@@ -397,13 +397,15 @@ def plot(scenario, rules, seed, trial, out, gif, scenario_only) -> None:
 
 
 @main.command()
-@click.argument("kind", type=click.Choice(["rules", "scenario"]))
+@click.argument("kind", type=click.Choice(["rules", "scenario", "family"]))
 def schema(kind: str) -> None:
-    """Print the JSON Schema of a rule set or scenario file (editors use it to check YAML)."""
+    """Print the JSON Schema of a rule set, scenario or scenario family file (editors use it
+    to check YAML)."""
     from sa_rules.rules import RuleSetFile
+    from sim.families import FamilyFile
     from sim.scenario import ScenarioFile
 
-    model = RuleSetFile if kind == "rules" else ScenarioFile
+    model = {"rules": RuleSetFile, "scenario": ScenarioFile, "family": FamilyFile}[kind]
     click.echo(json.dumps(model.model_json_schema(), indent=2))
 
 

@@ -8,6 +8,7 @@ import io
 import json
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -91,9 +92,17 @@ class TrialLog:
     short by a kill is dropped on resume.
     """
 
-    def __init__(self, path: str | Path, protocol: dict[str, Any], resume: bool) -> None:
+    def __init__(
+        self,
+        path: str | Path,
+        protocol: dict[str, Any],
+        resume: bool,
+        key: Callable[[dict[str, Any]], tuple] = trial_key,
+    ) -> None:
         self.path = Path(path)
-        self.done: dict[tuple[str, str, int, int], dict[str, Any]] = {}
+        self.key = key
+        """What identifies a line (a trial; a layout for ``stress``), so resuming skips it."""
+        self.done: dict[tuple, dict[str, Any]] = {}
         header = {"type": "header", "protocol": protocol}
         if self.path.exists() and not resume:
             raise SaRulesError(
@@ -130,7 +139,7 @@ class TrialLog:
                         file=self.path,
                     )
             else:
-                self.done[trial_key(obj)] = obj
+                self.done[self.key(obj)] = obj
             good += len(line) + 1
         if good == 0:
             raise SaRulesError(
@@ -147,7 +156,7 @@ class TrialLog:
 
     def append(self, rec: dict[str, Any]) -> None:
         self._write(rec)
-        self.done[trial_key(rec)] = rec
+        self.done[self.key(rec)] = rec
 
     def close(self) -> None:
         self.file.close()
