@@ -329,3 +329,153 @@ def _pct(x: float) -> str:
 def _top(reasons: dict) -> str:
     reason, count = next(iter(reasons.items()))
     return f"commonest: {reason} ×{count}"
+
+
+@main.command()
+@click.argument("method", metavar="RULES")
+@click.option(
+    "--family", "-f", "family", help="Train on layouts of this family (shipped name or file)."
+)
+@click.option(
+    "--scenario",
+    "-s",
+    "scenarios",
+    multiple=True,
+    metavar="S",
+    help="Train on these scenarios instead (repeatable; e.g. the paper's s1 s2 s3).",
+)
+@click.option(
+    "--param",
+    "-p",
+    "params",
+    multiple=True,
+    required=True,
+    metavar="PATH=LOW:HIGH",
+    help="A number of the rule file to tune, e.g. priority.weights.alpha=0:20 (repeatable).",
+)
+@click.option(
+    "--budget",
+    default=100,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Candidates to try.",
+)
+@click.option(
+    "--n",
+    "n",
+    default=30,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Training layouts of the family.",
+)
+@click.option(
+    "--validate",
+    "n_validate",
+    default=100,
+    show_default=True,
+    type=click.IntRange(min=0),
+    help="Held-out layouts of the family (base seed SEED+1: disjoint draws).",
+)
+@click.option(
+    "--trials",
+    default=1,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Perturbed trials per layout.",
+)
+@click.option(
+    "--seed",
+    default=0,
+    show_default=True,
+    type=click.IntRange(min=0),
+    help="Seeds the layouts and the sampler.",
+)
+@click.option(
+    "--workers",
+    default=None,
+    type=click.IntRange(min=1),
+    help="Worker processes. Default: the machine's cores.",
+)
+@click.option(
+    "--dask",
+    "dask",
+    metavar="ADDRESS|local",
+    help="Evaluate on a Dask cluster (tcp://host:8786) or a local one.",
+)
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="The tuned rule file (.yaml). Default: NAME_tuned.yaml here.",
+)
+def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed, workers, dask, out) -> None:  # fmt: skip
+    """Search the numbers of the rule set RULES (weights, margins) for the highest pass rate on
+    solvable layouts, then efficiency, with Optuna (seeded, ask/tell in batches of 8, so the
+    same command finds the same numbers). The best is validated on held-out layouts and on the
+    paper's three scenarios, and written as a rule file whose header says how it was tuned."""
+    from functools import partial
+
+    import yaml
+
+    from sim import tune as t
+    from sim.catalog import PAPER_SCENARIOS, resolve
+    from sim.parallel import imap
+
+    if (family is None) == (not scenarios):
+        raise SaRulesError("give either --family F or --scenario S (repeatable)", field="tune")
+    rules = _rules(method)
+    out = _output(out or Path(f"{rules.name}_tuned.yaml"), (".yaml",), "--out")
+    doc = yaml.safe_load(Path(rules.source).read_text(encoding="utf-8"))
+    ps = t.parse_params(params, doc)
+    try:
+        import optuna  # noqa: F401
+    except ImportError:
+        raise SaRulesError("needs the tune extra: pip install 'sa-rules[tune]'") from None
+    run = partial(imap, workers=workers or os.cpu_count() or 1, dask=dask)
+    if family is not None:
+        fam = _family(family)
+        train = [t.Layout(fam.source, seed, i) for i in range(n)]
+        held = [t.Layout(fam.source, seed + 1, i) for i in range(n_validate)]
+        where = f"{fam.name}: {n} layouts, seed {seed}"
+    else:
+        train = [t.Layout(None, 0, 0, str(resolve("scenarios", s))) for s in scenarios]
+        held = []
+        where = ", ".join(scenarios)
+    train = t.solvable_layouts(train, run)
+    if not train:
+        raise SaRulesError("no training layout is solvable: nothing to tune on", field="--family")
+    console = _progress_console()
+    best, best_score, history = t.tune(
+        doc, ps, train, trials, budget, seed, run,
+        on_batch=lambda k, v: console.print(f"  {k}/{budget} candidates, best {v:.4f}", highlight=False) if console.is_terminal else None,
+    )  # fmt: skip
+    start = history[0]
+    tuned_doc = t.with_values(doc, best, ps)
+    tuned_doc["name"] = f"{rules.name}_tuned"
+    lines = [
+        f"training ({where}; {len(train)} solvable × {trials} trial{'s' * (trials > 1)}): pass {_pct(best_score['pass_rate'])} (the original's {_pct(start['pass_rate'])})",
+    ]
+    tuned_text = t.dump_rules(tuned_doc)
+    if held:
+        held = t.solvable_layouts(held, run)
+        v_tuned, v_orig = t.score([tuned_text, t.dump_rules(doc)], held, trials, run)
+        lines.append(
+            f"validation ({fam.name}: {n_validate} layouts, seed {seed + 1}, {len(held)} solvable): "
+            f"pass {_pct(v_tuned['pass_rate'])} (the original's {_pct(v_orig['pass_rate'])})"
+        )
+    paper = t.solvable_layouts(
+        [t.Layout(None, 0, 0, str(resolve("scenarios", s))) for s in PAPER_SCENARIOS], run
+    )
+    on_paper = t.score([tuned_text], paper, 1, run)[0]
+    lines.append(f"the paper's S1, S2, S3: pass {_pct(on_paper['pass_rate'])}")
+    lines.append("best: " + ", ".join(f"{k} = {v:g}" for k, v in best.items()))
+    header = (
+        f"# tuned by sa-rules tune from {Path(rules.source).name} (sha256 {rules.sha256[:12]}): "
+        f"Optuna TPE, seed {seed}, {budget} candidates, objective: pass rate on solvable layouts, then efficiency\n"
+        + "".join(f"# {line}\n" for line in lines)
+    )
+    from sim.results import write_atomic
+
+    write_atomic(out, t.dump_rules(tuned_doc, header))
+    for line in lines:
+        click.echo(line)
+    click.echo(f"wrote {out}", err=True)
