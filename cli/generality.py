@@ -211,53 +211,25 @@ def _progress_console():
 
 
 def _results(fam, rss, n, seed, trials, search, workers, dask, log, console):
-    """Every layout's result in index order: from the log when it has it, else run."""
+    """Every layout's result in index order (see sim.stress.stream), with a progress bar."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from sim.parallel import imap
-    from sim.stress import LayoutTask, run_layout
+    from sim.stress import stream
 
-    workers = workers or os.cpu_count() or 1
-    rules = tuple(r.source for r in rss)
     bar = Progress(
         TextColumn("[bold]layouts"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
         console=console, transient=True, disable=not console.is_terminal,
     )  # fmt: skip
-
-    def run(tasks):
-        done = log.done if log is not None else {}
-        todo = [t for t in tasks if (fam.name, t.seed, t.index) not in done]
-        fresh = imap(run_layout, todo, workers, dask=dask)
-        for t in tasks:
-            key = (fam.name, t.seed, t.index)
-            if key in done:
-                result = done[key]
-            else:
-                result = next(fresh)
-                if log is not None:
-                    log.append(result)
-            bar.advance(job)
-            yield result
-
     with bar:
         job = bar.add_task("layouts", total=n)
-        if not search:
-            yield from run([LayoutTask(fam.source, seed, i, rules, trials) for i in range(n)])
-            return
-        from sim.search import CrossEntropy
-
-        ce = CrossEntropy()
-        for lo, hi in ce.rounds(n):
-            batch = list(
-                run(
-                    [
-                        LayoutTask(fam.source, seed, i, rules, trials, ce.steer())
-                        for i in range(lo, hi)
-                    ]
-                )
-            )
-            ce.update(batch)
-            yield from batch
+        for result in stream(
+            fam, tuple(r.source for r in rss), n, seed, trials,
+            search=search, workers=workers or os.cpu_count() or 1, dask=dask,
+            done=log.done if log is not None else None,
+            on_fresh=log.append if log is not None else None,
+        ):  # fmt: skip
+            bar.advance(job)
+            yield result
 
 
 def _print_stress(summary: dict, fmt: str) -> None:

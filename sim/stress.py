@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import re
 from collections import Counter
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import cache
 from typing import Any
@@ -236,7 +237,49 @@ def _quantile(xs: list[float], q: float) -> float | None:
     return round(s[lo] + (s[hi] - s[lo]) * (pos - lo), 6)
 
 
-def tasks(
-    family: str, rules: tuple[str, ...], n: int, seed: int, trials: int, start: int = 0
-) -> list[LayoutTask]:
-    return [LayoutTask(family, seed, i, rules, trials) for i in range(start, start + n)]
+def stream(
+    family: Family,
+    rules: tuple[str, ...],
+    n: int,
+    seed: int,
+    trials: int = 1,
+    *,
+    search: bool = False,
+    workers: int = 1,
+    dask: str | None = None,
+    done: dict[tuple, dict[str, Any]] | None = None,
+    on_fresh: Callable[[dict[str, Any]], Any] | None = None,
+) -> Iterator[dict[str, Any]]:
+    """The results of layouts 0 … n-1 in index order: from ``done`` (a resumed log) when it
+    has them, else run (``on_fresh`` sees each new one first). With ``search`` the layouts are
+    drawn in rounds, each steered by the rounds before it (:mod:`sim.search`)."""
+    from sim.parallel import imap
+
+    done = done or {}
+
+    def run(tasks: list[LayoutTask]) -> Iterator[dict[str, Any]]:
+        fresh = imap(run_layout, [t for t in tasks if _key(t) not in done], workers, dask=dask)
+        for t in tasks:
+            result = done.get(_key(t))
+            if result is None:
+                result = next(fresh)
+                if on_fresh is not None:
+                    on_fresh(result)
+            yield result
+
+    def _key(t: LayoutTask) -> tuple:
+        return (family.name, t.seed, t.index)
+
+    if not search:
+        yield from run([LayoutTask(family.source, seed, i, rules, trials) for i in range(n)])
+        return
+    from sim.search import CrossEntropy
+
+    ce = CrossEntropy()
+    for lo, hi in ce.rounds(n):
+        steer = ce.steer()
+        batch = list(
+            run([LayoutTask(family.source, seed, i, rules, trials, steer) for i in range(lo, hi)])
+        )
+        ce.update(batch)
+        yield from batch
