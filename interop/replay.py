@@ -141,12 +141,14 @@ class Recording:
 def read_bag(path: Path, scenario: Scenario, topic_map: Path | None = None) -> Recording:
     """Read the mapped topics of ``path``; every problem is one line naming the bag."""
     bag = str(path)
+    ts = typestore()  # raises the missing-extra error
+    from rosbags.rosbag2 import Reader
+
     try:
-        from rosbags.highlevel import AnyReader
-    except ImportError:
-        raise SaRulesError("needs the ros extra: pip install 'sa-rules[ros]'") from None
-    try:
-        with AnyReader([path], default_typestore=typestore()) as r:
+        # The mapped topics' types are standard messages, the same in Humble and Jazzy: they
+        # are decoded with the Jazzy store (checked against the bag's type hashes where it has
+        # them), without compiling every definition the bag embeds.
+        with Reader(path) as r:
             conns: dict[str, list] = {}
             for c in r.connections:
                 conns.setdefault(c.topic, []).append(c)
@@ -176,6 +178,16 @@ def read_bag(path: Path, scenario: Scenario, topic_map: Path | None = None) -> R
                             file=bag,
                             field=topic,
                         )
+                    if (
+                        c.digest
+                        and c.digest.startswith("RIHS01_")
+                        and c.digest != ts.hash_rihs01(c.msgtype)
+                    ):
+                        raise SaRulesError(
+                            f"'{c.msgtype}' differs from the ROS 2 standard definition (type hash {c.digest})",
+                            file=bag,
+                            field=topic,
+                        )
             use_tf = tmap.tf in conns and any(t.offset is None for t in tmap.robots.values())
             if use_tf:
                 wanted[tmap.tf] = "tf"
@@ -186,7 +198,7 @@ def read_bag(path: Path, scenario: Scenario, topic_map: Path | None = None) -> R
                 c for t in wanted for c in conns.get(t, []) if c.msgtype in KINDS[wanted[t]]
             ]
             for c, t_ns, data in r.messages(connections=selected):
-                msg = r.deserialize(data, c.msgtype)
+                msg = ts.deserialize_cdr(data, c.msgtype)
                 kind, s = wanted[c.topic], raw[c.topic]
                 if kind == "tf":
                     for tr in msg.transforms:

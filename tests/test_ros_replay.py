@@ -20,8 +20,11 @@ from sim.explain import tick_entries, trace_trial
 CELLS = [(s, m) for s in PAPER_SCENARIOS for m in PAPER_METHODS]
 
 
-def write_bag(path: Path, topics: dict[str, tuple[str, list[tuple[int, object]]]]) -> Path:
-    """A rosbag2 with the given topics: {topic: (msgtype, [(stamp_ns, message), ...])}."""
+def write_bag(
+    path: Path, topics: dict[str, tuple[str, list[tuple[int, object]]]], *, directory: bool = False
+) -> Path:
+    """A bare .mcap (or, with ``directory``, a rosbag2 directory) with the given topics:
+    {topic: (msgtype, [(stamp_ns, message), ...])}."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     b = Builder()
@@ -31,6 +34,8 @@ def write_bag(path: Path, topics: dict[str, tuple[str, list[tuple[int, object]]]
         msgs = sorted((t_ns, topic, m) for topic, (_, ms) in topics.items() for t_ns, m in ms)
         for t_ns, topic, m in msgs:
             w.write(conns[topic], t_ns, b.serialize(m))
+    if directory:
+        return path.parent / path.stem
     (path.parent / path.stem / f"{path.stem}.mcap").rename(path)
     return path
 
@@ -123,6 +128,20 @@ def test_replay_cli_reports_sample_ages(tmp_path):
     assert head["type"] == "header" and head["ticks"] == len(entries) // 2
     assert all(0 <= e["replay"]["odom_age_s"] < 0.1 for e in entries)
     assert summary["robots"]["r1"]["odom_age_s"]["max"] > 0.05
+
+
+def test_a_rosbag2_directory_replays_too(tmp_path):
+    """A bag as `ros2 bag record` leaves it: a directory with metadata.yaml."""
+    b = Builder()
+    ts = [EPOCH_NS + k * 10**8 for k in range(3)]
+    topics = {
+        f"/{rid}/odom": (ODOMETRY, [(t, odometry(b, t, rid, pose)) for t in ts])
+        for rid, pose in (("r1", (0.25, 2.3, 0.0)), ("r2", (3.8, 1.7, -math.pi)))
+    }
+    bag = write_bag(tmp_path / "rec.mcap", topics, directory=True)
+    assert bag.is_dir() and (bag / "metadata.yaml").exists()
+    sc, rs = _scenario("s1"), _rules("situation_aware")
+    assert len(list(replay(read_bag(bag, sc), sc, rs))) == 3
 
 
 def test_topic_map_offset_places_odometry_in_the_map(tmp_path):
