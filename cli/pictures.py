@@ -463,17 +463,18 @@ def summary_table(
         "stops": {},
         "conflicts": {},
     }
+    fields = {"time_s": "time_s", "stops": "stops_issued", "conflicts": "conflicts"}  # as Table I
     for c in cells:
         g = (c["scenario"], c["method"])
         data["success"][g] = (100 * c["success_rate"], 0.0)
-        for key in ("time_s", "stops", "conflicts"):
-            data[key][g] = (c[key]["mean"], c[key]["std"])
+        for key, f in fields.items():
+            data[key][g] = (c[f]["mean"], c[f]["std"])
     for line in overall:
         m = line["method"]
         data["success"][("overall", m)] = (100 * line["success_rate"], 0.0)
         mine = [c for c in cells if c["method"] == m]
-        for key in ("time_s", "stops", "conflicts"):
-            p = _pooled(mine, key)
+        for key, f in fields.items():
+            p = _pooled(mine, f)
             data[key][("overall", m)] = (p["mean"], p["std"])
     return groups, methods, data
 

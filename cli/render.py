@@ -18,7 +18,7 @@ def _best(cells: list[dict[str, Any]]) -> dict[str, set[tuple[str, str]]]:
     values = {
         "success": lambda c: c["success_rate"],
         "time": lambda c: c["time_s"]["mean"],
-        "stops": lambda c: c["stops"]["mean"],
+        "stops": lambda c: c["stops_issued"]["mean"],
         "conflicts": lambda c: c["conflicts"]["mean"],
         "min_distance": lambda c: c["min_distance_m"]["mean"],
     }
@@ -37,13 +37,25 @@ def _ms(d: dict[str, float], digits: int = 2) -> str:
     return f"{d['mean']:.{digits}f} ± {d['std']:.{digits}f}"
 
 
+def _delta(ours: float, theirs: float) -> str:
+    """Relative difference, or the absolute one where the paper's value is 0."""
+    if theirs == 0:
+        return f"{round(ours - theirs, 2) + 0.0:+.2f}"  # + 0.0: no "-0.00"
+    return f"{round(100 * (ours - theirs) / theirs, 1) + 0.0:+.1f}%"
+
+
 def table_rows(
-    cells: list[dict[str, Any]], paper: bool
+    cells: list[dict[str, Any]], paper: bool, events: bool = False
 ) -> tuple[list[str], list[list[tuple[str, bool]]]]:
+    """Table I's rows; ``Stops`` counts stops as the paper does (``stops_issued``), and with
+    ``events`` a ``Stop events`` column gives the filter's stop events beside it."""
     best = _best(cells)
-    head = ["Scenario", "Method", "Success", "Time (s)", "Stops", "Conflicts", "Min dist (m)"]
+    head = ["Scenario", "Method", "Success", "Time (s)", "Stops"]
+    head += ["Stop events"] if events else []
+    head += ["Conflicts", "Min dist (m)"]
     if paper:
-        head += ["Paper success", "Paper time (s)", "Δ time", "Paper stops", "Paper conflicts"]
+        head += ["Paper success", "Paper time (s)", "Δ time", "Paper stops", "Δ stops"]
+        head += ["Paper conflicts"]
     rows = []
     for c in cells:
         key = (c["scenario"], c["method"])
@@ -52,21 +64,22 @@ def table_rows(
             (c["method"], False),
             (f"{100 * c['success_rate']:.1f}%", key in best["success"]),
             (_ms(c["time_s"]), key in best["time"]),
-            (_ms(c["stops"]), key in best["stops"]),
+            (_ms(c["stops_issued"]), key in best["stops"]),
+            *([(_ms(c["stops"]), False)] if events else []),
             (_ms(c["conflicts"]), key in best["conflicts"]),
             (_ms(c["min_distance_m"]), key in best["min_distance"]),
         ]
         if paper:
             p = TABLE_I.get(key)
             if p is None:
-                row += [("–", False)] * 5
+                row += [("–", False)] * 6
             else:
-                delta = round(100 * (c["time_s"]["mean"] - p[1]) / p[1], 1) + 0.0  # no "-0.0"
                 row += [
                     (f"{100 * p[0]:.1f}%", False),
                     (f"{p[1]:.2f} ± {p[2]:.2f}", False),
-                    (f"{delta:+.1f}%", False),
+                    (_delta(c["time_s"]["mean"], p[1]), False),
                     (f"{p[3]:.2f} ± {p[4]:.2f}", False),
+                    (_delta(c["stops_issued"]["mean"], p[3]), False),
                     (f"{p[5]:.2f}", False),
                 ]
         rows.append(row)
@@ -101,7 +114,7 @@ def print_table(
 
 
 def markdown_table(cells: list[dict[str, Any]], overall: list[dict[str, Any]], paper: bool) -> str:
-    head, rows = table_rows(cells, paper)
+    head, rows = table_rows(cells, paper, events=True)
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in rows:
         lines.append("| " + " | ".join(f"**{v}**" if bold else v for v, bold in row) + " |")
@@ -122,7 +135,8 @@ def print_trial(console: Console, rec: dict[str, Any]) -> None:
     console.print(
         f"[bold]{rec['scenario']}[/bold] × [bold]{rec['method']}[/bold]  seed {rec['seed']} trial {rec['trial']}: "
         f"{ok} in {rec['time_s']:.2f} s, min distance {rec['min_distance_m']:.2f} m, "
-        f"{rec['stops']} safety stops ({rec['stopped_s']:.1f} s stopped), conflict {rec['conflict']}"
+        f"{rec['stops']} safety stops ({rec['stops_issued']} as the paper counts them, "
+        f"{rec['stopped_s']:.1f} s stopped), conflict {rec['conflict']}"
         + (
             f" at {rec['conflict_at_s']:.1f} s ({rec['conflict_reason']})"
             if rec["conflict"]

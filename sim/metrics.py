@@ -10,6 +10,11 @@ Definitions (also in the README):
   non-zero requested command with zero (one event per uninterrupted run of interventions, per
   robot). ``stopped_s`` is the total robot-time spent under such interventions. A coordinated
   yield or wait requests zero itself and is never a safety stop.
+* **stops_issued** — safety stops as the paper counts them (Table I's ``Stops``): a stop is
+  issued when the filter begins replacing a robot's command and re-issued every
+  ``stop_hold_s`` (a scenario parameter) for as long as it goes on doing so, each issue
+  counted; a stop event lasting ``d`` seconds counts ``ceil(d / stop_hold_s)``. It is a way of
+  counting, not of filtering: the filter still decides every tick afresh.
 * **deadlock_at_s** — the first time at which no robot had made progress for ``deadlock_s``
   (a scenario parameter) while not every robot had arrived; a robot makes progress when its
   remaining route becomes ``PROGRESS_M`` shorter than it has ever been on its current path.
@@ -41,9 +46,16 @@ class RobotTally:
     def stops(self) -> int:
         return len(self.stop_events)
 
+    def stops_issued(self, dt: float, stop_hold_s: float) -> int:
+        """One issue when each stop event begins and one more every ``stop_hold_s`` it lasts."""
+        issues = (math.ceil(round(n * dt / stop_hold_s, 9)) for n in self.stop_event_ticks)
+        return sum(max(1, k) for k in issues)  # an infinite hold: one issue per event
+
     stop_events: list[dict[str, Any]] = field(default_factory=list)
     """Every safety stop: when it began, when the robot was released (None: held to the end),
     and the filter's reason."""
+    stop_event_ticks: list[int] = field(default_factory=list)
+    """How many ticks each of ``stop_events`` lasted."""
     stopped_ticks: int = 0
     stopping: bool = False
     action_ticks: Counter = field(default_factory=Counter)
@@ -53,8 +65,16 @@ class RobotTally:
 
 
 class Metrics:
-    def __init__(self, robot_ids: list[str], dt: float, deadlock_s: float = math.inf) -> None:
+    def __init__(
+        self,
+        robot_ids: list[str],
+        dt: float,
+        deadlock_s: float = math.inf,
+        stop_hold_s: float = math.inf,
+    ) -> None:
         self.dt = dt
+        self.stop_hold_s = stop_hold_s
+        """Re-issue period of a lasting safety stop; infinite: one issue per stop event."""
         self.deadlock_ticks = round(deadlock_s / dt) if math.isfinite(deadlock_s) else None
         self.best: dict[tuple[str, bool], float] = {}
         """Per robot and path (default, recovery): the shortest remaining route so far."""
@@ -68,6 +88,9 @@ class Metrics:
         self.conflict_reason: str | None = None
         self.both_inside_at: float | None = None
         self.admitted_at: float | None = None
+
+    def stops_issued(self, rid: str) -> int:
+        return self.robots[rid].stops_issued(self.dt, self.stop_hold_s)
 
     def distance(self, poses: list[tuple[float, float]]) -> None:
         for i in range(len(poses)):
@@ -113,6 +136,8 @@ class Metrics:
                     tally.stop_events.append(
                         {"t_s": round(state.t_s, 6), "until_s": None, "reason": v.render()}
                     )
+                    tally.stop_event_ticks.append(0)
+                tally.stop_event_ticks[-1] += ticks
             elif tally.stopping:
                 tally.stop_events[-1]["until_s"] = round(state.t_s, 6)
             tally.stopping = v.intervened

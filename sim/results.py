@@ -25,6 +25,7 @@ CSV_COLUMNS = [
     "min_distance_m",
     "stops",
     "stopped_s",
+    "stops_issued",
     "conflict",
     "conflict_at_s",
     "conflict_reason",

@@ -131,6 +131,12 @@ class ScenarioFile(_Strict):
         description="A trial is deadlocked once no robot has made progress (its remaining route "
         "shorter by 5 cm than ever before) for this long while not every robot has arrived.",
     )
+    stop_hold_s: PositiveFloat = Field(
+        0.585,
+        description="Safety stops as the paper counts them: a stop is issued when the filter "
+        "begins replacing a robot's command and again every stop_hold_s it goes on doing so. "
+        "Fitted to the paper's three stopping cells of Table I; it changes no motion.",
+    )
     perturbation: Perturbation = Field(default_factory=Perturbation)
     controller: Controller = Field(default_factory=Controller)
     zone: Zone

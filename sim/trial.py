@@ -64,7 +64,7 @@ def run_trial(
         b.id: [round(b.pose.x, 6), round(b.pose.y, 6), round(b.pose.theta, 6)] for b in world.bodies
     }
     ids = [b.id for b in world.bodies]
-    metrics = Metrics(ids, spec.dt_s, spec.deadlock_s)
+    metrics = Metrics(ids, spec.dt_s, spec.deadlock_s, spec.stop_hold_s)
     metrics.distance([(b.pose.x, b.pose.y) for b in world.bodies])
     metrics.progress(0, _remaining(world))
     latches: dict[str, str | None] = {}
@@ -149,6 +149,7 @@ def _record(scenario, rules, seed, trial, world, metrics, initial, ticks) -> dic
             "stops": t.stops,
             "stopped_s": round(t.stopped_ticks * spec.dt_s, 6),
             "stop_events": t.stop_events,
+            "stops_issued": metrics.stops_issued(b.id),
             "action_s": {a: round(n * spec.dt_s, 6) for a, n in sorted(t.action_ticks.items())},
             "rule_ticks": dict(sorted(t.rule_ticks.items())),
         }
@@ -162,6 +163,7 @@ def _record(scenario, rules, seed, trial, world, metrics, initial, ticks) -> dic
         "min_distance_m": round(metrics.min_distance, 6),
         "stops": sum(r["stops"] for r in robots.values()),
         "stopped_s": round(sum(r["stopped_s"] for r in robots.values()), 6),
+        "stops_issued": sum(r["stops_issued"] for r in robots.values()),
         "conflict": int(metrics.conflict_at is not None),
         "conflict_at_s": _t(metrics.conflict_at),
         "conflict_reason": metrics.conflict_reason,

@@ -36,6 +36,7 @@ def test_stops_and_conflicts_are_present_where_the_paper_has_them(records, cell)
     _, _, _, stops, _, conflicts = TABLE_I[cell]
     for r in records[cell]:
         assert (r["stops"] > 0) == (stops > 0)
+        assert (r["stops_issued"] > 0) == (stops > 0)
         assert r["conflict"] == conflicts
 
 
