@@ -10,6 +10,7 @@ safety filter has not passed. Verified against a fake rosbridge server only, not
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from collections.abc import Callable
@@ -136,16 +137,18 @@ class Bridge:
         if self.ros.is_connected:
             self.publish({rid: STOP for rid in self.publishers})
 
-    def close(self) -> None:
-        for t in [*self.subscribers, *self.publishers.values()]:
-            try:
-                t.unsubscribe() if t in self.subscribers else t.unadvertise()
-            except Exception:  # closing anyway
-                pass
-        try:
+    def close(self, timeout_s: float = 2.0) -> None:
+        """Unsubscribe and disconnect, waiting until the connection has closed: the close
+        handshake comes after every message published before it (the final zeros)."""
+        for t in self.subscribers:
+            t.unsubscribe()
+        for t in self.publishers.values():
+            t.unadvertise()
+        with contextlib.suppress(Exception):  # closing anyway
             self.ros.close()
-        except Exception:
-            pass
+        deadline = time.monotonic() + timeout_s
+        while self.ros.is_connected and time.monotonic() < deadline:
+            time.sleep(0.01)
 
     def run(
         self,

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import math
 import threading
@@ -72,6 +73,12 @@ class FakeRosbridge:
                 pass
 
     async def _client(self, ws) -> None:
+        from websockets.exceptions import ConnectionClosed
+
+        with contextlib.suppress(ConnectionClosed):  # a client that goes away just goes
+            await self._serve_client(ws)
+
+    async def _serve_client(self, ws) -> None:
         async for raw in ws:
             m = json.loads(raw)
             if m["op"] == "subscribe":
@@ -120,7 +127,6 @@ def test_bridge_drives_s2_to_success_under_situation_aware(s2):
     tol = sc.spec.controller.goal_tolerance_m + 0.01
     for r in sc.spec.robots:
         assert math.dist(server.poses[r.id][:2], r.goal) < tol
-    time.sleep(0.2)
     assert all(cmds[-1] == STOP for cmds in server.received.values())
 
 
@@ -141,9 +147,25 @@ def test_stale_odometry_stops_every_robot_within_the_limit(s2):
         bridge.close()
     assert out.safe_stop and out.reason.startswith("stale odometry: r1's is")
     assert max(out.odom_age_s.values()) <= 0.2 + 0.05  # one control period past the limit
-    time.sleep(0.2)
     moving_before = [cmds[19] for cmds in server.received.values()]
     assert any(c != STOP for c in moving_before)
+    assert all(cmds[-1] == STOP for cmds in server.received.values())
+
+
+@pytest.mark.parametrize("interrupt", [KeyboardInterrupt, RuntimeError])
+def test_ctrl_c_or_an_error_sends_zeros_to_every_robot(s2, interrupt):
+    """Ctrl-C or an exception mid-run: every robot's last command is zero, then it propagates."""
+    sc, server = s2
+    bridge = Bridge(Link(sc, _rules("situation_aware")), f"ws://127.0.0.1:{server.port}")
+
+    def stop_at_10(step) -> None:
+        if bridge.link.ticks == 10:
+            raise interrupt()
+
+    with pytest.raises(interrupt):
+        bridge.run(period_s=0.01, on_step=stop_at_10)
+    bridge.close()  # returns once the connection has closed, after the zeros
+    assert any(c != STOP for cmds in server.received.values() for c in cmds)
     assert all(cmds[-1] == STOP for cmds in server.received.values())
 
 
