@@ -33,6 +33,7 @@ class Observation:
     """What a robot reports: its pose in the site's map frame and, when known, the rest."""
 
     pose: Pose
+    """(x_m, y_m, heading_rad) in the site's map frame."""
     velocity: Command = STOP
     """The command it executed last (odometry's twist)."""
     load: int | None = None
@@ -85,7 +86,10 @@ class Link:
         observed = []
         for b in bodies:
             o = observations[b.id]
-            b.pose, b.command = o.pose, o.velocity
+            x, y, th = o.pose
+            # Headings inside [-π, π) as given (bit for bit, as the simulator's), others wrapped.
+            b.pose = o.pose if -math.pi <= th < math.pi else Pose(x, y, wrap_angle(th))
+            b.command = Command(*o.velocity)
             b.wp = advance(b.pose, b.path, b.wp, b.gains)
             # As the simulator does: arrival is judged on every pose after the first.
             if (
