@@ -8,7 +8,7 @@ description: >
   Each robot has a waiting point before its end of the aisle, on its lane or in a passing bay
   beside it. Lengths, lanes, loads and urgencies vary.
 let:
-  length: uniform(2.4, 2.9)
+  length: uniform(2.4, 2.8)
   width: uniform(0.9, 1.1)
   cy: uniform(1.8, 2.2)
   lane: uniform(0.25, 0.32)
