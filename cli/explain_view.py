@@ -76,6 +76,8 @@ def entry(e: dict[str, Any]) -> Group:
                 t.append(f"  [{vals}]", style="dim")
         if rr["released"]:
             t.append("  (released this tick)", style="italic")
+        if rr.get("undefined"):
+            t.append(f"  ⚠ {_undefined(rr['undefined'])}", style="bold yellow")
         lines.append(t)
     verdict = Text("  requested ")
     verdict.append(_cmd(e["command"]["requested"]))
@@ -97,6 +99,15 @@ def _fmt(v: Any) -> str:
     if isinstance(v, str):
         return repr(v)
     return f"{v:g}" if isinstance(v, float) else str(v)
+
+
+def _undefined(found: list[dict[str, Any]]) -> str:
+    """``self.x_m / self.v_mps = inf (divided by 0)``: what a condition's arithmetic made."""
+    return ", ".join(
+        f"{u['expr']} = {u['value'] if isinstance(u['value'], str) else _fmt(u['value'])}"
+        + (" (divided by 0)" if u["by_zero"] else "")
+        for u in found
+    )
 
 
 def header(console: Console, h: dict[str, Any]) -> None:

@@ -10,6 +10,12 @@ There is no ``eval``: text is tokenised and parsed into a small tree, every path
 type-checked against the declared vocabulary (see :mod:`sa_rules.facts`), and the tree is
 compiled into plain closures. A tree can also explain itself: for a condition that is false it
 names the first clause that failed and the values that made it fail.
+
+Division by 0 does not raise (``x / 0`` is ±inf, ``0 / 0`` is 0), so it is caught before the
+trial: a divisor that is always 0 fails the load, one that can be 0 (a field whose declared
+range includes 0, unguarded by an earlier clause) is a ``check`` problem (:attr:`Condition.
+divisors`), and ``explain`` names the divisions by 0 a decision met (:meth:`Condition.undefined`)
+by walking the tree apart from the generated function, which stays as it was.
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any
+from typing import Any, NamedTuple
 
 from sa_rules.errors import did_you_mean
 
@@ -623,6 +629,275 @@ def first_match(
     return loop
 
 
+# --------------------------------------------------------------------------- division by zero
+
+Ranges = Mapping[str, tuple[float, float]]
+"""The declared range [lo, hi] of a number field; a field not listed may take any value."""
+
+_MIRROR = {"<": ">", "<=": ">=", ">": "<", ">=": "<=", "==": "==", "!=": "!="}
+_NEGATE = {"<": ">=", "<=": ">", ">": "<=", ">=": "<", "==": "!=", "!=": "=="}
+
+
+class _Range(NamedTuple):
+    """What a number expression can be: within [lo, hi], and 0 or not (a guard can exclude 0
+    from inside the interval: ``x != 0``)."""
+
+    lo: float
+    hi: float
+    zero: bool
+
+    @staticmethod
+    def of(lo: float, hi: float, zero: bool = True) -> _Range:
+        return _Range(lo, hi, zero and lo <= 0.0 <= hi)
+
+
+@dataclass(frozen=True)
+class Divisor:
+    """A divisor that is 0 always (``always``) or for some values of the fields it reads."""
+
+    quotient: str
+    """The source of the division, ``a / b``."""
+    text: str
+    """The source of the divisor ``b``."""
+    column: int
+    paths: tuple[str, ...]
+    always: bool
+
+
+class _Divisors:
+    """Every divisor of a tree that can be 0, reading each one in evaluation order: a clause
+    of an ``and`` that holds (of an ``or`` that fails) narrows the fields for the clauses after
+    it, so ``self.v_mps > 0 and d / self.v_mps < 5`` is known safe."""
+
+    def __init__(self, text: str, ranges: Ranges) -> None:
+        self.text = text
+        self.ranges = ranges
+        self.found: list[Divisor] = []
+
+    def walk(self, node: Node, known: dict[str, _Range]) -> None:
+        if isinstance(node, BoolChain):
+            known = dict(known)
+            for item in node.items:
+                self.walk(item, known)
+                known = self.narrow(item, node.op == "and", known)
+        elif isinstance(node, Unary):
+            self.walk(node.operand, known)
+        elif isinstance(node, Call):
+            for a in node.args:
+                self.walk(a, known)
+        elif isinstance(node, Binary) and node.op != "in":
+            self.walk(node.left, known)
+            self.walk(node.right, known)
+            if node.op == "/":
+                r = self.range(node.right, known)
+                if r.zero:
+                    right = node.right
+                    self.found.append(
+                        Divisor(
+                            self.text[node.start : node.end],
+                            self.text[right.start : right.end],
+                            right.start + 1,
+                            tuple(dict.fromkeys(right.paths())),
+                            r.lo == r.hi == 0.0,
+                        )
+                    )
+
+    def range(self, node: Node, known: Mapping[str, _Range]) -> _Range:  # noqa: C901 - per kind
+        if isinstance(node, Literal):
+            v = float(node.value)
+            return _Range(v, v, v == 0.0)
+        if isinstance(node, PathRef):
+            if node.path in known:
+                return known[node.path]
+            lo, hi = self.ranges.get(node.path, (-math.inf, math.inf))
+            return _Range.of(lo, hi)
+        if isinstance(node, Unary):
+            r = self.range(node.operand, known)
+            return _Range(-r.hi, -r.lo, r.zero)
+        if isinstance(node, Call):
+            rs = [self.range(a, known) for a in node.args]
+            if node.name == "abs":
+                (r,) = rs
+                if r.lo >= 0.0:
+                    return r
+                if r.hi <= 0.0:
+                    return _Range(-r.hi, -r.lo, r.zero)
+                return _Range(0.0, max(-r.lo, r.hi), r.zero)
+            pick = min if node.name == "min" else max
+            lo, hi = pick(r.lo for r in rs), pick(r.hi for r in rs)
+            return _Range.of(lo, hi, any(r.zero for r in rs))
+        assert isinstance(node, Binary)
+        a, b = self.range(node.left, known), self.range(node.right, known)
+        if node.op == "+":
+            return _Range.of(a.lo + b.lo, a.hi + b.hi)
+        if node.op == "-":
+            return _Range.of(a.lo - b.hi, a.hi - b.lo)
+        if node.op == "*":
+            if (a.lo == a.hi == 0.0) or (b.lo == b.hi == 0.0):
+                return _Range(0.0, 0.0, True)
+            ends = [0.0 if math.isnan(p) else p for p in (x * y for x in a[:2] for y in b[:2])]
+            return _Range.of(min(ends), max(ends), a.zero or b.zero)
+        # "/": a zero divisor makes ±inf, or 0 when the dividend is 0 too
+        if b.zero or b.lo <= 0.0 <= b.hi:
+            return _Range(-math.inf, math.inf, a.zero)
+        ends = [x / y for x in a[:2] for y in b[:2]]
+        if any(math.isnan(q) for q in ends):
+            return _Range(-math.inf, math.inf, a.zero)
+        return _Range.of(min(ends), max(ends), a.zero)
+
+    def narrow(self, node: Node, holds: bool, known: dict[str, _Range]) -> dict[str, _Range]:
+        """``known`` once ``node`` is known to be ``holds`` (true or false)."""
+        if isinstance(node, Unary) and node.op == "not":
+            return self.narrow(node.operand, not holds, known)
+        if isinstance(node, BoolChain):
+            if holds != (node.op == "and"):  # one of the items, unknown which: nothing learnt
+                return known
+            for item in node.items:
+                known = self.narrow(item, holds, known)
+            return known
+        if not isinstance(node, Binary) or node.op not in _MIRROR:
+            return known
+        op, subject, other = node.op, node.left, node.right
+        if isinstance(subject, Literal):
+            op, subject, other = _MIRROR[op], other, subject
+        if not isinstance(other, Literal) or isinstance(other.value, (bool, str)):
+            return known
+        op, c = (op if holds else _NEGATE[op]), float(other.value)
+        if isinstance(subject, Call) and subject.name == "abs":
+            subject = subject.args[0]
+            if not isinstance(subject, PathRef):
+                return known
+            excludes = (op == ">" and c >= 0) or (op == ">=" and c > 0) or (op, c) == ("!=", 0)
+            r = self.range(subject, known)
+            if excludes:
+                return {**known, subject.path: _Range(r.lo, r.hi, False)}
+            if (op, c) in (("==", 0), ("<=", 0)):
+                return {**known, subject.path: _Range(0.0, 0.0, True)}
+            return known
+        if not isinstance(subject, PathRef):
+            return known
+        r = self.range(subject, known)
+        lo, hi, zero = r
+        if op in (">", ">="):
+            lo = max(lo, c)
+            zero = zero and not (op == ">" and c == 0)
+        elif op in ("<", "<="):
+            hi = min(hi, c)
+            zero = zero and not (op == "<" and c == 0)
+        elif op == "==":
+            lo = hi = c
+        elif c == 0:  # != 0
+            zero = False
+        return {**known, subject.path: _Range.of(lo, hi, zero)}
+
+
+def divisors(tree: Node, text: str, ranges: Ranges | None = None) -> list[Divisor]:
+    """The divisors of a checked tree that can be 0, in source order."""
+    finder = _Divisors(text, ranges or {})
+    finder.walk(tree, {})
+    return finder.found
+
+
+def _constant_overflow(node: Node, text: str) -> ConditionError | None:
+    """A number computed from constants alone that is not finite (``1e9 * 1e9 * ...``)."""
+    if node.type is float and not node.paths():
+        value = node.fn({})
+        if not math.isfinite(value):
+            return ConditionError(
+                f"'{text[node.start : node.end]}' is {value} (numbers must stay within "
+                f"±{MAX_NUMBER:g})",
+                node.start + 1,
+            )
+        return None
+    children: list[Node] = []
+    if isinstance(node, BoolChain):
+        children = node.items
+    elif isinstance(node, Unary):
+        children = [node.operand]
+    elif isinstance(node, Call):
+        children = node.args
+    elif isinstance(node, Binary) and node.op != "in":
+        children = [node.left, node.right]
+    for child in children:
+        found = _constant_overflow(child, text)
+        if found is not None:
+            return found
+    return None
+
+
+_COMPARE: dict[str, Callable[[Any, Any], bool]] = {
+    "<": lambda a, b: a < b,
+    "<=": lambda a, b: a <= b,
+    ">": lambda a, b: a > b,
+    ">=": lambda a, b: a >= b,
+    "==": lambda a, b: a == b,
+    "!=": lambda a, b: a != b,
+}
+_ARITHMETIC: dict[str, Callable[[float, float], float]] = {
+    "+": lambda a, b: a + b,
+    "-": lambda a, b: a - b,
+    "*": lambda a, b: a * b,
+    "/": lambda a, b: _div(a, b),
+}
+
+
+@dataclass(frozen=True)
+class Undefined:
+    """A value computed while evaluating a condition that is not what arithmetic means: a
+    division by 0 (``±inf``, or 0 for ``0 / 0``), or a non-finite number a comparison read."""
+
+    expr: str
+    value: float
+    by_zero: bool
+
+
+class _Tracer:
+    """Evaluates a tree as its function does (the same short-circuits), noting every
+    :class:`Undefined` value on the way; for ``explain`` only, never on the hot path."""
+
+    def __init__(self, text: str, facts: Facts) -> None:
+        self.text = text
+        self.facts = facts
+        self.found: dict[tuple[str, str], Undefined] = {}
+
+    def note(self, node: Node, value: float, by_zero: bool) -> None:
+        expr = self.text[node.start : node.end]
+        self.found.setdefault((expr, repr(value)), Undefined(expr, value, by_zero))
+
+    def eval(self, node: Node) -> Any:
+        if isinstance(node, Literal):
+            return node.value
+        if isinstance(node, PathRef):
+            return self.facts[node.path]
+        if isinstance(node, BoolChain):
+            value: Any = None
+            for item in node.items:
+                value = self.eval(item)
+                if bool(value) != (node.op == "and"):
+                    break
+            return value
+        if isinstance(node, Unary):
+            v = self.eval(node.operand)
+            return (not v) if node.op == "not" else -v
+        if isinstance(node, Call):
+            args = [self.eval(a) for a in node.args]
+            return abs(args[0]) if node.name == "abs" else FUNCTIONS[node.name](args)
+        assert isinstance(node, Binary)
+        left = self.eval(node.left)
+        if node.op == "in":
+            return left in {i.value for i in node.right.items}  # type: ignore[attr-defined]
+        right = self.eval(node.right)
+        if node.op in _ARITHMETIC:
+            value = _ARITHMETIC[node.op](left, right)
+            if node.op == "/" and right == 0.0:
+                self.note(node, value, True)
+            return value
+        for side, v in ((node.left, left), (node.right, right)):
+            if isinstance(v, float) and not math.isfinite(v):
+                self.note(side, v, False)
+        return _COMPARE[node.op](left, right)
+
+
 # --------------------------------------------------------------------------- public API
 
 
@@ -654,9 +929,11 @@ class Condition:
     ``fn`` is its fast form: one generated function of the facts, truthy when it holds.
     """
 
-    __slots__ = ("text", "tree", "fn")
+    __slots__ = ("text", "tree", "fn", "divisors", "_arithmetic")
 
-    def __init__(self, text: str, fields: Mapping[str, FieldType]) -> None:
+    def __init__(
+        self, text: str, fields: Mapping[str, FieldType], ranges: Ranges | None = None
+    ) -> None:
         text = str(text)
         self.text = text
         tree = _Parser(text).parse()
@@ -665,8 +942,22 @@ class Condition:
             raise ConditionError(
                 f"a condition must be true or false, '{text}' is {_type_name(tree.type)}"
             )
+        found = divisors(tree, text, ranges)
+        for d in found:
+            if d.always:
+                raise ConditionError(
+                    f"'{d.quotient}' divides by zero"
+                    + ("" if d.text == "0" else f": '{d.text}' is always 0 here"),
+                    d.column,
+                )
+        overflow = _constant_overflow(tree, text)
+        if overflow is not None:
+            raise overflow
         self.tree = tree
         self.fn = _generate(tree)
+        self.divisors: tuple[Divisor, ...] = tuple(found)
+        """The divisors that can be 0 for some values of the fields they read (``check``)."""
+        self._arithmetic = any(c in text for c in "*/")
 
     def __call__(self, facts: Facts) -> bool:
         return bool(self.fn(facts))
@@ -686,6 +977,15 @@ class Condition:
     def constant(self) -> bool | None:
         """The condition's value when it reads no field at all, else ``None``."""
         return bool(self.fn({})) if not self.tree.paths() else None
+
+    def undefined(self, facts: Facts) -> list[Undefined]:
+        """The divisions by 0 and non-finite numbers met in evaluating the condition on
+        ``facts``, in evaluation order (for ``explain``; the fast form is not involved)."""
+        if not self._arithmetic:  # only '*' overflows and '/' divides by 0
+            return []
+        tracer = _Tracer(self.text, facts)
+        tracer.eval(self.tree)
+        return list(tracer.found.values())
 
     def why_not(self, facts: Facts) -> WhyNot | None:
         """``None`` when the condition holds; else the first failing clause and its values."""

@@ -32,32 +32,32 @@ class RobotZoneFacts(BaseModel):
         description="Outside the zone, within its approach distance, and the remaining route enters it."
     )
     on_route: bool = Field(description="The remaining route enters (or starts in) the zone.")
-    distance_m: float = Field(description="D_i: distance to the zone, 0 inside.")
+    distance_m: float = Field(ge=0, description="D_i: distance to the zone, 0 inside.")
 
 
 class RouteFacts(BaseModel):
     blocked: bool = Field(
         description="An obstacle box (inflated by the footprint) lies on the remaining route."
     )
-    obstacles: int = Field(description="How many obstacle boxes lie on the remaining route.")
+    obstacles: int = Field(ge=0, description="How many obstacle boxes lie on the remaining route.")
     has_recovery: bool = Field(description="The scenario gives this robot a recovery path.")
     on_recovery: bool = Field(description="The robot is following its recovery path.")
-    remaining_m: float = Field(description="Length of the remaining route.")
-    waypoints_left: int = Field(description="Waypoints left in the active sequence.")
+    remaining_m: float = Field(ge=0, description="Length of the remaining route.")
+    waypoints_left: int = Field(ge=0, description="Waypoints left in the active sequence.")
 
 
 class RobotFacts(BaseModel):
-    index: int = Field(description="1-based order in the scenario: robot 1, robot 2, ...")
+    index: int = Field(ge=1, description="1-based order in the scenario: robot 1, robot 2, ...")
     x_m: float
     y_m: float
     heading_rad: float
     v_mps: float = Field(description="Linear velocity executed last tick.")
     omega_radps: float = Field(description="Angular velocity executed last tick.")
-    distance_m: float = Field(description="Distance between self and other (0 for self).")
+    distance_m: float = Field(ge=0, description="Distance between self and other (0 for self).")
     loaded: bool = Field(description="L_i = 1.")
-    load: int = Field(description="L_i: 1 if loaded, else 0.")
+    load: int = Field(ge=0, le=1, description="L_i: 1 if loaded, else 0.")
     arm: ArmState = Field(description="A_i: manipulator state.")
-    urgency: float = Field(description="Q_i: task urgency.")
+    urgency: float = Field(ge=0, le=1, description="Q_i: task urgency.")
     at_goal: bool
     action: Action = Field(description="The action executed last tick.")
     score: float = Field(description="Priority score P_i = αL + βQ − γD − δC.")
@@ -72,13 +72,13 @@ class ProjectionFacts(BaseModel):
     robot_conflict: bool = Field(description="Predicted distance to a robot below d_min, closing.")
     obstacle_conflict: bool = Field(description="Predicted entry into an inflated obstacle box.")
     zone_conflict: bool = Field(description="Predicted simultaneous occupancy of the shared zone.")
-    min_distance_m: float = Field(description="Smallest predicted distance to another robot.")
-    cost: float = Field(description="C_i: number of predicted conflicts (0–3).")
+    min_distance_m: float = Field(ge=0, description="Smallest predicted distance to another robot.")
+    cost: float = Field(ge=0, le=3, description="C_i: number of predicted conflicts (0–3).")
 
 
 class SharedZoneFacts(BaseModel):
     occupied: bool = Field(description="At least one robot is inside the zone.")
-    occupants: int = Field(description="How many robots are inside the zone.")
+    occupants: int = Field(ge=0, description="How many robots are inside the zone.")
 
 
 NAMESPACES: dict[str, type[BaseModel]] = {
@@ -107,6 +107,33 @@ FIELDS: dict[str, tuple[type, str]] = {
 }
 """Every readable path → (type, description)."""
 FIELD_TYPES: dict[str, type] = {path: t for path, (t, _) in FIELDS.items()}
+
+
+def _bounds(model: type[BaseModel], prefix: str) -> dict[str, tuple[float, float]]:
+    out: dict[str, tuple[float, float]] = {}
+    for name, info in model.model_fields.items():
+        t: Any = info.annotation
+        if isinstance(t, type) and issubclass(t, BaseModel):
+            out.update(_bounds(t, f"{prefix}{name}."))
+            continue
+        lo, hi = -math.inf, math.inf
+        for m in info.metadata:
+            if getattr(m, "ge", None) is not None:
+                lo = float(m.ge)
+            if getattr(m, "le", None) is not None:
+                hi = float(m.le)
+        if (lo, hi) != (-math.inf, math.inf):
+            out[prefix + name] = (lo, hi)
+    return out
+
+
+FIELD_RANGES: dict[str, tuple[float, float]] = {
+    path: bounds
+    for ns, model in NAMESPACES.items()
+    for path, bounds in _bounds(model, ns + ".").items()
+}
+"""The declared range [lo, hi] of the number fields that have one (``check`` reads it to
+tell a divisor that can be 0 from one that cannot)."""
 
 _ROBOT_KEYS = [p[len("self.") :] for p in FIELDS if p.startswith("self.")]
 

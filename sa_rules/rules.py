@@ -20,10 +20,9 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 from sa_rules.common import Action
 from sa_rules.conditions import Condition, ConditionError, first_match
 from sa_rules.errors import SaRulesError
-from sa_rules.facts import FIELD_TYPES
+from sa_rules.facts import FIELD_RANGES, FIELD_TYPES
 from sa_rules.loading import Located, expect_kind, parse_yaml, read_yaml, validate_all
-
-RULE_ID = r"^[a-z0-9][a-z0-9_-]*$"
+from sa_rules.text import Description, RuleId, RuleSetName
 
 
 class _Strict(BaseModel):
@@ -49,8 +48,13 @@ class Priority(_Strict):
 
 
 class RuleSpec(_Strict):
-    id: str = Field(pattern=RULE_ID, description="Unique id: lower case, digits, '-' and '_'.")
-    description: str = Field(description="One line: what the rule does and why.")
+    id: RuleId = Field(
+        description="Unique id: at most 64 lower-case letters, digits, '-' and '_', starting "
+        "with a letter or digit."
+    )
+    description: Description = Field(
+        description="What the rule does and why, at most 2000 characters."
+    )
     when: str = Field(description="Condition over the facts (see `sa-rules schema rules`).")
     action: Action
     hold_until: str | None = Field(
@@ -67,8 +71,11 @@ class RuleSpec(_Strict):
 class RuleSetFile(_Strict):
     """A rule set file (``rules/*.yaml``)."""
 
-    name: str
-    description: str = ""
+    name: RuleSetName = Field(
+        description="The rule set's name: at most 64 letters, digits, '_', '-' and '.', starting "
+        "with a letter or digit (shown in every table and trace)."
+    )
+    description: Description = Field("", description="Free text, at most 2000 characters.")
     priority: Priority = Field(default_factory=Priority)
     rules: list[RuleSpec] = Field(min_length=1)
     default_action: Action = Field(Action.PROCEED, description="The action when no rule fires.")
@@ -191,7 +198,9 @@ def compile_all(doc: Located) -> tuple[RuleSet | None, list[SaRulesError]]:
             if isinstance(text, bool):  # YAML reads a bare `true` as a boolean
                 text = "true" if text else "false"
             try:
-                conditions.append(Condition(text, FIELD_TYPES) if isinstance(text, str) else None)
+                conditions.append(
+                    Condition(text, FIELD_TYPES, FIELD_RANGES) if isinstance(text, str) else None
+                )
             except ConditionError as exc:
                 conditions.append(None)
                 column = f" (column {exc.column})" if exc.column else ""
@@ -225,15 +234,29 @@ def compile_all(doc: Located) -> tuple[RuleSet | None, list[SaRulesError]]:
 
 
 def lint_rules(ruleset: RuleSet, doc: Located) -> list[SaRulesError]:
-    """Problems in a rule set that loads: constant conditions and rules that can never fire.
+    """Problems in a rule set that loads: constant conditions, rules that can never fire, and
+    divisors that can be 0.
 
     A rule can never fire when an earlier rule's condition holds whenever its own does: the
     earlier condition is always true, or every clause of the earlier ``and`` chain is also a
-    clause of the later one.
+    clause of the later one. A divisor can be 0 when a field it reads can be (its declared
+    range, :data:`~sa_rules.facts.FIELD_RANGES`, includes 0) and no earlier clause of the
+    condition rules that out; the quotient is then ±inf (or 0 for 0 / 0), which no comparison
+    means.
     """
     problems = []
     for i, rule in enumerate(ruleset.rules):
         for key, cond in (("when", rule.when), ("hold_until", rule.hold_until)):
+            for d in cond.divisors if cond is not None else ():
+                problems.append(
+                    doc.error(
+                        ("rules", i, key),
+                        f"rule '{rule.id}': divisor '{d.text}' can be 0"
+                        + ("" if d.paths == (d.text,) else f" (it reads {', '.join(d.paths)})")
+                        + f", which makes '{d.quotient}' infinite; guard it, e.g. "
+                        f"'{(d.paths or (d.text,))[0]} > 0 and ...' (column {d.column})",
+                    )
+                )
             if cond is not None and cond.constant is not None:
                 problems.append(
                     doc.error(

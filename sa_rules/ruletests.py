@@ -36,6 +36,7 @@ from sa_rules.errors import SaRulesError, did_you_mean
 from sa_rules.facts import FIELDS, default_facts
 from sa_rules.loading import Located, expect_kind, kind_of, read_yaml, validate
 from sa_rules.rules import RuleSet, load_rules
+from sa_rules.text import Title
 
 EXPECT_KEYS = ("action", "rule", "carried")
 
@@ -51,7 +52,7 @@ class Expect(_Strict):
 
 
 class Case(_Strict):
-    name: str
+    name: Title = Field(description="One line of at most 120 characters (shown as PASS/FAIL).")
     given: dict[str, Any] = Field(
         default_factory=dict, description="Facts that differ from the defaults."
     )
@@ -60,7 +61,7 @@ class Case(_Strict):
 
 
 class Table(_Strict):
-    name: str
+    name: Title = Field(description="One line of at most 120 characters (shown as PASS/FAIL).")
     given: dict[str, Any] = Field(default_factory=dict, description="Facts shared by every row.")
     held: str | None = None
     columns: list[str] = Field(min_length=1, description="Fact paths, then action, rule, carried.")

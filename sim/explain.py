@@ -9,13 +9,15 @@ Tracing only observes: a traced trial ends exactly as an untraced one.
 
 from __future__ import annotations
 
+import math
 from enum import Enum
 from pathlib import Path
 from typing import Any
 
+from sa_rules.comprehension import RuleResult
 from sa_rules.conditions import WhyNot
 from sa_rules.facts import nearest_other
-from sa_rules.rules import RuleSet
+from sa_rules.rules import Rule, RuleSet
 from sim.scenario import Scenario
 from sim.trial import Tick, run_trial
 
@@ -38,8 +40,28 @@ def _why_not(w: WhyNot | None) -> dict[str, Any] | None:
     return {"clause": w.clause, "values": {k: _jsonable(v) for k, v in w.values.items()}}
 
 
-def tick_entries(t: Tick) -> list[dict[str, Any]]:
-    """One entry per robot for tick ``t``."""
+def _undefined(rule: Rule, result: RuleResult, facts: dict[str, Any]) -> list[dict[str, Any]]:
+    """Divisions by 0 and non-finite numbers the rule's conditions met on ``facts`` (the
+    release condition too when the rule was held); values as text, so the JSON stays JSON."""
+    held = result.carried or result.released
+    conditions = [rule.when] + ([rule.hold_until] if held and rule.hold_until else [])
+    return [
+        {"expr": u.expr, "value": _number(u.value), "by_zero": u.by_zero}
+        for c in conditions
+        for u in c.undefined(facts)
+    ]
+
+
+def _number(x: float) -> float | str:
+    return _r(x) if math.isfinite(x) else str(x)
+
+
+def tick_entries(t: Tick, rules: RuleSet | None = None) -> list[dict[str, Any]]:
+    """One entry per robot for tick ``t``.
+
+    Given the ``rules`` that decided, a rule whose conditions divided by 0 or met a
+    non-finite number on this tick's facts also lists those values (``undefined``).
+    """
     out = []
     conflicts = t.state.conflicts
     assert conflicts is not None
@@ -91,17 +113,7 @@ def tick_entries(t: Tick) -> list[dict[str, Any]]:
                     "total": _r(s.total),
                     "has_priority": e.has_priority,
                 },
-                "rules": [
-                    {
-                        "id": r.id,
-                        "fired": r.fired,
-                        "decided": r.decided,
-                        "carried": r.carried,
-                        "released": r.released,
-                        "why_not": _why_not(r.why_not),
-                    }
-                    for r in e.rules or ()
-                ],
+                "rules": [_rule(r, i, rules, f) for i, r in enumerate(e.rules or ())],
                 "decision": {
                     "action": e.decision.action.value,
                     "rule": e.decision.rule,
@@ -123,6 +135,21 @@ def tick_entries(t: Tick) -> list[dict[str, Any]]:
                 "pose_after": [_r(c) for c in t.poses[rid]],
             }
         )
+    return out
+
+
+def _rule(r: RuleResult, i: int, rules: RuleSet | None, facts: dict[str, Any]) -> dict[str, Any]:
+    out = {
+        "id": r.id,
+        "fired": r.fired,
+        "decided": r.decided,
+        "carried": r.carried,
+        "released": r.released,
+        "why_not": _why_not(r.why_not),
+    }
+    undefined = _undefined(rules.rules[i], r, facts) if rules is not None else []
+    if undefined:  # rare: the key appears only when there is something to show
+        out["undefined"] = undefined
     return out
 
 
@@ -148,7 +175,7 @@ def trace_trial(
     """Run a trial with tracing: (header, tick entries in order, the trial record)."""
     entries: list[dict[str, Any]] = []
     record = run_trial(
-        scenario, rules, seed, trial, observer=lambda t: entries.extend(tick_entries(t))
+        scenario, rules, seed, trial, observer=lambda t: entries.extend(tick_entries(t, rules))
     )
     return header(scenario, rules, seed, trial), entries, record
 

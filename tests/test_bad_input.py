@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -164,6 +165,101 @@ CASES = {
         "r",
         R.replace("    action: recover\n", "\n"),
         "error: FILE:17: rules[1].action: required field is missing",
+    ),
+    # identifiers: bounded length and a character set; an over-long value is shown abridged
+    "scen_name_pasted": (
+        "s",
+        S.replace("name: s2_intersection", "name: " + "a" * 75_000),
+        "error: FILE:2: name: string should have at most 64 characters (got 'aaaaaaaaaaaaaaaaaaaa…', 75000 characters)",
+    ),
+    "scen_name_charset": (
+        "s",
+        S.replace("name: s2_intersection", "name: S2 intersection"),
+        "error: FILE:2: name: string should match pattern '^[a-z0-9_]+$' (got 'S2 intersection')",
+    ),
+    "scen_title_long": (
+        "s",
+        S.replace("title: S2 intersection", "title: " + "T" * 121),
+        "error: FILE:3: title: string should have at most 120 characters (got 'TTTTTTTTTTTTTTTTTTTT…', 121 characters)",
+    ),
+    "scen_title_two_lines": (
+        "s",
+        S.replace("title: S2 intersection", 'title: "S2\\nintersection"'),
+        "error: FILE:3: title: string should match pattern '^[^\\x00-\\x1f\\x7f]*$' (got 'S2\\nintersection')",
+    ),
+    "scen_description_long": (
+        "s",
+        re.sub(r"description: >\n(  .*\n)+", "description: " + "d" * 2001 + "\n", S),
+        "error: FILE:4: description: string should have at most 2000 characters (got 'dddddddddddddddddddd…', 2001 characters)",
+    ),
+    "robot_id_long": (
+        "s",
+        S.replace("id: r1", "id: r" + "1" * 64),
+        "error: FILE:13: robots[0].id: string should have at most 64 characters (got 'r1111111111111111111…', 65 characters)",
+    ),
+    "robot_id_markup": (
+        "s",
+        S.replace("id: r1", "id: '[red]r1'"),
+        "error: FILE:13: robots[0].id: string should match pattern '^[A-Za-z0-9_-]+$' (got '[red]r1')",
+    ),
+    "rules_name_markup": (
+        "r",
+        R.replace("name: situation_aware", "name: '[/bold]'"),
+        "error: FILE:2: name: string should match pattern '^[A-Za-z0-9][A-Za-z0-9_.-]*$' (got '[/bold]')",
+    ),
+    "rules_name_long": (
+        "r",
+        R.replace("name: situation_aware", "name: " + "n" * 65),
+        "error: FILE:2: name: string should have at most 64 characters (got 'nnnnnnnnnnnnnnnnnnnn…', 65 characters)",
+    ),
+    "rule_id_long": (
+        "r",
+        R.replace("id: proceed", "id: proceed-" + "x" * 60),
+        "error: FILE:30: rules[4].id: string should have at most 64 characters (got 'proceed-xxxxxxxxxxxx…', 68 characters)",
+    ),
+    "rule_description_long": (
+        "r",
+        R.replace(
+            "description: Nothing stands in the way, so follow the active waypoint sequence.",
+            "description: " + "D" * 2001,
+        ),
+        "error: FILE:31: rules[4].description: string should have at most 2000 characters (got 'DDDDDDDDDDDDDDDDDDDD…', 2001 characters)",
+    ),
+    # division by a divisor that is always 0 makes ±inf (or 0 for 0 / 0): refused at load
+    "rules_divide_by_zero": (
+        "r",
+        R.replace("when: not self.at_goal", "when: self.x_m / 0 > 1"),
+        "error: FILE:32: rules[4].when: rule 'proceed': 'self.x_m / 0' divides by zero (column 12)",
+    ),
+    "rules_zero_over_zero": (
+        "r",
+        R.replace("when: not self.at_goal", "when: 0 / 0 > 1"),
+        "error: FILE:32: rules[4].when: rule 'proceed': '0 / 0' divides by zero (column 5)",
+    ),
+    "rules_divide_by_zero_expression": (
+        "r",
+        R.replace("when: not self.at_goal", "when: self.x_m / (0.5 - 1 / 2) > 1"),
+        "error: FILE:32: rules[4].when: rule 'proceed': 'self.x_m / (0.5 - 1 / 2)' divides by zero: '(0.5 - 1 / 2)' is always 0 here (column 12)",
+    ),
+    "rules_divide_by_guarded_zero": (
+        "r",
+        R.replace("when: not self.at_goal", "when: self.v_mps == 0 and self.x_m / self.v_mps > 1"),
+        "error: FILE:32: rules[4].when: rule 'proceed': 'self.x_m / self.v_mps' divides by zero: 'self.v_mps' is always 0 here (column 32)",
+    ),
+    "rules_release_divides_by_zero": (
+        "r",
+        R.replace(
+            "hold_until: not other.zone.inside",
+            "hold_until: other.x_m * 0 / 0 > 0 and not other.zone.inside",
+        ),
+        "error: FILE:25: rules[2].hold_until: rule 'wait-for-priority-robot': 'other.x_m * 0 / 0' divides by zero (column 17)",
+    ),
+    "rules_constant_overflow": (
+        "r",
+        R.replace("when: not self.at_goal", "when: self.x_m > " + " * ".join(["1e9"] * 35)),
+        "error: FILE:32: rules[4].when: rule 'proceed': '"
+        + " * ".join(["1e9"] * 35)
+        + "' is inf (numbers must stay within ±1e+09) (column 12)",
     ),
 }
 

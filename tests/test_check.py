@@ -338,13 +338,13 @@ def test_yaml_syntax_error_is_a_problem_with_its_line(here):
 
 
 def test_file_of_neither_kind_is_reported(here):
-    """A mapping with neither 'rules' nor 'robots' is reported at line 1."""
+    """A mapping with neither 'rules', 'robots' nor 'family' is reported at line 1."""
     Path("other.yaml").write_text("name: x\nfoo: 1\n")
     res = check("other.yaml")
     assert res.exit_code == 1
     assert res.stdout.splitlines() == [
-        "other.yaml:1: neither a rule set (no 'rules' key), a rule test ('rules' naming a file) "
-        "nor a scenario (no 'robots' key)"
+        "other.yaml:1: neither a rule set (no 'rules' key), a rule test ('rules' naming a file), "
+        "a scenario (no 'robots' key) nor a scenario family (no 'family' key)"
     ]
 
 
@@ -353,3 +353,89 @@ def test_no_traceback_on_any_problem(here):
     res = check(bad(SA, ("re:tie_margin: ([0-9.]+)$", "tie_margin: [\\1")), "nothere.yaml")
     assert res.exit_code == 2
     assert "Traceback" not in res.output
+
+
+# --- divisors that can be 0 -----------------------------------------------------------------
+
+
+def _can_be_zero(divisor: str, quotient: str, column: int, reads: str = "") -> str:
+    reads = f" (it reads {reads})" if reads else ""
+    guard = reads[len(" (it reads ") : -1] if reads else divisor
+    return (
+        f"rule 'yield-predicted-collision': divisor '{divisor}' can be 0{reads}, which makes "
+        f"'{quotient}' infinite; guard it, e.g. '{guard} > 0 and ...' (column {column})"
+    )
+
+
+@pytest.mark.parametrize(
+    ("when", "message"),
+    [
+        (f"1 / self.{f} > 0.5", _can_be_zero(f"self.{f}", f"1 / self.{f}", 5))
+        for f in (
+            "route.waypoints_left",
+            "v_mps",
+            "omega_radps",
+            "zone.distance_m",
+            "route.remaining_m",
+            "route.obstacles",
+            "x_m",
+            "score",
+        )
+    ]
+    + [
+        ("1 / other.distance_m > 0.5", _can_be_zero("other.distance_m", "1 / other.distance_m", 5)),
+        ("1 / zone.occupants > 0.5", _can_be_zero("zone.occupants", "1 / zone.occupants", 5)),
+        (
+            "self.route.remaining_m / (self.v_mps - 0.1) < 3",
+            _can_be_zero(
+                "(self.v_mps - 0.1)",
+                "self.route.remaining_m / (self.v_mps - 0.1)",
+                26,
+                reads="self.v_mps",
+            ),
+        ),
+        (
+            "self.v_mps > 0 or 1 / self.v_mps > 2",
+            _can_be_zero("self.v_mps", "1 / self.v_mps", 23),
+        ),
+        # guarded, or a field whose declared range excludes 0: nothing to report
+        ("self.v_mps > 0 and self.route.remaining_m / self.v_mps < 3", None),
+        ("self.route.waypoints_left >= 1 and 2 / self.route.waypoints_left > 1", None),
+        ("zone.occupants == 0 or 1 / zone.occupants < 1", None),
+        ("abs(self.omega_radps) > 0.01 and 1 / self.omega_radps > 2", None),
+        ("1 / self.index > 0.6", None),
+        ("1 / (self.zone.distance_m + 0.1) > 2", None),
+        ("1 / (abs(self.x_m) + 1) > 0.5", None),
+    ],
+)
+def test_divisor_that_can_be_zero_is_reported(here, when, message):
+    """A divisor that reads a field that can be 0, unguarded, is one problem at its line."""
+    out = problems(SA, (YIELD_WHEN, f"when: {when}"))
+    expected = [f"bad.yaml:{ln('when: ' + when)}: rules[3].when: {message}"] if message else []
+    assert out == (expected, 1 if message else 0)
+
+
+def test_release_divisor_that_can_be_zero_is_reported(here):
+    """A divisor in hold_until is reported at the hold_until line."""
+    release = "hold_until: self.route.remaining_m / self.v_mps > 2"
+    out = problems(SA, ("re:hold_until: .*$", release))
+    assert out == (
+        [
+            f"bad.yaml:{ln(release)}: rules[2].hold_until: rule 'wait-for-priority-robot': "
+            "divisor 'self.v_mps' can be 0, which makes 'self.route.remaining_m / self.v_mps' "
+            "infinite; guard it, e.g. 'self.v_mps > 0 and ...' (column 26)"
+        ],
+        1,
+    )
+
+
+def test_division_by_zero_is_a_problem_of_check_too(here):
+    """A divisor that is always 0 fails the load, so `check` reports it as well."""
+    out = problems(SA, (YIELD_WHEN, "when: self.x_m / 0 > 1"))
+    assert out == (
+        [
+            f"bad.yaml:{ln('self.x_m / 0')}: rules[3].when: rule 'yield-predicted-collision': "
+            "'self.x_m / 0' divides by zero (column 12)"
+        ],
+        1,
+    )

@@ -16,7 +16,9 @@ from sa_rules.conditions import (
     Condition,
     ConditionError,
     WhyNot,
+    _Checker,
     _generate,
+    _Parser,
 )
 from sa_rules.facts import FIELD_TYPES
 
@@ -646,8 +648,12 @@ def test_generated_function_equals_the_closures(text, values):
 
 @given(NUMERIC, FACT_VALUES)
 def test_generated_arithmetic_equals_the_closures(expr, values):
-    """Arithmetic keeps its order of operations bit for bit (flat chains, division by zero)."""
-    tree = Condition(f"{expr} < x", F).tree.left
+    """Arithmetic keeps its order of operations bit for bit (flat chains, division by zero).
+
+    The tree is checked but not refused for a divisor that is always 0, which a rule file
+    cannot load, so that the generator is tried on those divisions too."""
+    tree = _Parser(expr).parse()
+    _Checker(expr, F).check(tree)
     fast, reference = _generate(tree)(values), tree.fn(values)
     assert _same(fast, reference) and math.copysign(1, fast) == math.copysign(1, reference)
 
@@ -685,3 +691,132 @@ def test_generated_source_holds_no_text_of_the_condition():
     assert "sensing" not in repr(code.co_consts) and 1.5 not in code.co_consts
     assert not any("self" in n or "sensing" in n for n in code.co_names + code.co_varnames)
     assert c.fn.__globals__["__builtins__"] == {}
+
+
+# --------------------------------------------------------------------------- division by zero
+
+# x may be anything, d is declared ≥ 0, k ≥ 1 (the ranges `check` reads from facts.FIELD_RANGES)
+RANGES = {"d": (0.0, math.inf), "k": (1.0, math.inf)}
+DF = {**F, "d": float, "k": int}
+
+
+@pytest.mark.parametrize(
+    ("text", "divisors"),
+    [
+        ("x / y > 1", [("y", "x / y", 5)]),
+        ("x / d > 1", [("d", "x / d", 5)]),
+        ("x / k > 1", []),
+        ("x / (d + 0.5) > 1", []),
+        ("x / (d - 0.5) > 1", [("(d - 0.5)", "x / (d - 0.5)", 5)]),
+        ("x / (abs(y) + 1) > 1", []),
+        ("x / abs(y) > 1", [("abs(y)", "x / abs(y)", 5)]),
+        ("x / (y * k) > 1", [("(y * k)", "x / (y * k)", 5)]),
+        ("x / max(k, y) > 1", []),
+        ("x / min(k, y) > 1", [("min(k, y)", "x / min(k, y)", 5)]),
+        ("x / 2 > 1", []),
+        # a clause that holds before it (in an `and`) or fails before it (in an `or`) guards it
+        ("y > 0 and x / y > 1", []),
+        ("0 < y and x / y > 1", []),
+        ("y < 0 and x / y > 1", []),
+        ("y != 0 and x / y > 1", []),
+        ("not (y == 0) and x / y > 1", []),
+        ("y == 0 or x / y > 1", []),
+        ("y <= 0 or x / y > 1", []),
+        ("abs(y) > 0.01 and x / y > 1", []),
+        ("p and y >= 1 and (q or x / y > 1)", []),
+        ("y >= 0 and x / y > 1", [("y", "x / y", 16)]),
+        ("y > -1 and x / y > 1", [("y", "x / y", 16)]),
+        ("y > 0 or x / y > 1", [("y", "x / y", 14)]),
+        ("(y > 0 or p) and x / y > 1", [("y", "x / y", 22)]),
+        ("x / y > 1 and y > 0", [("y", "x / y", 5)]),
+    ],
+)
+def test_divisors_that_can_be_zero(text, divisors):
+    """A divisor can be 0 when a field it reads can be and no clause evaluated before it
+    rules that out; each is reported with its text, its division and its column."""
+    found = Condition(text, DF, RANGES).divisors
+    assert [(d.text, d.quotient, d.column) for d in found] == divisors
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("x / 0 > 1", "'x / 0' divides by zero (at column 5)"),
+        ("0 / 0 > 1", "'0 / 0' divides by zero (at column 5)"),
+        (
+            "x / (1 - 1) > 1",
+            "'x / (1 - 1)' divides by zero: '(1 - 1)' is always 0 here (at column 5)",
+        ),
+        (
+            "x / (y * 0) > 1",
+            "'x / (y * 0)' divides by zero: '(y * 0)' is always 0 here (at column 5)",
+        ),
+        (
+            "x / min(0, d) > 1",
+            "'x / min(0, d)' divides by zero: 'min(0, d)' is always 0 here (at column 5)",
+        ),
+        ("y == 0 and x / y > 1", "'x / y' divides by zero: 'y' is always 0 here (at column 16)"),
+        (
+            "p and abs(y) <= 0 and x / y > 1",
+            "'x / y' divides by zero: 'y' is always 0 here (at column 27)",
+        ),
+        (
+            "x > " + " * ".join(["1e9"] * 35),
+            "'" + " * ".join(["1e9"] * 35) + "' is inf (numbers must stay within ±1e+09) "
+            "(at column 5)",
+        ),
+    ],
+)
+def test_a_divisor_that_is_always_zero_is_refused(text, message):
+    """Dividing by what is always 0 (or computing inf from constants) fails the load."""
+    with pytest.raises(ConditionError) as exc:
+        Condition(text, DF, RANGES)
+    assert str(exc.value) == message
+
+
+@pytest.mark.parametrize(
+    ("text", "values", "undefined"),
+    [
+        ("x / y > 1", {"x": 1.0, "y": 0.0}, [("x / y", math.inf, True)]),
+        ("x / y < 1", {"x": -2.0, "y": 0.0}, [("x / y", -math.inf, True)]),
+        ("x / y == 0", {"x": 0.0, "y": 0.0}, [("x / y", 0.0, True)]),
+        ("x / y > 1", {"x": 1.0, "y": 2.0}, []),
+        (
+            "x / y * 0 > 1",
+            {"x": 1.0, "y": 0.0},
+            [("x / y", math.inf, True), ("x / y * 0", math.nan, False)],
+        ),
+        (
+            "(x / y) - (x / y) == 0",
+            {"x": 1.0, "y": 0.0},
+            [("(x / y)", math.inf, True), ("(x / y) - (x / y)", math.nan, False)],
+        ),
+        ("min(x / y, 5) > 1", {"x": 1.0, "y": 0.0}, [("x / y", math.inf, True)]),
+        # what short-circuiting skips is not evaluated, so not reported
+        ("y > 0 and x / y > 1", {"x": 1.0, "y": 0.0}, []),
+        ("y == 0 or x / y > 1", {"x": 1.0, "y": 0.0}, []),
+        ("p or x / y > 1", {"p": False, "x": 1.0, "y": 0.0}, [("x / y", math.inf, True)]),
+    ],
+)
+def test_undefined_values_met_on_the_way(text, values, undefined):
+    """`undefined` names each division by 0 and each non-finite number a comparison read,
+    as the condition's own evaluation meets them."""
+    found = Condition(text, F).undefined(facts(**values))
+    got = [(u.expr, u.value, u.by_zero) for u in found]
+    assert [(e, b) for e, _, b in got] == [(e, b) for e, _, b in undefined]
+    assert all(
+        (math.isnan(g) and math.isnan(w)) or g == w
+        for (_, g, _), (_, w, _) in zip(got, undefined, strict=True)
+    )
+
+
+@given(st.floats(-5, 5), st.sampled_from([0.0, 0.5, -2.0]), st.booleans())
+def test_undefined_evaluates_as_the_condition_does(x, y, p):
+    """Tracing a condition for `undefined` never changes its value (same short-circuits)."""
+    from sa_rules.conditions import _Tracer
+
+    for text in ("p or x / y > 1", "y != 0 and x / y < 2", "min(x / y, 1) >= abs(x) * 0.5"):
+        c = Condition(text, F)
+        f = facts(x=x, y=y, p=p)
+        tracer = _Tracer(text, f)
+        assert bool(tracer.eval(c.tree)) == c(f)

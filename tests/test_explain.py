@@ -441,3 +441,77 @@ def test_zero_tie_margin_diverges_at_tick_4_in_s2(tmp_path):
     ra, rb = objs[3], objs[4]
     assert ra["robots"]["r1"]["arrival_s"] < ra["robots"]["r2"]["arrival_s"]
     assert rb["robots"]["r1"]["arrival_s"] > rb["robots"]["r2"]["arrival_s"]
+
+
+# --- divisions by 0 and non-finite values ----------------------------------------------
+
+INF_RULES = """name: per_speed
+rules:
+  - id: long-time-to-go
+    description: Proceed while the time to go at the present speed is long.
+    when: self.route.remaining_m / self.v_mps > 30
+    action: proceed
+  - id: never
+    description: Wait when a product with nothing in it is large.
+    when: self.route.remaining_m / self.v_mps * 0 > 1
+    action: wait
+default_action: proceed
+"""
+
+
+@pytest.fixture
+def per_speed(tmp_path):
+    path = tmp_path / "per_speed.yaml"
+    path.write_text(INF_RULES)
+    return path
+
+
+def test_a_rule_decided_by_a_division_by_zero_says_so(per_speed):
+    """At tick 0 the robot stands still: the rule that decides divided by 0 and read inf."""
+    _, entries, _ = trace_trial(load_scenario(resolve("scenarios", "s1")), load_rules(per_speed))
+    first, second = at(entries, 0, "r1")["rules"]
+    assert first["decided"] and first["undefined"] == [
+        {"expr": "self.route.remaining_m / self.v_mps", "value": "inf", "by_zero": True}
+    ]
+    assert not second["fired"] and second["undefined"] == [
+        {"expr": "self.route.remaining_m / self.v_mps", "value": "inf", "by_zero": True},
+        {"expr": "self.route.remaining_m / self.v_mps * 0", "value": "nan", "by_zero": False},
+    ]
+
+
+def test_rules_with_finite_arithmetic_have_no_undefined_key(per_speed):
+    """Once the robot moves, nothing is undefined and the key is absent (as for every
+    shipped rule set, whose traces are unchanged)."""
+    _, entries, _ = trace_trial(load_scenario(resolve("scenarios", "s1")), load_rules(per_speed))
+    assert all("undefined" not in r for r in at(entries, 1, "r1")["rules"])
+    _, shipped, _ = trace("s1", "situation_aware")
+    assert all("undefined" not in r for e in shipped for r in e["rules"])
+
+
+def test_rich_view_marks_the_infinite_quotient(per_speed):
+    """The rule line of the terminal view shows the division and its value."""
+    res = invoke(
+        "explain", "s1", "--rules", str(per_speed), "--robot", "r1", "--ticks", "0:0", columns=400
+    )
+    assert res.exit_code == 0
+    lines = res.stdout.splitlines()
+    assert (
+        "    ✓ long-time-to-go  ⚠ self.route.remaining_m / self.v_mps = inf (divided by 0)" in lines
+    )
+    assert (
+        "    ✗ never  failed: self.route.remaining_m / self.v_mps * 0 > 1  "
+        "[self.route.remaining_m = 3.0445, self.v_mps = 0]  "
+        "⚠ self.route.remaining_m / self.v_mps = inf (divided by 0), "
+        "self.route.remaining_m / self.v_mps * 0 = nan"
+    ) in lines
+
+
+def test_jsonl_stays_json_with_non_finite_values(per_speed):
+    """Non-finite values are written as text, so every line parses as strict JSON."""
+    res = invoke("explain", "s1", "--rules", str(per_speed), "--ticks", "0:0", "--format", "jsonl")
+    assert res.exit_code == 0
+    objs = [
+        json.loads(line, parse_constant=lambda c: pytest.fail(c))
+        for line in res.stdout.splitlines()
+    ]
+    assert any("undefined" in r for o in ticks_of(objs) for r in o["rules"])
