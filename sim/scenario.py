@@ -12,6 +12,7 @@ from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, distance_to_rect, inside
 from sa_rules.loading import Located, expect_kind, parse_yaml, read_yaml, validate
 from sa_rules.state import Site
+from sa_rules.text import Description, RobotId, ScenarioName, Title
 
 Point = tuple[float, float]
 
@@ -85,7 +86,9 @@ class Perturbation(_Strict):
 
 
 class RobotSpec(_Strict):
-    id: str = Field(pattern=r"^[A-Za-z0-9_-]+$")
+    id: RobotId = Field(
+        description="Unique id: at most 64 letters, digits, '_' and '-' (shown in every table)."
+    )
     start: StartPose
     goal: Point
     waypoints: list[Point] = Field(
@@ -115,9 +118,11 @@ def _ending_at(points: list[Point], goal: Point) -> list[Point]:
 class ScenarioFile(_Strict):
     """A scenario file."""
 
-    name: str = Field(pattern=r"^[a-z0-9_]+$")
-    title: str
-    description: str = ""
+    name: ScenarioName = Field(
+        description="Unique name: at most 64 lower-case letters, digits and '_'."
+    )
+    title: Title = Field(description="One line of at most 120 characters, no control characters.")
+    description: Description = Field("", description="Free text, at most 2000 characters.")
     workspace: Workspace = Field(default_factory=Workspace)
     dt_s: PositiveFloat = Field(0.1, description="Control and integration step.")
     timeout_s: PositiveFloat
