@@ -300,6 +300,12 @@ def grid(rec: Recording, dt_s: float) -> tuple[int, int, int]:
     return start, dt_ns, max(0, (end - start) // dt_ns + 1)
 
 
+def _held(series: dict[str, Series], rid: str, t_ns: int) -> Any:
+    """The value the zero-order hold gives at ``t_ns`` (None: not recorded, or not yet)."""
+    sample = series[rid].at(t_ns) if rid in series else None
+    return None if sample is None else sample[0]
+
+
 def replay(
     rec: Recording, scenario: Scenario, rules: RuleSet, *, explain: bool = True
 ) -> Iterator[ReplayTick]:
@@ -313,12 +319,9 @@ def replay(
         obs, ages, recorded = {}, {}, {}
         for rid in ids:
             (pose, vel), age = rec.odom[rid].at(t_ns)  # type: ignore[misc]
-            arm = rec.arm[rid].at(t_ns) if rid in rec.arm else None
-            load = rec.load[rid].at(t_ns) if rid in rec.load else None
-            obs[rid] = Observation(pose, vel, load and load[0], arm and arm[0])
+            obs[rid] = Observation(pose, vel, _held(rec.load, rid, t_ns), _held(rec.arm, rid, t_ns))
             ages[rid] = age / 1e9
-            cmd = rec.cmd_vel[rid].at(t_ns) if rid in rec.cmd_vel else None
-            recorded[rid] = cmd and cmd[0]
+            recorded[rid] = _held(rec.cmd_vel, rid, t_ns)
         s = link.step(obs, t_s=k * dt)
         unsafe: dict[str, str | None] = {}
         for rid in ids:

@@ -157,21 +157,21 @@ def test_topic_map_offset_places_odometry_in_the_map(tmp_path):
         for k in range(5)
     ]
     arm = [(t0, b.string("sensing"))]
-    path = write_bag(
-        tmp_path / "m.mcap",
-        {"/a/odom": (ODOMETRY, r1), "/b/odom": (ODOMETRY, r2), "/a/arm": (STRING, arm)},
-    )
+    load = [(t0, b.ts.types["std_msgs/msg/Bool"](data=False))]
+    topics = {"/a/odom": (ODOMETRY, r1), "/b/odom": (ODOMETRY, r2), "/a/arm": (STRING, arm)}
+    path = write_bag(tmp_path / "m.mcap", topics | {"/b/load": ("std_msgs/msg/Bool", load)})
     tmap = tmp_path / "map.yaml"
     tmap.write_text(
         "robots:\n"
         "  r1: {odom: /a/odom, arm: /a/arm, offset: [0.25, 2.3, 0]}\n"
-        "  r2: {odom: /b/odom, offset: [3.8, 1.7, 180]}\n"
+        "  r2: {odom: /b/odom, load: /b/load, offset: [3.8, 1.7, 180]}\n"
     )
     sc, rs = _scenario("s1"), _rules("situation_aware")
     (first, *_) = replay(read_bag(path, sc, tmap), sc, rs)
     r1_, r2_ = (first.step.tick.state.robots[r] for r in ("r1", "r2"))
     assert (r1_.pose.x, r1_.pose.y) == (0.25, 2.3) and r1_.arm.value == "sensing"
     assert (r2_.pose.x, r2_.pose.y, abs(r2_.pose.theta)) == (3.8, 1.7, pytest.approx(math.pi))
+    assert r2_.load == 0  # the site says 1; the recorded topic wins
     assert first.step.decisions["r1"].rule == "hold-while-sensing"
 
 
