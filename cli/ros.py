@@ -155,12 +155,18 @@ def _print_summary(h: dict[str, Any], s: dict[str, Any]) -> None:
             f"{k.removesuffix('_conflict')} {v}" for k, v in r["predicted"].items() if v
         )
         first = r["first_recorded_unsafe_tick"]
+        if not r["recorded_command_ticks"]:
+            unsafe = "no recorded cmd_vel"
+        else:
+            unsafe = (
+                f"recorded commands the filter would have stopped: {r['recorded_unsafe_ticks']}"
+            )
+            unsafe += f" (first at tick {first})" if first is not None else ""
         age = r["odom_age_s"]
         click.echo(f"{rid}: {decided}")
         click.echo(
             f"    predicted conflicts (ticks): {pred or 'none'}; safety-filter stops: "
-            f"{r['filter_stops']}; recorded commands the filter would have stopped: "
-            f"{r['recorded_unsafe_ticks']}{f' (first at tick {first})' if first is not None else ''}; "
+            f"{r['filter_stops']}; {unsafe}; "
             f"odometry age max {1000 * age['max']:.0f} ms, mean {1000 * age['mean']:.0f} ms"
         )
 

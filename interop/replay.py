@@ -353,6 +353,7 @@ class Summary:
         self.decisions = {rid: Counter() for rid in ids}
         self.predicted = {rid: Counter() for rid in ids}
         self.stopped = {rid: 0 for rid in ids}
+        self.recorded = {rid: 0 for rid in ids}
         self.unsafe: dict[str, list[int]] = {rid: [] for rid in ids}
         self.ages: dict[str, list[float]] = {rid: [] for rid in ids}
 
@@ -367,6 +368,7 @@ class Summary:
             for k in ("robot_conflict", "zone_conflict", "obstacle_conflict"):
                 self.predicted[rid][k] += getattr(p, k)
             self.stopped[rid] += t.verdicts[rid].intervened
+            self.recorded[rid] += rt.recorded[rid] is not None
             if rt.unsafe[rid] is not None:
                 self.unsafe[rid].append(t.tick)
             self.ages[rid].append(rt.ages_s[rid])
@@ -380,6 +382,7 @@ class Summary:
                     "decisions": dict(self.decisions[rid].most_common()),
                     "predicted": dict(self.predicted[rid]),
                     "filter_stops": self.stopped[rid],
+                    "recorded_command_ticks": self.recorded[rid],
                     "recorded_unsafe_ticks": len(self.unsafe[rid]),
                     "first_recorded_unsafe_tick": self.unsafe[rid][0] if self.unsafe[rid] else None,
                     "odom_age_s": {
