@@ -259,13 +259,18 @@ def stream(
 
     def run(tasks: list[LayoutTask]) -> Iterator[dict[str, Any]]:
         fresh = imap(run_layout, [t for t in tasks if _key(t) not in done], workers, dask=dask)
-        for t in tasks:
-            result = done.get(_key(t))
-            if result is None:
-                result = next(fresh)
-                if on_fresh is not None:
-                    on_fresh(result)
-            yield result
+        try:
+            for t in tasks:
+                result = done.get(_key(t))
+                if result is None:
+                    result = next(fresh)
+                    if on_fresh is not None:
+                        on_fresh(result)
+                yield result
+            for _ in fresh:  # nothing is left: this lets the pool shut down in order
+                pass
+        finally:
+            fresh.close()
 
     def _key(t: LayoutTask) -> tuple:
         return (family.name, t.seed, t.index)
