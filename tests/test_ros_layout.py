@@ -5,6 +5,7 @@ from __future__ import annotations
 import subprocess
 import sys
 
+import pytest
 from test_architecture import imported_modules
 
 
@@ -29,20 +30,32 @@ def test_optional_ros_packages_load_only_inside_their_commands():
     assert out.stdout.strip() == "[]"
 
 
-def test_missing_extra_is_one_line(monkeypatch):
-    """Without rosbags, --bag says which extra to install."""
+@pytest.mark.parametrize(
+    ("module", "args", "extra"),
+    [
+        ("rosbags", ["run", "s1", "-r", "independent", "--bag", "x.mcap"], "ros"),
+        ("foxglove", ["run", "s1", "-r", "independent", "--live", "--port", "0"], "foxglove"),
+        (
+            "roslibpy",
+            ["bridge", "--rosbridge", "ws://127.0.0.1:9", "--site", "s2", "-r", "independent"],
+            "ros",
+        ),
+    ],
+)
+def test_missing_extra_is_one_line(monkeypatch, module, args, extra):
+    """Without an optional package, the command says which extra to install."""
     from click.testing import CliRunner
 
     from cli.main import main
-
-    monkeypatch.setitem(sys.modules, "rosbags", None)
-    monkeypatch.setitem(sys.modules, "rosbags.typesys", None)
     from interop import messages
 
+    for name in [m for m in sys.modules if m == module or m.startswith(module + ".")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, module, None)  # `import module` now fails
     messages.typestore.cache_clear()
     try:
-        res = CliRunner().invoke(main, ["run", "s1", "-r", "independent", "--bag", "x.mcap"])
+        res = CliRunner().invoke(main, args)
     finally:
         messages.typestore.cache_clear()
     assert res.exit_code == 2
-    assert res.output.strip() == "error: needs the ros extra: pip install 'sa-rules[ros]'"
+    assert res.output.strip() == f"error: needs the {extra} extra: pip install 'sa-rules[{extra}]'"
