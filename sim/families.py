@@ -41,7 +41,7 @@ from sim.scenario import Scenario, ScenarioFile, geometry_problems
 MAX_EXPRESSION = 400
 CHECK_SAMPLES = 20
 """Layouts ``sa-rules check`` draws from a family to find mistakes that only sampling shows."""
-IDENT = r"^[a-z][a-z0-9_]{0,47}$"
+IDENT = r"^[a-z][a-z0-9_]{0,31}$"
 
 
 class SamplingError(SaRulesError):
@@ -370,7 +370,7 @@ class FamilyFile(_Strict):
     """A scenario family: a seeded generator of scenario files."""
 
     family: str = Field(
-        pattern=IDENT, description="The family's name; samples are named FAMILY_SEED_INDEX."
+        pattern=IDENT, description="The family's name (at most 32 of a-z, 0-9, _); samples are named FAMILY_SEED_INDEX."
     )
     title: str = Field(max_length=120)
     description: str = Field("", max_length=2000)
