@@ -215,8 +215,9 @@ def _print_summary(h: dict[str, Any], s: dict[str, Any]) -> None:
 )
 def bridge(url, site, rules, topic_map, cmd_type, stale_s) -> None:  # fmt: skip
     """Drive real robots through rosbridge: subscribe each robot's odometry, publish its
-    safety-filtered cmd_vel at the control rate. Stale odometry, a lost connection, an error or
-    Ctrl-C sends zero commands to every robot and ends with a message saying why."""
+    safety-filtered cmd_vel at the control rate. Stale odometry, an error or Ctrl-C sends zero
+    commands to every robot and ends with a message saying why; so does a lost connection,
+    except that nothing can be sent then (the robots' own cmd_vel timeout must stop them)."""
     import sys
 
     from interop.link import Link
