@@ -1,6 +1,6 @@
 """Trials/s of the local process pool and of Dask (a LocalCluster) on the same campaign.
 
-    python benchmarks/bench_dask.py [--trials N] [--workers W]
+    python benchmarks/bench_dask.py [--trials N] [--workers W] [--repeat R]
 
 N trials (default 10,000) of the paper's campaign cells: 3 scenarios × 3 methods × N/9 trials
 per cell over 5 base seeds, planned with sim.campaign.plan and run with sim.campaign.run_jobs,
@@ -8,7 +8,8 @@ once on a process pool of W workers (default 2) and once with dask="local" (what
 `sa-rules trials --dask local --workers W` does: a LocalCluster of W one-thread workers). Both
 include starting the workers. CPU s is the CPU time of this process (with Dask: the scheduler
 and client too) and of its workers, which other processes on the machine do not change as much
-as they change wall time. The Dask records must equal the pool's as JSON text.
+as they change wall time. Every run's records must equal the first pool run's as JSON text;
+--repeat alternates the two and compares the fastest run of each.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=10_000, help="trials in all (default 10000)")
     ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    ap.add_argument("--repeat", type=int, default=1, help="pool, Dask, pool, ... (default 1)")
     args = ap.parse_args()
     scenarios = [load_scenario(resolve("scenarios", s)) for s in PAPER_SCENARIOS]
     rulesets = [load_rules(resolve("rules", m)) for m in PAPER_METHODS]
@@ -56,22 +58,22 @@ def main() -> None:
         f"= {len(jobs)} trials, {args.workers} workers; Dask chunks of ≤ {DASK_CHUNK} trials, "
         f"{DASK_WINDOW} per worker thread in flight"
     )
+    print(f"{'run':12s} {'wall s':>8s} {'trials/s':>9s} {'CPU s':>8s} {'CPU ms/trial':>12s} {'same JSON':>9s}")  # fmt: skip
+    best: dict[str, tuple[float, float]] = {}
+    reference = None
+    for _ in range(args.repeat):
+        for name, dask in [("pool", None), ("dask local", "local")]:
+            records, wall, cpu = run(jobs, args.workers, dask)
+            text = json.dumps(records)
+            reference = reference or text
+            best[name] = min(best.get(name, (wall, cpu)), (wall, cpu))
+            print(
+                f"{name:12s} {wall:8.2f} {len(jobs) / wall:9.1f} {cpu:8.1f} "
+                f"{cpu / len(jobs) * 1e3:12.2f} {str(text == reference):>9s}"
+            )
+    (pool_wall, pool_cpu), (dask_wall, dask_cpu) = best["pool"], best["dask local"]
     print(
-        f"{'run':12s} {'wall s':>8s} {'trials/s':>9s} {'CPU s':>8s} {'CPU ms/trial':>12s} {'same JSON':>9s}"
-    )
-    pool, pool_wall, pool_cpu = run(jobs, args.workers, None)
-    dask, dask_wall, dask_cpu = run(jobs, args.workers, "local")
-    same = json.dumps(dask) == json.dumps(pool)
-    for name, wall, cpu, check in [
-        ("pool", pool_wall, pool_cpu, "-"),
-        ("dask local", dask_wall, dask_cpu, str(same)),
-    ]:
-        print(
-            f"{name:12s} {wall:8.2f} {len(jobs) / wall:9.1f} {cpu:8.1f} "
-            f"{cpu / len(jobs) * 1e3:12.2f} {check:>9s}"
-        )
-    print(
-        f"\n# Dask / pool: throughput {pool_wall / dask_wall:.3f} "
+        f"\n# Dask / pool (fastest run of each): throughput {pool_wall / dask_wall:.3f} "
         f"({(pool_wall / dask_wall - 1) * 100:+.1f} %), CPU per trial {dask_cpu / pool_cpu:.3f} "
         f"({(dask_cpu / pool_cpu - 1) * 100:+.1f} %)"
     )

@@ -70,6 +70,7 @@ def dask_imap(fn: Callable[[T], R], tasks: list[T], workers: int, address: str) 
     left and closes the client, and the LocalCluster if this started one.
     """
     try:
+        import dask
         from distributed import Client, LocalCluster
     except ImportError:
         raise SaRulesError(
@@ -85,15 +86,16 @@ def dask_imap(fn: Callable[[T], R], tasks: list[T], workers: int, address: str) 
     with ExitStack() as stack:
         scheduler: Any = address
         if address == "local":
-            scheduler = stack.enter_context(
-                LocalCluster(
+            # the workers' profiler samples every thread's stack each 10 ms: ~3 % of the trials
+            with dask.config.set({"distributed.worker.profile.enabled": False}):
+                cluster = LocalCluster(
                     n_workers=workers,
                     threads_per_worker=1,
                     dashboard_address="127.0.0.1:0",  # None would still serve HTTP on *:8787
                     silence_logs=logging.ERROR,
                     preload=[__name__],  # workers leave Ctrl-C to us: see dask_setup
                 )
-            )
+            scheduler = stack.enter_context(cluster)
         try:
             client = stack.enter_context(
                 Client(scheduler, timeout=DASK_TIMEOUT_S, set_as_default=False)
