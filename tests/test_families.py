@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import Counter
 from pathlib import Path
 
 import pytest
@@ -70,9 +71,7 @@ def test_generate_writes_scenarios_that_check_and_run(tmp_path):
 def test_invalid_draws_are_rejected_and_counted():
     """A draw that puts a start in an obstacle is drawn again, and the reason is counted."""
     family = load_family(shipped("families")["crossing"])
-    reasons = sum(
-        (family.sample(0, k).rejected for k in range(60)), start=__import__("collections").Counter()
-    )
+    reasons = sum((family.sample(0, k).rejected for k in range(60)), start=Counter())
     assert reasons and all("robots[" in r for r in reasons)
 
 
@@ -229,3 +228,15 @@ def test_a_file_that_is_not_a_family(tmp_path):
 def test_random_source_is_numpy_seeded():
     a, b = RandomSource(1, 2, 0), RandomSource(1, 2, 0)
     assert [a.u("x") for _ in range(3)] == [b.u("x") for _ in range(3)]
+
+
+def test_require_rejects_draws_and_counts_the_reason(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(
+        FAMILY.format(let="  b: uniform(0, 1)\nrequire: ['b > 0.5']", obstacles="", robot="")
+    )
+    family = load_family(path)
+    samples = [family.sample(0, k) for k in range(30)]
+    reasons = sum((s.rejected for s in samples), start=Counter())
+    assert set(reasons) == {"require[0]: b > 0.5"} and sum(reasons.values()) > 10
+    assert all(s.draws["let.b#0"] > 0.5 for s in samples)
