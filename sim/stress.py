@@ -85,11 +85,12 @@ def run_layout(task: LayoutTask) -> dict[str, Any]:
         rules = _load(path, load_rules)
         for k in range(task.trials):
             rec = run_trial(sample.scenario, rules, task.seed, k)
+            kind = category(rec)
             results.append(
                 {
                     "method": rules.name,
                     "trial": k,
-                    "category": category(rec),
+                    "category": kind,
                     "success": rec["success"],
                     "time_s": rec["time_s"],
                     "conflict": rec["conflict"],
@@ -98,7 +99,7 @@ def run_layout(task: LayoutTask) -> dict[str, Any]:
                     "min_distance_m": rec["min_distance_m"],
                     "efficiency": (
                         round(rec["time_s"] / verdict.time_s, 6)
-                        if verdict.solvable and rec["success"]
+                        if verdict.solvable and kind == "pass"
                         else None
                     ),
                 }
