@@ -384,13 +384,10 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
     solvable layouts, then efficiency, with Optuna (seeded, ask/tell in batches of 8, so the
     same command finds the same numbers). The best is validated on held-out layouts and on the
     paper's three scenarios, and written as a rule file whose header says how it was tuned."""
-    from functools import partial
-
     import yaml
 
     from sim import tune as t
-    from sim.catalog import PAPER_SCENARIOS, resolve
-    from sim.parallel import imap
+    from sim.parallel import Workers
 
     if (family is None) == (not scenarios):
         raise SaRulesError("give either --family F or --scenario S (repeatable)", field="tune")
@@ -402,7 +399,28 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
         import optuna  # noqa: F401
     except ImportError:
         raise SaRulesError("needs the tune extra: pip install 'sa-rules[tune]'") from None
-    run = partial(imap, workers=workers or os.cpu_count() or 1, dask=dask)
+    with Workers(workers or os.cpu_count() or 1, dask) as pool:  # one pool for every batch
+        lines, tuned_doc = _tune(
+            rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed, pool.imap
+        )
+    from sim.results import write_atomic
+
+    header = (
+        f"# tuned by sa-rules tune from {Path(rules.source).name} (sha256 {rules.sha256[:12]}): "
+        f"Optuna TPE, seed {seed}, {budget} candidates, objective: pass rate on solvable layouts, then efficiency\n"
+        + "".join(f"# {line}\n" for line in lines)
+    )
+    write_atomic(out, t.dump_rules(tuned_doc, header))
+    for line in lines:
+        click.echo(line)
+    click.echo(f"wrote {out}", err=True)
+
+
+def _tune(rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed, run):
+    """Train, validate and check on the paper's scenarios: the report lines and the tuned file."""
+    from sim import tune as t
+    from sim.catalog import PAPER_SCENARIOS, resolve
+
     if family is not None:
         fam = _family(family)
         train = [t.Layout(fam.source, seed, i) for i in range(n)]
@@ -440,14 +458,4 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
     on_paper = t.score([tuned_text], paper, 1, run)[0]
     lines.append(f"the paper's S1, S2, S3: pass {_pct(on_paper['pass_rate'])}")
     lines.append("best: " + ", ".join(f"{k} = {v:g}" for k, v in best.items()))
-    header = (
-        f"# tuned by sa-rules tune from {Path(rules.source).name} (sha256 {rules.sha256[:12]}): "
-        f"Optuna TPE, seed {seed}, {budget} candidates, objective: pass rate on solvable layouts, then efficiency\n"
-        + "".join(f"# {line}\n" for line in lines)
-    )
-    from sim.results import write_atomic
-
-    write_atomic(out, t.dump_rules(tuned_doc, header))
-    for line in lines:
-        click.echo(line)
-    click.echo(f"wrote {out}", err=True)
+    return lines, tuned_doc

@@ -31,73 +31,75 @@ def imap(
     ``workers`` ≤ 1 runs in this process; more runs a process pool of that size (tasks are
     sent in chunks, so a pool costs microseconds per task, not milliseconds). ``dask`` runs
     on Dask instead: ``"local"`` starts a LocalCluster of ``workers`` processes here, an
-    address ``tcp://HOST:PORT`` uses that scheduler's workers (see :func:`dask_imap`).
+    address ``tcp://HOST:PORT`` uses that scheduler's workers. A command that maps several
+    times (tuning, a search in rounds) keeps one :class:`Workers` open instead.
     """
-    tasks = list(tasks)
-    if dask is not None:
-        yield from dask_imap(fn, tasks, workers, dask)
-        return
-    if workers <= 1 or len(tasks) <= 1:
-        for task in tasks:
-            yield fn(task)
-        return
-    chunk = max(1, min(20, len(tasks) // (workers * 8) or 1))
-    pool = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint)
-    try:
-        yield from pool.map(fn, tasks, chunksize=chunk)
-    except BaseException:  # Ctrl-C or a closed generator: stop at once
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown()
+    with Workers(workers, dask) as w:
+        yield from w.imap(fn, tasks)
 
 
-def ignore_sigint() -> None:
-    """Workers leave Ctrl-C to the parent, which stops the pool and reports what was saved."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+class Workers:
+    """Where a command's tasks run, from its first map to its last: this process, a process
+    pool, or a Dask client (and the LocalCluster it started). Started on the first map, so a
+    command that needs none pays for none; closed on exit, Ctrl-C included."""
 
+    def __init__(self, workers: int = 1, dask: str | None = None) -> None:
+        self.workers, self.address = workers, dask
+        self.stack = ExitStack()
+        self.pool: ProcessPoolExecutor | None = None
+        self.client: Any = None
 
-DASK_CHUNK = 50  # tasks per Dask task at most: a Dask task costs milliseconds, a trial ~10 ms
-DASK_WINDOW = 4  # chunks in flight per worker thread: no worker idles, memory stays flat
-DASK_TIMEOUT_S = 10  # to reach the scheduler, and for a first worker to be there
-_ADDRESS = re.compile(r"tcp://(\[[0-9a-fA-F:]+\]|[\w.-]+):\d{1,5}")
+    def __enter__(self) -> Workers:
+        return self
 
+    def __exit__(self, kind, value, tb) -> None:
+        if self.pool is not None:  # Ctrl-C: stop at once; else let the workers end in order
+            self.pool.shutdown(wait=kind is None, cancel_futures=kind is not None)
+        self.stack.close()
 
-def dask_imap(fn: Callable[[T], R], tasks: list[T], workers: int, address: str) -> Iterator[R]:
-    """:func:`imap` on Dask: chunks of tasks, a bounded window of chunks in flight, in order.
+    def imap(self, fn: Callable[[T], R], tasks: Iterable[T]) -> Iterator[R]:
+        """``fn`` over ``tasks``, in task order (see :func:`imap`)."""
+        tasks = list(tasks)
+        if self.address is not None:
+            yield from self._dask_imap(fn, tasks)
+            return
+        if self.workers <= 1 or len(tasks) <= 1:
+            for task in tasks:
+                yield fn(task)
+            return
+        if self.pool is None:
+            self.pool = ProcessPoolExecutor(max_workers=self.workers, initializer=ignore_sigint)
+        chunk = max(1, min(20, len(tasks) // (self.workers * 8) or 1))
+        yield from self.pool.map(fn, tasks, chunksize=chunk)  # closed early: the rest cancelled
 
-    Workers import ``fn`` by name, so remote workers need the same sa-rules installed (and the
-    files the tasks name at the same paths). Closing the generator (Ctrl-C) cancels what is
-    left and closes the client, and the LocalCluster if this started one.
-    """
-    try:
-        import dask
-        from distributed import Client, LocalCluster
-    except ImportError:
-        raise SaRulesError(
-            "needs the dask extra: pip install 'sa-rules[dask]'", field="--dask"
-        ) from None
-    if address != "local" and not _ADDRESS.fullmatch(address):
-        raise SaRulesError(
-            f"expected 'local' or a scheduler address tcp://HOST:PORT (got {address!r})",
-            field="--dask",
-        )
-    if not tasks:
-        return
-    with ExitStack() as stack:
+    def _connect(self) -> Any:
+        try:
+            import dask
+            from distributed import Client, LocalCluster
+        except ImportError:
+            raise SaRulesError(
+                "needs the dask extra: pip install 'sa-rules[dask]'", field="--dask"
+            ) from None
+        address = self.address
+        if address != "local" and not _ADDRESS.fullmatch(address):
+            raise SaRulesError(
+                f"expected 'local' or a scheduler address tcp://HOST:PORT (got {address!r})",
+                field="--dask",
+            )
         scheduler: Any = address
         if address == "local":
             # the workers' profiler samples every thread's stack each 10 ms: ~3 % of the trials
             with dask.config.set({"distributed.worker.profile.enabled": False}):
                 cluster = LocalCluster(
-                    n_workers=workers,
+                    n_workers=self.workers,
                     threads_per_worker=1,
                     dashboard_address="127.0.0.1:0",  # None would still serve HTTP on *:8787
                     silence_logs=logging.ERROR,
                     preload=[__name__],  # workers leave Ctrl-C to us: see dask_setup
                 )
-            scheduler = stack.enter_context(cluster)
+            scheduler = self.stack.enter_context(cluster)
         try:
-            client = stack.enter_context(
+            client = self.stack.enter_context(
                 Client(scheduler, timeout=DASK_TIMEOUT_S, set_as_default=False)
             )
         except OSError:
@@ -112,6 +114,20 @@ def dask_imap(fn: Callable[[T], R], tasks: list[T], workers: int, address: str) 
                 f"the Dask scheduler at {address} has no workers (waited {DASK_TIMEOUT_S} s)",
                 field="--dask",
             ) from None
+        return client
+
+    def _dask_imap(self, fn: Callable[[T], R], tasks: list[T]) -> Iterator[R]:
+        """Chunks of tasks, a bounded window of chunks in flight, results in task order.
+
+        Workers import ``fn`` by name, so remote workers need the same sa-rules installed (and
+        the files the tasks name at the same paths). Closing the generator (Ctrl-C) cancels
+        the chunks still queued.
+        """
+        if self.client is None:
+            self.client = self._connect()
+        if not tasks:
+            return
+        client = self.client
         threads = sum(client.nthreads().values())
         size = max(1, min(DASK_CHUNK, len(tasks) // (threads * DASK_WINDOW)))
         window: deque = deque()
@@ -125,6 +141,17 @@ def dask_imap(fn: Callable[[T], R], tasks: list[T], workers: int, address: str) 
                 yield from window.popleft().result()
         finally:  # Ctrl-C or a closed generator: drop the chunks still queued
             client.cancel(list(window))
+
+
+def ignore_sigint() -> None:
+    """Workers leave Ctrl-C to the parent, which stops the pool and reports what was saved."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+DASK_CHUNK = 50  # tasks per Dask task at most: a Dask task costs milliseconds, a trial ~10 ms
+DASK_WINDOW = 4  # chunks in flight per worker thread: no worker idles, memory stays flat
+DASK_TIMEOUT_S = 10  # to reach the scheduler, and for a first worker to be there
+_ADDRESS = re.compile(r"tcp://(\[[0-9a-fA-F:]+\]|[\w.-]+):\d{1,5}")
 
 
 def dask_setup(worker: Any) -> None:

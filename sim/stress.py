@@ -254,12 +254,21 @@ def stream(
     """The results of layouts 0 … n-1 in index order: from ``done`` (a resumed log) when it
     has them, else run (``on_fresh`` sees each new one first). With ``search`` the layouts are
     drawn in rounds, each steered by the rounds before it (:mod:`sim.search`)."""
-    from sim.parallel import imap
+    from sim.parallel import Workers
 
     done = done or {}
+    with Workers(workers, dask) as pool:  # one pool (or cluster) for every round
+        yield from _stream(family, rules, n, seed, trials, search, pool, done, on_fresh)
+
+
+def _stream(family, rules, n, seed, trials, search, pool, done, on_fresh):
+    """:func:`stream` on an open pool."""
+
+    def _key(t: LayoutTask) -> tuple:
+        return (family.name, t.seed, t.index)
 
     def run(tasks: list[LayoutTask]) -> Iterator[dict[str, Any]]:
-        fresh = imap(run_layout, [t for t in tasks if _key(t) not in done], workers, dask=dask)
+        fresh = pool.imap(run_layout, [t for t in tasks if _key(t) not in done])
         try:
             for t in tasks:
                 result = done.get(_key(t))
@@ -272,9 +281,6 @@ def stream(
                 pass
         finally:
             fresh.close()
-
-    def _key(t: LayoutTask) -> tuple:
-        return (family.name, t.seed, t.index)
 
     if not search:
         yield from run([LayoutTask(family.source, seed, i, rules, trials) for i in range(n)])

@@ -109,3 +109,16 @@ def test_bad_address_is_one_line(monkeypatch, address, message):
     res = invoke("--dask", address)
     assert res.exit_code == 2
     assert res.output == f"error: --dask: {message}\n"
+
+
+def test_stress_on_dask_gives_the_local_pool_results(cluster):
+    """Layouts, oracle verdicts and every trial equal the pool's; a search reuses one client."""
+    from sim.families import load_family
+    from sim.stress import stream
+
+    family = load_family(resolve("families", "multi"))
+    rules = tuple(str(resolve("rules", m)) for m in ("fixed_priority", "situation_aware"))
+    for search in (False, True):
+        pool = list(stream(family, rules, 20, 0, search=search, workers=2))
+        dask = list(stream(family, rules, 20, 0, search=search, dask=cluster.scheduler_address))
+        assert json.dumps(dask) == json.dumps(pool)
