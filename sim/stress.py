@@ -17,6 +17,7 @@ tally keeps for quantiles (one float per trial).
 
 from __future__ import annotations
 
+import hashlib
 import math
 import re
 from collections import Counter
@@ -124,13 +125,15 @@ def layout_key(result: dict[str, Any]) -> tuple:
 
 
 def signature(text: str) -> str:
-    """A layout's identity for counting distinct failures: its geometry to the centimetre."""
+    """A layout's identity for counting distinct failures: a digest of its geometry to the
+    centimetre (16 bytes a failure, however many a campaign finds)."""
     body = "\n".join(
         line
         for line in text.splitlines()
         if not line.startswith(("#", "name:", "title:", "description:"))
     )
-    return re.sub(r"-?\d+\.\d+", lambda m: f"{float(m.group()):.2f}", body)
+    body = re.sub(r"-?\d+\.\d+", lambda m: f"{float(m.group()):.2f}", body)
+    return hashlib.blake2b(body.encode(), digest_size=16).hexdigest()
 
 
 @dataclass
