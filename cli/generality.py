@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from cli.main import _distinct, _output, _rules, main
+from cli.main import _distinct, _output, _pool_options, _rules, main
 from sa_rules.errors import SaRulesError
 
 
@@ -92,18 +92,7 @@ def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:
     type=click.IntRange(min=1),
     help="Perturbed trials per layout and rule set.",
 )
-@click.option(
-    "--workers",
-    default=None,
-    type=click.IntRange(min=1),
-    help="Worker processes. Default: the machine's cores.",
-)
-@click.option(
-    "--dask",
-    "dask",
-    metavar="ADDRESS|local",
-    help="Run on a Dask cluster (tcp://host:8786) or a local one.",
-)
+@_pool_options
 @click.option(
     "--search",
     is_flag=True,
@@ -362,18 +351,7 @@ def _top(reasons: dict) -> str:
     type=click.IntRange(min=0),
     help="Seeds the layouts and the sampler.",
 )
-@click.option(
-    "--workers",
-    default=None,
-    type=click.IntRange(min=1),
-    help="Worker processes. Default: the machine's cores.",
-)
-@click.option(
-    "--dask",
-    "dask",
-    metavar="ADDRESS|local",
-    help="Evaluate on a Dask cluster (tcp://host:8786) or a local one.",
-)
+@_pool_options
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),

@@ -99,6 +99,16 @@ def _output(path: Path | None, suffixes: tuple[str, ...], option: str) -> Path |
     return path
 
 
+def _pool_options(command):
+    """--workers and --dask: where a campaign-like command's trials run."""
+    for decorate in reversed([
+        click.option("--workers", default=None, type=click.IntRange(min=1), help="Worker processes (with --dask local: the LocalCluster's). Default: the machine's cores."),
+        click.option("--dask", metavar="ADDRESS|local", help="Run on Dask: a scheduler at tcp://HOST:PORT, or 'local' (a LocalCluster of --workers processes). Needs the dask extra."),
+    ]):  # fmt: skip
+        command = decorate(command)
+    return command
+
+
 @main.command()
 @_one_trial
 @click.option("--json", "as_json", is_flag=True, help="Print the trial record as JSON.")
@@ -193,18 +203,7 @@ def run(scenario, rules, seed, trial, as_json, bag, cmd_type, live, host, port, 
     type=click.IntRange(min=1),
     help="Number of base seeds (0, 1, ...); trials are spread over them.",
 )
-@click.option(
-    "--workers",
-    default=None,
-    type=click.IntRange(min=1),
-    help="Worker processes (with --dask local: the LocalCluster's). Default: the machine's cores.",
-)
-@click.option(
-    "--dask",
-    metavar="ADDRESS|local",
-    help="Run on Dask: a scheduler at tcp://HOST:PORT, or 'local' (a LocalCluster of --workers "
-    "processes). Needs the dask extra.",
-)
+@_pool_options
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
