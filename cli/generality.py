@@ -56,7 +56,8 @@ def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:
         rejected += sum(sample.rejected.values())
         write_atomic(out_dir / f"{sample.scenario.name}.yaml", sample.text)
     click.echo(
-        f"wrote {n} layouts of {fam.name} to {out_dir} ({rejected} invalid draws rejected)",
+        f"wrote {n} layout{'s' * (n != 1)} of {fam.name} to {out_dir} "
+        f"({rejected} invalid draw{'s' * (rejected != 1)} rejected)",
         err=True,
     )
 

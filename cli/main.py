@@ -99,11 +99,20 @@ def _output(path: Path | None, suffixes: tuple[str, ...], option: str) -> Path |
     return path
 
 
+def _check_dask(ctx, param, value: str | None) -> str | None:
+    """Refuse a missing extra or a malformed address before a log or any work is started."""
+    if value is not None:
+        from sim.parallel import check_dask
+
+        check_dask(value)
+    return value
+
+
 def _pool_options(command):
     """--workers and --dask: where a campaign-like command's trials run."""
     for decorate in reversed([
         click.option("--workers", default=None, type=click.IntRange(min=1), help="Worker processes (with --dask local: the LocalCluster's). Default: the machine's cores."),
-        click.option("--dask", metavar="ADDRESS|local", help="Run on Dask: a scheduler at tcp://HOST:PORT, or 'local' (a LocalCluster of --workers processes). Needs the dask extra."),
+        click.option("--dask", metavar="ADDRESS|local", callback=_check_dask, help="Run on Dask: a scheduler at tcp://HOST:PORT, or 'local' (a LocalCluster of --workers processes). Needs the dask extra."),
     ]):  # fmt: skip
         command = decorate(command)
     return command

@@ -73,19 +73,11 @@ class Workers:
         yield from self.pool.map(fn, tasks, chunksize=chunk)  # closed early: the rest cancelled
 
     def _connect(self) -> Any:
-        try:
-            import dask
-            from distributed import Client, LocalCluster
-        except ImportError:
-            raise SaRulesError(
-                "needs the dask extra: pip install 'sa-rules[dask]'", field="--dask"
-            ) from None
+        check_dask(self.address)
+        import dask
+        from distributed import Client, LocalCluster
+
         address = self.address
-        if address != "local" and not _ADDRESS.fullmatch(address):
-            raise SaRulesError(
-                f"expected 'local' or a scheduler address tcp://HOST:PORT (got {address!r})",
-                field="--dask",
-            )
         scheduler: Any = address
         if address == "local":
             # the workers' profiler samples every thread's stack each 10 ms: ~3 % of the trials
@@ -141,6 +133,22 @@ class Workers:
                 yield from window.popleft().result()
         finally:  # Ctrl-C or a closed generator: drop the chunks still queued
             client.cancel(list(window))
+
+
+def check_dask(address: str) -> None:
+    """The checks ``--dask`` can make before any work: the extra is installed, and the
+    address is ``local`` or ``tcp://HOST:PORT`` (reaching it comes with the first tasks)."""
+    try:
+        import distributed  # noqa: F401
+    except ImportError:
+        raise SaRulesError(
+            "needs the dask extra: pip install 'sa-rules[dask]'", field="--dask"
+        ) from None
+    if address != "local" and not _ADDRESS.fullmatch(address):
+        raise SaRulesError(
+            f"expected 'local' or a scheduler address tcp://HOST:PORT (got {address!r})",
+            field="--dask",
+        )
 
 
 def ignore_sigint() -> None:
