@@ -40,15 +40,13 @@ def _family(name: str):
     type=click.Path(file_okay=False, path_type=Path),
     help="Directory for the scenario files (created if missing).",
 )
-def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:  # fmt: skip
+def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:
     """Sample N layouts of FAMILY (a shipped family such as crossing, or a family file) as
     ordinary scenario files FAMILY_SEED_INDEX.yaml: they pass `check` and run with every
     command. The same family, seed and index give the same file, byte for byte."""
     from sim.results import write_atomic
 
     fam = _family(family)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise SaRulesError("exists and is not a directory", field="--out")
     out_dir.mkdir(parents=True, exist_ok=True)
     rejected = 0
     for index in range(start, start + n):
@@ -140,8 +138,6 @@ def stress(methods, family, n, seed, trials, workers, dask, search, out, resume,
     _output(out, (".json", ".jsonl"), "--out")
     if resume and (out is None or out.suffix != ".jsonl"):
         raise SaRulesError("needs --out FILE.jsonl (the log to continue)", field="--resume")
-    if failures_dir is not None and failures_dir.exists() and not failures_dir.is_dir():
-        raise SaRulesError("exists and is not a directory", field="--failures")
     fam = _family(family)
     rss = _distinct([_rules(m) for m in methods], "rule set")
     protocol = {
@@ -181,7 +177,7 @@ def stress(methods, family, n, seed, trials, workers, dask, search, out, resume,
     if out is not None and log is None:
         from sim.results import write_atomic
 
-        write_atomic(out, json.dumps({**summary, "layouts_results": results}, indent=1) + "\n")
+        write_atomic(out, json.dumps({**summary, "results": results}, indent=1) + "\n")
         click.echo(f"wrote {len(results)} layouts to {out}", err=True)
     if failures_dir is not None:
         from cli.failures import write_failures
