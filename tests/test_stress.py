@@ -89,6 +89,11 @@ def test_stress_table_and_json(tmp_path):
         "markdown",
     )
     assert res.exit_code == 0 and "| situation_aware | 3/3 | 3 |" in res.output
+    out = tmp_path / "s.json"
+    res = invoke("independent", "--family", "crossing", "--n", "2", "--workers", "1", "--out", str(out))  # fmt: skip
+    doc = json.loads(out.read_text())
+    assert res.exit_code == 0 and [r["index"] for r in doc["results"]] == [0, 1]
+    assert doc["methods"][0]["trials"] == 2 and doc["protocol"]["layouts"] == 2
 
 
 def test_a_stress_log_resumes_to_the_same_summary(tmp_path):
