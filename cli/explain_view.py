@@ -43,6 +43,8 @@ def entry(e: dict[str, Any]) -> Group:
             f"{' [recovery]' if r['on_recovery'] else ''}"
         )
     )
+    if r.get("detour"):
+        lines.append(Text(f"  detour {_detour(r['detour'])}", style="magenta"))
     flags = [k for k in ("robot_conflict", "zone_conflict", "obstacle_conflict") if p[k]]
     lines.append(
         Text(
@@ -91,6 +93,12 @@ def entry(e: dict[str, Any]) -> Group:
     )
     lines.append(verdict)
     return Group(*lines)
+
+
+def _detour(d: dict[str, Any]) -> str:
+    """``from (0.40, 0.80): planned around obstacles [0]: ... → (1.35, 1.60) → ...``."""
+    via = "".join(f" → ({x:.2f}, {y:.2f})" for x, y in d["path"] or [])
+    return f"from ({d['origin'][0]:.2f}, {d['origin'][1]:.2f}): {d['why']}{via}"
 
 
 def _fmt(v: Any) -> str:

@@ -30,9 +30,11 @@ from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
 from sa_rules.errors import SaRulesError  # noqa: E402
 from sa_rules.geometry import Rect, inside  # noqa: E402
 from sa_rules.motion import Pose  # noqa: E402
+from sa_rules.planning import Plan  # noqa: E402
 from sa_rules.rules import RuleSet  # noqa: E402
 from sim.scenario import Scenario  # noqa: E402
 from sim.trial import Tick, run_trial  # noqa: E402
+from sim.world import start_detours  # noqa: E402
 
 DPI = 100
 TRIAL_SIZE_IN = (15.0, 8.0)
@@ -74,6 +76,8 @@ class Recording:
     intervened: dict[str, list[bool]] = field(default_factory=dict)
     v_mps: dict[str, list[float]] = field(default_factory=dict)
     record: dict[str, Any] = field(default_factory=dict)
+    detours: dict[str, list[Plan]] = field(default_factory=dict)
+    """Each robot's planned detours, in the order they were made."""
 
     def observe(self, t: Tick) -> None:
         if not self.t_s:
@@ -90,6 +94,10 @@ class Recording:
             self.intervened.setdefault(rid, []).append(t.verdicts[rid].intervened)
             self.v_mps.setdefault(rid, []).append(t.verdicts[rid].command.v)
             self.poses[rid].append(Pose(*t.poses[rid]))
+        for rid, plan in t.detours.items():
+            plans = self.detours.setdefault(rid, [])
+            if plan.ok and (not plans or plans[-1] is not plan):
+                plans.append(plan)
 
     def distance_m(self) -> list[float]:
         """The smallest centre-to-centre distance between any two robots, per instant."""
@@ -182,6 +190,27 @@ def draw_layout(ax, scenario: Scenario, *, labels: bool = True) -> list:
     return handles
 
 
+def draw_detours(ax, scenario: Scenario, detours: dict[str, list[Plan]]) -> list:
+    """Planned detours, each from where it was planned (dashed, diamond corners), and the
+    obstacles inflated by the plans' clearance (dotted); returns legend handles."""
+    ids = [r.id for r in scenario.spec.robots]
+    plans = [(rid, p) for rid, ps in detours.items() for p in ps]
+    for rid, plan in plans:
+        c = ROBOT_COLORS[ids.index(rid) % len(ROBOT_COLORS)]
+        xs, ys = zip(plan.origin, *plan.path, strict=True)
+        ax.plot(xs, ys, ls="--", marker="D", ms=4, color=c, lw=1.6, gid=f"detour:{rid}")
+    if not plans:
+        return []
+    clearance = max(p.clearance_m for _, p in plans)
+    for o in scenario.spec.obstacles:
+        ax.add_patch(_rect(o.rect.inflated(clearance), fill=False, ls=":", ec="black", lw=0.8))
+    grey = "#555555"
+    return [
+        Line2D([], [], ls="--", marker="D", ms=4, color=grey, label="planned detour"),
+        Patch(fill=False, ls=":", ec="black", label=f"+ plan clearance {clearance:.2f} m"),
+    ]
+
+
 def _footprint(ax, pose: Pose, radius: float, color: str, **kw: Any) -> tuple[Circle, Line2D]:
     circle = Circle(pose[:2], radius, fill=False, ec=color, **kw)
     ax.add_patch(circle)
@@ -216,6 +245,8 @@ def layout_figure(scenario: Scenario) -> Figure:
         fig = Figure(figsize=LAYOUT_SIZE_IN, dpi=DPI, layout="constrained")
         ax = fig.add_subplot()
         handles = draw_layout(ax, scenario)
+        detours = {rid: [p] for rid, p in start_detours(scenario).items() if p.ok}
+        handles += draw_detours(ax, scenario, detours)
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1), borderaxespad=0)
         ax.set_title(f"{scenario.spec.title} ({scenario.name}): layout")
     return fig
@@ -229,6 +260,7 @@ def trial_figure(scenario: Scenario, rec: Recording) -> Figure:
         grid = fig.add_gridspec(3, 2, width_ratios=[1.0, 1.05], height_ratios=[1, 1, 0.8])
         ax = fig.add_subplot(grid[:, 0])
         handles = draw_layout(ax, scenario)
+        handles += draw_detours(ax, scenario, rec.detours)
         every = footprint_every_s(r["time_s"])
         stride = max(1, round(every / rec.dt_s))
         for i, rid in enumerate(rec.ids):

@@ -65,7 +65,10 @@ class Link:
         spec = scenario.spec
         self.ids = [r.id for r in spec.robots]
         self.bodies = {
-            r.id: Body(r, i + 1, Pose(r.start.x_m, r.start.y_m, 0.0), spec.controller, path=r.default_path)
+            r.id: Body(
+                r, i + 1, Pose(r.start.x_m, r.start.y_m, 0.0), spec.controller,
+                path=r.default_path, site=scenario.site,
+            )
             for i, r in enumerate(spec.robots)
         }  # fmt: skip
         self.latches: dict[str, str | None] = {}
@@ -133,7 +136,8 @@ class Link:
             b.action = evals[b.id].decision.action
             x, y, th = step(b.pose, verdicts[b.id].command, dt)
             poses[b.id] = Pose(x, y, wrap_angle(th))  # where the command takes it, predicted
-        tick = Tick(self.ticks, state, nominal, evals, requested, verdicts, poses)
+        detours = {b.id: b.detour for b in bodies if b.detour is not None}
+        tick = Tick(self.ticks, state, nominal, evals, requested, verdicts, poses, detours)
         self.ticks += 1
         return Step(
             {rid: v.command for rid, v in verdicts.items()},

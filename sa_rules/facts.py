@@ -40,8 +40,13 @@ class RouteFacts(BaseModel):
         description="An obstacle box (inflated by the footprint) lies on the remaining route."
     )
     obstacles: int = Field(ge=0, description="How many obstacle boxes lie on the remaining route.")
-    has_recovery: bool = Field(description="The scenario gives this robot a recovery path.")
-    on_recovery: bool = Field(description="The robot is following its recovery path.")
+    has_recovery: bool = Field(
+        description="The robot has a recovery path: the scenario's, or else a detour planned "
+        "around the obstacles on its remaining route (sa_rules.planning)."
+    )
+    on_recovery: bool = Field(
+        description="The robot is following its recovery path (drawn or planned)."
+    )
     remaining_m: float = Field(ge=0, description="Length of the remaining route.")
     waypoints_left: int = Field(ge=0, description="Waypoints left in the active sequence.")
 

@@ -60,7 +60,10 @@ class RobotObservation(_Model):
     goal: Point = Field(description="G_i: the current goal.")
     waypoints: list[Point] = Field(description="P_i: the remaining active waypoint sequence.")
     on_recovery: bool = Field(description="Whether the active sequence is the recovery path.")
-    has_recovery: bool = Field(description="Whether the scenario gives this robot a recovery path.")
+    has_recovery: bool = Field(
+        description="Whether the robot has a recovery path: the scenario's, or a detour planned "
+        "around the obstacles blocking its route."
+    )
     at_goal: bool
     action: Action = Field(description="The action the robot executed last tick.")
 

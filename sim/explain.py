@@ -17,6 +17,7 @@ from typing import Any
 from sa_rules.comprehension import RuleResult
 from sa_rules.conditions import WhyNot
 from sa_rules.facts import nearest_other
+from sa_rules.planning import Plan
 from sa_rules.rules import Rule, RuleSet
 from sim.scenario import Scenario
 from sim.trial import Tick, run_trial
@@ -93,6 +94,8 @@ def tick_entries(t: Tick, rules: RuleSet | None = None) -> list[dict[str, Any]]:
                         "blocked": f["self.route.blocked"],
                         "obstacles": t.state.obstacles.on_route[rid],
                         "on_recovery": f["self.route.on_recovery"],
+                        "has_recovery": obs.has_recovery,
+                        "detour": _detour(t.detours.get(rid)),
                     },
                     "other": {
                         "robot": nearest_other(t.state, rid),
@@ -136,6 +139,19 @@ def tick_entries(t: Tick, rules: RuleSet | None = None) -> list[dict[str, Any]]:
             }
         )
     return out
+
+
+def _detour(plan: Plan | None) -> dict[str, Any] | None:
+    """A planned detour (or why there is none), for a robot whose default route is blocked
+    and that has no drawn recovery path."""
+    if plan is None:
+        return None
+    return {
+        "planned": plan.ok,
+        "why": plan.why,
+        "origin": [_r(c) for c in plan.origin],
+        "path": None if plan.path is None else [[_r(x), _r(y)] for x, y in plan.path],
+    }
 
 
 def _rule(r: RuleResult, i: int, rules: RuleSet | None, facts: dict[str, Any]) -> dict[str, Any]:
@@ -194,7 +210,14 @@ def select(
     last: dict[str, tuple] = {}
     for e in entries:
         d = e["decision"]
-        key = (d["action"], d["rule"], d["carried"], e["safety"]["intervened"])
+        detour = e["situation"]["route"]["detour"]
+        key = (
+            d["action"],
+            d["rule"],
+            d["carried"],
+            e["safety"]["intervened"],
+            detour and (detour["why"], detour["origin"]),
+        )
         changed = last.get(e["robot"]) != key
         last[e["robot"]] = key
         if robot is not None and e["robot"] != robot:

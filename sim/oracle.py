@@ -1,19 +1,21 @@
 """The solvability oracle: is there *some* coordination that solves a layout?
 
 It tries the simplest one there is: the robots drive one at a time, in some order. The robot
-whose turn it is drives its default route — or its recovery path where an obstacle blocks the
-default route — while every other robot stands still: at its goal if its turn has been, at its
-start if not. An order solves the layout when each robot in turn reaches its goal with no
-safety stop (the same filter as every trial) and never inside the shared zone together with a
-standing robot, and the turns together end within the timeout.
+whose turn it is drives its default route — or, where an obstacle blocks the default route, its
+recovery path, drawn or else planned (:mod:`sa_rules.planning`) — while every other robot
+stands still: at its goal if its turn has been, at its start if not. An order solves the layout
+when each robot in turn reaches its goal with no safety stop (the same filter as every trial)
+and never inside the shared zone together with a standing robot, and the turns together end
+within the timeout.
 
 So the oracle is a *sufficient* test, not a complete one: a layout it solves is solvable; one
 it does not ("not shown solvable") may still be solvable by a cleverer coordination (robots
-moving at once, a detour nobody drew), and it is reported apart, never counted against a rule
-set. Each robot's turn depends only on which robots are already at their goals, so the oracle
-simulates every (robot, robots done) pair once — N·2^(N−1) single-robot runs, 4 for two
-robots and 32 for four — and finds the fastest order by dynamic programming over the sets of
-robots done. The fastest order's time is the reference for a rule set's efficiency.
+moving at once, a detour closer to the obstacles than a plan goes), and it is reported apart,
+never counted against a rule set. Each robot's turn depends only on which robots are already
+at their goals, so the oracle simulates every (robot, robots done) pair once — N·2^(N−1)
+single-robot runs, 4 for two robots and 32 for four — and finds the fastest order by dynamic
+programming over the sets of robots done. The fastest order's time is the reference for a rule
+set's efficiency.
 """
 
 from __future__ import annotations
@@ -114,7 +116,7 @@ def drive(scenario: Scenario, k: int, done: frozenset[int]) -> Turn:
     in_zone = [b.id for b in others if inside(b.pose.x, b.pose.y, site.zone)]
     route = [(me.pose.x, me.pose.y), *me.path[me.wp :]]
     blocked = any(polyline_hits_rect(route, box) for box in site.inflated_obstacles)
-    action = Action.RECOVER if blocked and me.spec.recovery is not None else Action.PROCEED
+    action = Action.RECOVER if blocked and me.has_recovery() else Action.PROCEED
     actions = {b.id: Action.YIELD for b in others}
     actions[me.id] = action
     commands = {b.id: STOP for b in others}

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -11,6 +11,7 @@ import numpy as np
 from sa_rules.comprehension import Evaluation, evaluate
 from sa_rules.motion import STOP, Command, Pose
 from sa_rules.perception import perceive
+from sa_rules.planning import Plan
 from sa_rules.projection import project
 from sa_rules.rules import RuleSet
 from sa_rules.safety import Verdict, filter_command
@@ -37,6 +38,8 @@ class Tick:
     verdicts: dict[str, Verdict]
     poses: dict[str, Pose]
     """Every robot's pose after the tick's simulation step."""
+    detours: dict[str, Plan] = field(default_factory=dict)
+    """The planned detour (or the reason there is none) of each robot that has one."""
 
 
 def run_trial(
@@ -103,7 +106,8 @@ def run_trial(
         metrics.progress(tick + 1, _remaining(world))
         if observer is not None:
             poses = {b.id: b.pose for b in world.bodies}
-            observer(Tick(tick, state, nominal, evals, requested, verdicts, poses))
+            detours = {b.id: b.detour for b in bodies if b.detour is not None}
+            observer(Tick(tick, state, nominal, evals, requested, verdicts, poses, detours))
         tick += 1
         # Only a tick in which no robot moved can have left the state as it found it.
         if fast_forward and set(commands.values()) == {STOP}:

@@ -10,8 +10,9 @@ import numpy as np
 from sa_rules.common import Action, ArmState
 from sa_rules.geometry import wrap_angle
 from sa_rules.motion import STOP, Command, Pose, step
-from sa_rules.state import RobotObservation
-from sim.controller import advance, track
+from sa_rules.planning import Plan, blocking, plan_detour
+from sa_rules.state import RobotObservation, Site
+from sim.controller import advance, track, tracking_margin_m
 from sim.scenario import Controller, RobotSpec, Scenario
 
 # Enum members looked up once (a class attribute lookup on an Enum is slow in the hot path).
@@ -32,9 +33,15 @@ class Body:
     on_recovery: bool = False
     action: Action = Action.PROCEED
     arrived_s: float | None = None
+    site: Site | None = None
+    """The map a detour is planned on when no recovery path is drawn (None: never planned)."""
+    detour: Plan | None = None
+    """The plan for the current blockage of the default route, or the one being followed."""
 
     def __post_init__(self) -> None:
         self.id: str = self.spec.id
+        self._blockage: tuple | None = None
+        self._may_plan = bool(self.site and self.site.obstacles) and self.spec.recovery is None
 
     @property
     def at_goal(self) -> bool:
@@ -58,11 +65,42 @@ class Body:
                 "goal": self.spec.goal,
                 "waypoints": self.path[self.wp :],
                 "on_recovery": self.on_recovery,
-                "has_recovery": self.spec.recovery is not None,
+                "has_recovery": self.has_recovery(),
                 "at_goal": self.at_goal,
                 "action": self.action,
             }
         )
+
+    def has_recovery(self) -> bool:
+        """A recovery path is drawn, or one is planned around what blocks the default route."""
+        if self.spec.recovery is not None or self.on_recovery:
+            return True
+        if not self._may_plan:  # the hot path: no obstacle to plan around
+            return False
+        plan = self.plan()
+        return plan is not None and plan.ok
+
+    def plan(self) -> Plan | None:
+        """The detour for the current blockage of the default route: planned once, from where
+        the robot first finds its route blocked (a blockage: which boxes block the route from
+        which waypoint on), and kept while it lasts. None while the route is clear, with a drawn
+        recovery path, or without a site."""
+        site = self.site
+        if not self._may_plan or self.at_goal:
+            return None
+        if self.on_recovery:
+            return self.detour
+        assert site is not None
+        route = [(self.pose.x, self.pose.y), *self.path[self.wp :]]
+        boxes = blocking(site, route)
+        if not boxes:
+            self.detour = self._blockage = None
+        elif self._blockage != (self.wp, boxes):
+            self.detour, self._blockage = (
+                plan_detour(site, route, tracking_margin_m(self.gains)),
+                (self.wp, boxes),
+            )
+        return self.detour
 
     def remaining_m(self) -> float:
         """Length of the route still to drive: to the active waypoint, then along the path."""
@@ -94,10 +132,26 @@ class Body:
             ):
                 return STOP
             return track(self.pose, target, self.gains)
-        if action is _RECOVER and not self.on_recovery and self.spec.recovery is not None:
-            self.path, self.wp, self.on_recovery = self.spec.recovery, 0, True
-            return self.nominal()  # the new path's
+        if action is _RECOVER and not self.on_recovery:
+            path = self.spec.recovery or self._planned_path()
+            if path is not None:
+                self.path, self.wp, self.on_recovery = path, 0, True
+                return self.nominal()  # the new path's
         return self.nominal() if nominal is None else nominal
+
+    def _planned_path(self) -> list[tuple[float, float]] | None:
+        """The planned detour's waypoints, planned again from here if the robot has moved
+        since the plan was made (the way from here to its first corner was never checked)."""
+        plan = self.plan()
+        if plan is None or not plan.ok:
+            return None
+        here = (self.pose.x, self.pose.y)
+        if math.dist(here, plan.origin) > self.gains.waypoint_tolerance_m:
+            assert self.site is not None and plan.path is not None
+            plan = self.detour = plan_detour(
+                self.site, [here, *self.path[self.wp :]], tracking_margin_m(self.gains)
+            )
+        return list(plan.path) if plan.path is not None else None
 
 
 class World:
@@ -118,7 +172,9 @@ class World:
             )
             path = r.default_path
             wp = advance(pose, path, 0, spec.controller)
-            self.bodies.append(Body(r, i + 1, pose, spec.controller, path=path, wp=wp))
+            self.bodies.append(
+                Body(r, i + 1, pose, spec.controller, path=path, wp=wp, site=scenario.site)
+            )
 
     @property
     def arrived(self) -> bool:
@@ -141,3 +197,19 @@ class World:
             ):
                 b.arrived_s = t_next
                 b.command = STOP
+
+
+def start_detours(scenario: Scenario) -> dict[str, Plan]:
+    """What each robot would plan from its start (no perturbation), for the robots whose
+    default route is blocked there and that have no drawn recovery path."""
+    out = {}
+    for i, r in enumerate(scenario.spec.robots):
+        pose = Pose(r.start.x_m, r.start.y_m, math.radians(r.start.heading_deg))
+        body = Body(
+            r, i + 1, pose, scenario.spec.controller, path=r.default_path, site=scenario.site
+        )
+        body.wp = advance(pose, body.path, 0, body.gains)
+        plan = body.plan()
+        if plan is not None:
+            out[r.id] = plan
+    return out

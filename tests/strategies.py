@@ -245,3 +245,18 @@ def gains() -> st.SearchStrategy:
         waypoint_tolerance_m=st.floats(0.01, 0.3),
         goal_tolerance_m=st.floats(0.01, 0.1),
     )
+
+
+@st.composite
+def detour_layouts(draw) -> tuple[Site, Pose, tuple[float, float]]:
+    """A walled 4 m x 4 m site with 1-3 boxes in the middle, a start on the west side and a goal
+    on the east side: the straight route between them is often blocked."""
+    boxes = []
+    for _ in range(draw(st.integers(1, 3))):
+        x, y = draw(st.floats(1.0, 3.0)), draw(st.floats(0.8, 3.2))
+        length, width = draw(st.floats(0.2, 0.9)), draw(st.floats(0.2, 0.9))
+        boxes.append(Rect.centered(x, y, length, width))
+    start = Pose(draw(st.floats(0.3, 0.8)), draw(st.floats(0.4, 3.6)), draw(angles()))
+    goal = (draw(st.floats(3.2, 3.6)), draw(st.floats(0.6, 3.4)))
+    site = Site(CENTRE_ZONE, 1.0, tuple(boxes), 0.2, 0.5, 1.5, 0.1, workspace=WORKSPACE)
+    return site, start, goal

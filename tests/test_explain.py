@@ -515,3 +515,64 @@ def test_jsonl_stays_json_with_non_finite_values(per_speed):
         for line in res.stdout.splitlines()
     ]
     assert any("undefined" in r for o in ticks_of(objs) for r in o["rules"])
+
+
+# --- planned detours ----------------------------------------------------------------------
+
+
+def _scenario_text(path: Path, text: str) -> str:
+    path.write_text(text)
+    return str(path)
+
+
+def test_the_trace_says_when_a_detour_was_planned(tmp_path):
+    """S3 without its drawn path: at tick 0 r2's trace shows the detour it planned (from where,
+    through which corners, to its goal) and recovers onto it; r1's route is clear: no detour."""
+    text = (ROOT / "scenarios" / "s3_blocked_path.yaml").read_text()
+    path = _scenario_text(
+        tmp_path / "s3_planned.yaml",
+        "\n".join(ln for ln in text.splitlines() if "recovery_path" not in ln),
+    )
+    objs = jsonl(path, "--rules", "situation_aware", "--all")
+    first = at(ticks_of(objs), 0, "r2")
+    route = first["situation"]["route"]
+    assert route["has_recovery"] and route["detour"]["planned"]
+    assert route["detour"]["path"][-1] == [3.6, 0.8]
+    assert route["detour"]["why"].startswith("planned around obstacles [0]: 3 waypoints")
+    assert first["decision"] == {
+        "action": "recover",
+        "rule": "recover-blocked-route",
+        "carried": False,
+    }
+    assert at(ticks_of(objs), 0, "r1")["situation"]["route"]["detour"] is None
+    assert objs[-1]["success"] and objs[-1]["stops"] == 0
+    out = invoke("explain", path, "--rules", "situation_aware", "--robot", "r2").stdout
+    x, y = route["detour"]["origin"]
+    assert f"detour from ({x:.2f}, {y:.2f}): planned around obstacles [0]" in out
+
+
+def test_a_goal_walled_in_is_no_plan_in_the_trace(tmp_path):
+    """The goal is boxed in: r1's trace says there is no plan and why; has_recovery stays
+    false, and the trial ends at its timeout."""
+    from test_oracle import S2
+
+    walls = ", ".join(
+        [
+            "{center: [3.2, 2.0], length_m: 0.1, width_m: 1.2}",
+            "{center: [3.6, 2.55], length_m: 0.8, width_m: 0.1}",
+            "{center: [3.6, 1.45], length_m: 0.8, width_m: 0.1}",
+        ]
+    )
+    path = _scenario_text(
+        tmp_path / "walled.yaml", S2.format(obstacles=walls, g1="[3.6, 2.0]", g2="[2.0, 3.6]")
+    )
+    objs = jsonl(path, "--rules", "situation_aware", "--all")
+    route = at(ticks_of(objs), 0, "r1")["situation"]["route"]
+    assert route["blocked"] and not route["has_recovery"]
+    assert route["detour"]["planned"] is False and route["detour"]["path"] is None
+    assert route["detour"]["why"] == (
+        "no plan: no path keeps 0.38 m from the obstacles to (3.60, 2.00) inside the walls"
+    )
+    assert not objs[-1]["success"]
+    out = invoke("explain", path, "--rules", "situation_aware", "--robot", "r1").stdout
+    assert "no plan: no path keeps 0.38 m" in out

@@ -78,3 +78,18 @@ def test_a_sequential_plan_longer_than_the_timeout_is_not_shown_solvable():
     )
     v = solve(parse_scenario(text))
     assert not v.solvable and v.why == "no order ends within the timeout"
+
+
+def s3_without_recovery():
+    text = resolve("scenarios", "s3").read_text()
+    lines = [ln for ln in text.splitlines() if "recovery_path" not in ln]
+    return parse_scenario("\n".join(lines).replace("name: s3_blocked_path", "name: s3_planned"))
+
+
+def test_a_blocked_route_without_a_recovery_path_is_driven_round_a_planned_detour():
+    """S3 without its drawn path: r2 takes the planned detour, so the layout is solvable."""
+    sc = s3_without_recovery()
+    turn = drive(sc, 1, frozenset())
+    assert turn.ok and turn.time_s > 3.2 / 0.25
+    v = solve(sc)
+    assert v.solvable and sorted(v.order) == ["r1", "r2"]

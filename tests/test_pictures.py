@@ -191,3 +191,41 @@ def test_bad_arguments_are_one_line_and_exit_2(tmp_path, args, message):
     assert message in res.output and "Traceback" not in res.output
     assert res.output.count("\n") == 1
     assert list(tmp_path.iterdir()) == []
+
+
+def _s3_without_recovery():
+    from sim.scenario import parse_scenario
+
+    text = (ROOT / "scenarios" / "s3_blocked_path.yaml").read_text()
+    return parse_scenario("\n".join(ln for ln in text.splitlines() if "recovery_path" not in ln))
+
+
+def _lines(fig) -> dict:
+    return {ln.get_gid(): ln for ax in fig.axes for ln in ax.get_lines() if ln.get_gid()}
+
+
+def test_a_planned_detour_is_drawn_from_where_it_was_planned():
+    """S3 without its drawn path: the map draws r2's plan, from its origin through its corners;
+    S3 itself (a drawn recovery path) has no planned detour to draw."""
+    from cli.main import _rules, _scenario
+
+    sc = _s3_without_recovery()
+    rec = pictures.record_trial(sc, _rules("situation_aware"))
+    (plan,) = rec.detours["r2"]
+    line = _lines(pictures.trial_figure(sc, rec))["detour:r2"]
+    assert list(zip(line.get_xdata(), line.get_ydata(), strict=True)) == [plan.origin, *plan.path]
+    assert line.get_linestyle() == "--"  # the drawn recovery path is dash-dotted
+    s3 = _scenario("s3")
+    assert not any(
+        g.startswith("detour:")
+        for g in _lines(
+            pictures.trial_figure(s3, pictures.record_trial(s3, _rules("situation_aware")))
+        )
+    )
+
+
+def test_the_layout_alone_draws_the_detour_planned_from_the_start():
+    sc = _s3_without_recovery()
+    line = _lines(pictures.layout_figure(sc))["detour:r2"]
+    assert (line.get_xdata()[0], line.get_ydata()[0]) == (0.4, 0.8)
+    assert (line.get_xdata()[-1], line.get_ydata()[-1]) == (3.6, 0.8)

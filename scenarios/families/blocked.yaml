@@ -5,8 +5,8 @@ description: >
   S3 generalised. Two robots drive along two lanes; a pallet (an obstacle box of random size
   and place) stands on the south lane. Most layouts give the south robot a recovery path that
   bends north around the pallet through a central passage (the shared zone); one in five gives
-  none, so only a detour the rules plan themselves could pass (the oracle drives the given
-  paths only, so it does not show those solvable). The north robot drives either way.
+  none, so the south robot needs a planned detour (sa_rules.planning), which the oracle and
+  the rules both take. The north robot drives either way.
 let:
   ob_x: uniform(1.7, 2.3)
   ob_len: uniform(0.4, 0.6)
