@@ -95,7 +95,7 @@ class Bridge:
         try:
             self.ros.run(timeout=connect_timeout_s)
         except Exception:
-            self.ros.close()
+            self._stop_trying()
             raise SaRulesError(
                 f"no rosbridge server answered at {url} within {connect_timeout_s:g} s",
                 field="--rosbridge",
@@ -137,6 +137,13 @@ class Bridge:
         if self.ros.is_connected:
             self.publish({rid: STOP for rid in self.publishers})
 
+    def _stop_trying(self) -> None:
+        """roslibpy reconnects for ever after a failed or lost connection (with random
+        back-off, in its event loop's thread): a bridge that has ended stays ended."""
+        from twisted.internet import reactor
+
+        reactor.callFromThread(self.ros.factory.stopTrying)
+
     def close(self, timeout_s: float = 2.0) -> None:
         """Unsubscribe and disconnect, waiting until the connection has closed: the close
         handshake comes after every message published before it (the final zeros)."""
@@ -146,6 +153,7 @@ class Bridge:
             t.unadvertise()
         with contextlib.suppress(Exception):  # closing anyway
             self.ros.close()
+        self._stop_trying()
         deadline = time.monotonic() + timeout_s
         while self.ros.is_connected and time.monotonic() < deadline:
             time.sleep(0.01)
