@@ -517,7 +517,7 @@ def summary_figure(cells: list[dict[str, Any]], overall: list[dict[str, Any]]) -
     panels = [
         ("success", "Success rate (%)", "{:.0f}%"),
         ("time_s", "Completion time (s), mean ± std", "{:.1f}"),
-        ("stops", "Safety stops per trial, mean ± std", "{:.2f}"),
+        ("stops", "Safety stops per trial, mean ± std", "{:.4g}"),  # 115, not 115.00
         ("conflicts", "Shared-zone conflicts per trial, mean ± std", "{:.2f}"),
     ]
     n_trials = sorted({c["trials"] for c in cells})
