@@ -370,7 +370,8 @@ class FamilyFile(_Strict):
     """A scenario family: a seeded generator of scenario files."""
 
     family: str = Field(
-        pattern=IDENT, description="The family's name (at most 32 of a-z, 0-9, _); samples are named FAMILY_SEED_INDEX."
+        pattern=IDENT,
+        description="The family's name (at most 32 of a-z, 0-9, _); samples are named FAMILY_SEED_INDEX.",
     )
     title: str = Field(max_length=120)
     description: str = Field("", max_length=2000)
@@ -557,7 +558,7 @@ class Family:
         if robot is not None:  # each robot draws under its own names
             expr = Expr(expr.text, expr.tree, f"robots[{robot}].{format_path(path[2:])}")
         try:
-            return _tidy(ev(expr, env))
+            return rounded(ev(expr, env))
         except ValueError as exc:
             raise self.doc.error(path, str(exc)) from None
         except (ArithmeticError, OverflowError) as exc:
@@ -588,7 +589,7 @@ class Family:
 
     def named(self, data: dict[str, Any], seed: int, index: int) -> dict[str, Any]:
         """The sample's scenario mapping with its name, title and description, numbers tidied."""
-        return _tidy_all(
+        return rounded(
             {
                 **data,
                 "name": f"{self.name}_{seed}_{index}",
@@ -651,28 +652,23 @@ def _parse_path(text: str) -> Path_:
     return tuple(out)
 
 
-def _tidy(v: Any) -> Any:
-    """Floats rounded to 0.1 mm (files stay readable and exact), bools and ints kept."""
+def rounded(v: Any, digits: int = 4) -> Any:
+    """Every float in ``v`` (through lists and mappings) rounded to ``digits`` decimals, -0.0
+    made 0.0; ints and bools kept. Four digits (0.1 mm) keep sample files readable and exact."""
     if isinstance(v, float):
-        r = round(v, 4)
+        r = round(v, digits)
         return 0.0 if r == 0 else r
     if isinstance(v, list):
-        return [_tidy(x) for x in v]
+        return [rounded(x, digits) for x in v]
+    if isinstance(v, dict):
+        return {k: rounded(x, digits) for k, x in v.items()}
     return v
 
 
 def dump_scenario(data: dict[str, Any]) -> str:
     return yaml.safe_dump(
-        _tidy_all(data), sort_keys=False, default_flow_style=None, width=100, allow_unicode=True
+        rounded(data), sort_keys=False, default_flow_style=None, width=100, allow_unicode=True
     )
-
-
-def _tidy_all(v: Any) -> Any:
-    if isinstance(v, dict):
-        return {k: _tidy_all(x) for k, x in v.items()}
-    if isinstance(v, list):
-        return [_tidy_all(x) for x in v]
-    return _tidy(v)
 
 
 @dataclass

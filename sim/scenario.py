@@ -181,6 +181,12 @@ def parse_scenario(text: str, file: str = "<string>") -> Scenario:
     return _build(parse_yaml(text, file))
 
 
+def scenario_from_mapping(data: dict, file: str) -> Scenario:
+    """A scenario from an already parsed mapping (a sampled or shrunk layout): the same
+    validation as a file's, with no line numbers to report."""
+    return _build(Located(data, {}, file, ""))
+
+
 def _build(doc: Located) -> Scenario:
     expect_kind(doc, "scenario")
     spec = validate(ScenarioFile, doc)

@@ -15,10 +15,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from sa_rules.errors import SaRulesError
-from sa_rules.loading import Located, validate
 from sa_rules.rules import RuleSet
+from sim.families import rounded
 from sim.oracle import solve
-from sim.scenario import Scenario, ScenarioFile, geometry_problems
+from sim.scenario import scenario_from_mapping
 from sim.stress import category
 from sim.trial import run_trial
 
@@ -39,14 +39,10 @@ class Shrunk:
 
 def failure_of(data: dict[str, Any], rules: RuleSet, seed: int, trial: int) -> str | None:
     """The failure kind of ``data`` under ``rules`` (None: invalid, not solvable, or passing)."""
-    doc = Located(data, {}, "<shrink>", "")
     try:
-        spec = validate(ScenarioFile, doc)
+        scenario = scenario_from_mapping(data, "<shrink>")
     except SaRulesError:
         return None
-    if geometry_problems(spec, doc):
-        return None
-    scenario = Scenario(spec, "<shrink>", "")
     if not solve(scenario).solvable:
         return None
     kind = category(run_trial(scenario, rules, seed, trial))
@@ -115,18 +111,7 @@ def _rounded(data: dict[str, Any], part: str, digits: int) -> dict[str, Any]:
     out = copy.deepcopy(data)
     if part.startswith("robots["):
         i = int(part[7:-1])
-        out["robots"][i] = _round(out["robots"][i], digits)
+        out["robots"][i] = rounded(out["robots"][i], digits)
     elif part in out:
-        out[part] = _round(out[part], digits)
+        out[part] = rounded(out[part], digits)
     return out
-
-
-def _round(v: Any, digits: int) -> Any:
-    if isinstance(v, float):
-        r = round(v, digits)
-        return 0.0 if r == 0 else r
-    if isinstance(v, list):
-        return [_round(x, digits) for x in v]
-    if isinstance(v, dict):
-        return {k: _round(x, digits) for k, x in v.items()}
-    return v
