@@ -62,12 +62,12 @@ def write_failures(
 
 def _shrink_one(job: tuple[str, str, str, int, int, str]) -> None:
     from sa_rules.rules import load_rules
-    from sim.campaign import _load
+    from sim.campaign import load_once
     from sim.shrink import shrink
 
     text, rules_path, kind, seed, trial, target = job
     data = yaml.safe_load(text)
-    rules = _load(rules_path, load_rules)
+    rules = load_once(rules_path, load_rules)
     result = shrink(data, rules, seed, trial, kind)
     data = {**result.data, "name": result.data["name"] + "_shrunk"}
     header = (

@@ -36,7 +36,8 @@ def plan(
 _CACHE: dict[str, Any] = {}
 
 
-def _load(path: str, loader: Callable[[str], Any]) -> Any:
+def load_once(path: str, loader: Callable[[str], Any]) -> Any:
+    """``loader(path)``, loaded once per process (workers load each file they run once)."""
     if path not in _CACHE:
         _CACHE[path] = loader(path)
     return _CACHE[path]
@@ -44,7 +45,10 @@ def _load(path: str, loader: Callable[[str], Any]) -> Any:
 
 def run_job(job: Job) -> dict[str, Any]:
     return run_trial(
-        _load(job.scenario, load_scenario), _load(job.rules, load_rules), job.seed, job.trial
+        load_once(job.scenario, load_scenario),
+        load_once(job.rules, load_rules),
+        job.seed,
+        job.trial,
     )
 
 

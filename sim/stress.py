@@ -23,11 +23,10 @@ import re
 from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from functools import cache
 from typing import Any
 
 from sa_rules.rules import load_rules
-from sim.campaign import _load
+from sim.campaign import load_once
 from sim.families import Family, Sample, load_family
 from sim.oracle import solve
 from sim.trial import run_trial
@@ -61,13 +60,8 @@ class LayoutTask:
     """A search's bucket probabilities per named draw (None: plain random sampling)."""
 
 
-@cache
-def _family(path: str) -> Family:
-    return load_family(path)
-
-
 def sample_layout(task: LayoutTask) -> Sample:
-    family = _family(task.family)
+    family = load_once(task.family, load_family)
     if task.steer is None:
         return family.sample(task.seed, task.index)
     from sim.search import SteeredSource
@@ -83,7 +77,7 @@ def run_layout(task: LayoutTask) -> dict[str, Any]:
     verdict = solve(sample.scenario)
     results = []
     for path in task.rules:
-        rules = _load(path, load_rules)
+        rules = load_once(path, load_rules)
         for k in range(task.trials):
             rec = run_trial(sample.scenario, rules, task.seed, k)
             kind = category(rec)
@@ -258,43 +252,39 @@ def stream(
     has them, else run (``on_fresh`` sees each new one first). With ``search`` the layouts are
     drawn in rounds, each steered by the rounds before it (:mod:`sim.search`)."""
     from sim.parallel import Workers
+    from sim.search import CrossEntropy
 
     done = done or {}
-    with Workers(workers, dask) as pool:  # one pool (or cluster) for every round
-        yield from _stream(family, rules, n, seed, trials, search, pool, done, on_fresh)
 
-
-def _stream(family, rules, n, seed, trials, search, pool, done, on_fresh):
-    """:func:`stream` on an open pool."""
-
-    def _key(t: LayoutTask) -> tuple:
+    def key(t: LayoutTask) -> tuple:
         return (family.name, t.seed, t.index)
 
-    def run(tasks: list[LayoutTask]) -> Iterator[dict[str, Any]]:
-        fresh = pool.imap(run_layout, [t for t in tasks if _key(t) not in done])
+    def run(pool: Workers, tasks: list[LayoutTask]) -> Iterator[dict[str, Any]]:
+        fresh = pool.imap(run_layout, [t for t in tasks if key(t) not in done])
         try:
             for t in tasks:
-                result = done.get(_key(t))
+                result = done.get(key(t))
                 if result is None:
                     result = next(fresh)
                     if on_fresh is not None:
                         on_fresh(result)
                 yield result
-            for _ in fresh:  # nothing is left: this lets the pool shut down in order
+            for _ in fresh:  # nothing is left: this lets the pool's map end in order
                 pass
         finally:
             fresh.close()
 
-    if not search:
-        yield from run([LayoutTask(family.source, seed, i, rules, trials) for i in range(n)])
-        return
-    from sim.search import CrossEntropy
-
-    ce = CrossEntropy()
-    for lo, hi in ce.rounds(n):
-        steer = ce.steer()
-        batch = list(
-            run([LayoutTask(family.source, seed, i, rules, trials, steer) for i in range(lo, hi)])
-        )
-        ce.update(batch)
-        yield from batch
+    with Workers(workers, dask) as pool:  # one pool (or cluster) for every round
+        if not search:
+            tasks = [LayoutTask(family.source, seed, i, rules, trials) for i in range(n)]
+            yield from run(pool, tasks)
+            return
+        ce = CrossEntropy()
+        for lo, hi in ce.rounds(n):
+            steer = ce.steer()
+            tasks = [
+                LayoutTask(family.source, seed, i, rules, trials, steer) for i in range(lo, hi)
+            ]
+            batch = list(run(pool, tasks))
+            ce.update(batch)
+            yield from batch

@@ -119,12 +119,13 @@ class Layout:
 
 @cache
 def _scenario(layout: Layout) -> Scenario:
+    from sim.campaign import load_once
+    from sim.families import load_family
     from sim.scenario import load_scenario
-    from sim.stress import _family
 
     if layout.scenario is not None:
         return load_scenario(layout.scenario)
-    return _family(layout.family).sample(layout.seed, layout.index).scenario
+    return load_once(layout.family, load_family).sample(layout.seed, layout.index).scenario
 
 
 def solvable_layouts(layouts: list[Layout], imap: Callable) -> list[Layout]:
