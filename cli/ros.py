@@ -33,22 +33,19 @@ def _replay_header(bag: Path, sc: Any, rs: Any, start_ns: int, n: int) -> dict[s
     }
 
 
+def _site_and_rules(command):
+    """--site and --rules: what the robots' world is, and which rules decide in it."""
+    for decorate in reversed([
+        click.option("--site", required=True, metavar="SCENARIO", help="The site: a scenario (name or path) giving zone, obstacles, routes and robots."),
+        click.option("--rules", "-r", "rules", required=True, metavar="METHOD", help="Rule set: shipped name or path."),
+    ]):  # fmt: skip
+        command = decorate(command)
+    return command
+
+
 @main.command()
 @click.argument("bag", type=click.Path(path_type=Path))
-@click.option(
-    "--site",
-    required=True,
-    metavar="SCENARIO",
-    help="The site: a scenario (name or path) giving zone, obstacles, routes and robots.",
-)
-@click.option(
-    "--rules",
-    "-r",
-    "rules",
-    required=True,
-    metavar="METHOD",
-    help="Rule set: shipped name or path.",
-)
+@_site_and_rules
 @click.option(
     "--map",
     "topic_map",
@@ -179,20 +176,7 @@ def _print_summary(h: dict[str, Any], s: dict[str, Any]) -> None:
     metavar="ws://HOST:PORT",
     help="The robots' rosbridge server (ros2 launch rosbridge_server rosbridge_websocket_launch.xml).",
 )
-@click.option(
-    "--site",
-    required=True,
-    metavar="SCENARIO",
-    help="The site: a scenario (name or path) giving zone, obstacles, routes and robots.",
-)
-@click.option(
-    "--rules",
-    "-r",
-    "rules",
-    required=True,
-    metavar="METHOD",
-    help="Rule set: shipped name or path.",
-)
+@_site_and_rules
 @click.option(
     "--map",
     "topic_map",
