@@ -20,15 +20,15 @@ set's efficiency.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from itertools import combinations
 
 import numpy as np
 
 from sa_rules.common import Action
-from sa_rules.geometry import inside, polyline_hits_rect
+from sa_rules.geometry import inside
 from sa_rules.motion import STOP, Pose
+from sa_rules.planning import blocking
 from sa_rules.safety import filter_command
 from sim.scenario import Perturbation, Scenario
 from sim.world import World
@@ -114,8 +114,7 @@ def drive(scenario: Scenario, k: int, done: frozenset[int]) -> Turn:
     others = [b for b in world.bodies if b is not me]
     parked = [(b.id, b.pose, STOP) for b in others]
     in_zone = [b.id for b in others if inside(b.pose.x, b.pose.y, site.zone)]
-    route = [(me.pose.x, me.pose.y), *me.path[me.wp :]]
-    blocked = any(polyline_hits_rect(route, box) for box in site.inflated_obstacles)
+    blocked = blocking(site, [(me.pose.x, me.pose.y), *me.path[me.wp :]])
     action = Action.RECOVER if blocked and me.has_recovery() else Action.PROCEED
     actions = {b.id: Action.YIELD for b in others}
     actions[me.id] = action
@@ -135,10 +134,3 @@ def drive(scenario: Scenario, k: int, done: frozenset[int]) -> Turn:
         if me.at_goal:
             return Turn(True, round((tick + 1) * spec.dt_s, 6))
     return Turn(False, spec.timeout_s, f"not at its goal within {spec.timeout_s:g} s")
-
-
-def efficiency(time_s: float, verdict: OracleVerdict) -> float | None:
-    """A rule set's completion time over the oracle's (below 1: faster than one at a time)."""
-    if not verdict.solvable or not verdict.time_s:
-        return None
-    return time_s / verdict.time_s if math.isfinite(time_s) else None
