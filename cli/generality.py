@@ -370,10 +370,7 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
     out = _output(out or Path(f"{rules.name}_tuned.yaml"), (".yaml",), "--out")
     doc = yaml.safe_load(Path(rules.source).read_text(encoding="utf-8"))
     ps = t.parse_params(params, doc)
-    try:
-        import optuna  # noqa: F401
-    except ImportError:
-        raise SaRulesError("needs the tune extra: pip install 'sa-rules[tune]'") from None
+    t.require_optuna()  # before any layout is run
     with Workers(workers or os.cpu_count() or 1, dask) as pool:  # one pool for every batch
         lines, tuned_doc = _tune(
             rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed, pool.imap

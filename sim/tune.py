@@ -176,6 +176,15 @@ def score(
     return out
 
 
+def require_optuna() -> Any:
+    """Optuna, or the one line that says which extra brings it."""
+    try:
+        import optuna
+    except ImportError:
+        raise SaRulesError("needs the tune extra: pip install 'sa-rules[tune]'") from None
+    return optuna
+
+
 def tune(
     doc: dict[str, Any],
     params: list[Param],
@@ -187,10 +196,7 @@ def tune(
     on_batch: Callable[[int, float], None] | None = None,
 ) -> tuple[dict[str, float], dict[str, float], list[dict[str, Any]]]:
     """The best values found, their training score, and every candidate tried (in order)."""
-    try:
-        import optuna
-    except ImportError:
-        raise SaRulesError("needs the tune extra: pip install 'sa-rules[tune]'") from None
+    optuna = require_optuna()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(direction="maximize", sampler=optuna.samplers.TPESampler(seed=seed))
     study.enqueue_trial({p.name: _get(doc, p.path) for p in params}, skip_if_exists=True)
