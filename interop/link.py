@@ -14,17 +14,14 @@ import math
 from dataclasses import dataclass
 
 from sa_rules.common import Action, ArmState
-from sa_rules.comprehension import evaluate
 from sa_rules.geometry import wrap_angle
+from sa_rules.liveness import Coordinator, remaining_routes
 from sa_rules.motion import STOP, Command, Pose, step
-from sa_rules.perception import perceive
-from sa_rules.projection import project
 from sa_rules.rules import Decision, RuleSet
-from sa_rules.safety import filter_command
 from sa_rules.state import RobotObservation
 from sim.controller import advance
 from sim.scenario import Scenario
-from sim.trial import Tick
+from sim.trial import Tick, control
 from sim.world import Body
 
 
@@ -71,7 +68,7 @@ class Link:
             )
             for i, r in enumerate(spec.robots)
         }  # fmt: skip
-        self.latches: dict[str, str | None] = {}
+        self.coordinator = Coordinator(rules, scenario.site, self.ids, spec.deadlock_s)
         self.ticks = 0
 
     def step(self, observations: dict[str, Observation], t_s: float | None = None) -> Step:
@@ -82,7 +79,7 @@ class Link:
         missing = [rid for rid in self.ids if rid not in observations]
         if missing:
             raise ValueError(f"no observation of {', '.join(missing)}")
-        spec, site = self.scenario.spec, self.scenario.site
+        spec = self.scenario.spec
         dt = spec.dt_s
         t = self.ticks * dt if t_s is None else t_s
         bodies = [self.bodies[rid] for rid in self.ids]
@@ -93,6 +90,7 @@ class Link:
             # Headings inside [-π, π) as given (bit for bit, as the simulator's), others wrapped.
             b.pose = o.pose if -math.pi <= th < math.pi else Pose(x, y, wrap_angle(th))
             b.command = Command(*o.velocity)
+            b.note_position()
             b.wp = advance(b.pose, b.path, b.wp, b.gains)
             # As the simulator does: arrival is judged on every pose after the first.
             if (
@@ -113,24 +111,10 @@ class Link:
                     values["arm"] = o.arm
                 obs = RobotObservation.build(values)
             observed.append(obs)
-        state = perceive(t, observed, site)
-        nominal = {b.id: b.nominal() for b in bodies}
-        state = project(state, nominal, site)
-        evals = evaluate(self.rules, state, self.latches, explain=self.explain)
-        self.latches, requested = {}, {}
-        for b in bodies:
-            e = evals[b.id]
-            self.latches[b.id] = e.latch
-            requested[b.id] = b.command_for(e.decision.action, nominal[b.id])
-        verdicts = {
-            b.id: filter_command(
-                b.pose,
-                requested[b.id],
-                [(o.id, o.pose, requested[o.id]) for o in bodies if o is not b],
-                site,
-            )
-            for b in bodies
-        }
+        self.coordinator.progress(self.ticks, remaining_routes(observed))
+        state, nominal, evals, requested, verdicts = control(
+            self.coordinator, bodies, t, observed, explain=self.explain
+        )
         poses = {}
         for b in bodies:
             b.action = evals[b.id].decision.action

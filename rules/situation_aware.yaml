@@ -3,8 +3,10 @@ name: situation_aware
 description: >
   Situation-aware locomotion: priority from load, urgency, distance to the shared zone and
   predicted conflicts; a robot whose route is blocked by an obstacle takes its recovery path;
-  the lower-priority robot waits outside the shared zone until the higher-priority robot has
-  cleared it; the arm in sensing posture keeps the base still.
+  the shared zone admits one robot at a time, the next by priority, and the others wait outside
+  it; a robot stops for a predicted collision with a higher-priority robot or with one standing
+  in its way; in a deadlock the member chosen to give way backs off; the arm in sensing posture
+  keeps the base still.
 priority:
   # P_i = alpha L_i + beta Q_i - gamma D_i - delta C_i
   weights: {alpha: 10.0, beta: 2.0, gamma: 0.5, delta: 1.0}
@@ -18,14 +20,23 @@ rules:
     description: An obstacle box lies on the remaining default route, so switch to the recovery path.
     when: self.route.blocked and self.route.has_recovery and not self.route.on_recovery
     action: recover
+  - id: back-off-from-deadlock
+    description: >
+      In a deadlock (robots held in a cycle, each by the next, or no progress for the deadlock
+      time) the member chosen to give way (the lowest-priority one; a robot admitted to the zone
+      inherits the priority of the robots waiting for it) backs away from the robots it holds
+      up, until none is held by it.
+    when: self.in_deadlock and self.rank == deadlock.lowest_rank
+    action: back_off
+    hold_until: self.blocking == 0
   - id: wait-for-priority-robot
-    description: Hold outside the shared zone while a higher-priority robot is in or approaching it.
-    when: self.zone.approaching and not self.has_priority and (other.zone.inside or other.zone.approaching)
+    description: Hold outside the shared zone until it admits this robot (one at a time, the next by priority).
+    when: self.zone.approaching and not self.zone.admitted
     action: wait
-    hold_until: not other.zone.inside and not other.zone.approaching
+    hold_until: self.zone.admitted
   - id: yield-predicted-collision
-    description: Stop in place while the projection predicts closing within d_min of a higher-priority robot.
-    when: projection.robot_conflict and not self.has_priority
+    description: Stop in place while the projection predicts closing within d_min of a higher-priority robot, or of where any robot stands now.
+    when: (projection.robot_conflict and other.rank < self.rank) or projection.standing_conflict
     action: yield
   - id: proceed
     description: Nothing stands in the way, so follow the active waypoint sequence.

@@ -16,6 +16,9 @@ class Action(StrEnum):
     """Drive to the scenario's waiting point and hold there."""
     RECOVER = "recover"
     """Switch to the scenario's recovery path and follow it."""
+    BACK_OFF = "back_off"
+    """Drive straight back or ahead, away from the robots held up by this one, and give up any
+    claim on the shared zone (a way out of a deadlock)."""
 
 
 class ArmState(StrEnum):

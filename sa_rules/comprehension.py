@@ -9,8 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
+from sa_rules.common import Action
 from sa_rules.conditions import WhyNot
-from sa_rules.facts import Score, build_facts, priority_holders, score
+from sa_rules.facts import Context, Score, build_facts, context, score
 from sa_rules.rules import Decision, RuleSet
 from sa_rules.state import SituationState
 
@@ -40,6 +41,13 @@ class Evaluation(NamedTuple):
     """The facts the rules read (every fact when explaining)."""
     rules: tuple[RuleResult, ...] | None = None
     """Every rule's result, in order (only when explaining)."""
+    rank: int = 1
+    other: str | None = None
+    """The robot ``other.*`` meant."""
+    held_by: tuple[str, ...] = ()
+    """The robots the deciding rule holds this one back for (a wait or yield), for the
+    wait-for graph: ``other`` for a rule that reads ``other.*``, the robots ahead in the zone's
+    queue for one that reads the admission (see :attr:`Rule.blames`)."""
 
 
 def evaluate(
@@ -70,14 +78,33 @@ def evaluate(
         )
         for rid, r in state.robots.items()
     }
-    holders = priority_holders(state, scores, ruleset.tie_margin)
-    all_facts = build_facts(state, scores, holders, None if explain else ruleset.reads)
+    ctx = context(state, scores, ruleset.tie_margin)
+    all_facts = build_facts(state, ctx, None if explain else ruleset.reads)
+    blames = ruleset.blames
     out = {}
     for rid in state.robots:
         facts = all_facts[rid]
         decision, results = decide(ruleset, facts, latches.get(rid), explain=explain)
         latch = decision.rule if decision.rule in ruleset.latching else None
-        out[rid] = Evaluation(scores[rid], rid in holders, decision, latch, facts, results)
+        rank = ctx.rank[rid]
+        held_by = _held_by(ctx, rid, blames.get(decision.rule)) if decision.action in _HOLDING else ()
+        out[rid] = Evaluation(
+            scores[rid], rank == 1, decision, latch, facts, results, rank, ctx.other[rid], held_by
+        )
+    return out
+
+
+_HOLDING = (Action.WAIT, Action.YIELD)
+
+
+def _held_by(ctx: Context, rid: str, blame: tuple[bool, bool] | None) -> tuple[str, ...]:
+    if blame is None:
+        return ()
+    by_other, by_queue = blame
+    out = (ctx.other[rid],) if by_other else ()
+    if by_queue and rid in ctx.claimants:
+        ahead = ctx.claimants[: ctx.claimants.index(rid)]
+        out += tuple(o for o in ahead if o not in out)
     return out
 
 

@@ -1,8 +1,10 @@
 """The vocabulary of rule conditions: every field a rule can read, its type and meaning.
 
 A rule reads the situation from the deciding robot's point of view: ``self.*`` (the robot),
-``other.*`` (the nearest other robot), ``zone.*`` (the shared zone) and ``projection.*`` (what
-the projection of this robot's requested motion found). The pydantic models below are the
+``other.*`` (the other robot that matters most to it, see :func:`important_others`),
+``others.*`` (aggregates over every other robot), ``zone.*`` (the shared zone),
+``projection.*`` (what the projection of this robot's requested motion found) and
+``deadlock.*`` (the deadlock it is part of, if any). The pydantic models below are the
 declaration — the condition checker, ``sa-rules schema`` and the docs read types and
 descriptions from them — while at run time the facts are a flat ``{"self.zone.inside": ...}``
 mapping built by :func:`build_facts`, with one generated function for the paths a rule set
@@ -33,6 +35,11 @@ class RobotZoneFacts(BaseModel):
     )
     on_route: bool = Field(description="The remaining route enters (or starts in) the zone.")
     distance_m: float = Field(ge=0, description="D_i: distance to the zone, 0 inside.")
+    admitted: bool = Field(
+        description="The zone admits the robot: it is inside, or it claims the zone (approaching, "
+        "not backing off) and is among the first `capacity` claimants of the queue (robots "
+        "inside first, then the approaching ones by rank)."
+    )
 
 
 class RouteFacts(BaseModel):
@@ -66,8 +73,31 @@ class RobotFacts(BaseModel):
     at_goal: bool
     action: Action = Field(description="The action executed last tick.")
     score: float = Field(description="Priority score P_i = αL + βQ − γD − δC.")
-    has_priority: bool = Field(
-        description="P_i is the highest score (within the tie margin, the lower index wins)."
+    has_priority: bool = Field(description="The robot ranks first (rank 1).")
+    rank: int = Field(
+        ge=1,
+        description="Place in the priority order over all robots, 1 first: a robot beats another "
+        "with a higher P_i, or within the tie margin with a lower index; robots are ordered by "
+        "how many others they beat, then by index.",
+    )
+    queue_position: int = Field(
+        ge=0,
+        description="0 when admitted to the zone or not claiming it; else how many places from "
+        "admission it is in the zone's queue (1: next).",
+    )
+    in_deadlock: bool = Field(
+        description="Member of a deadlock detected last tick: a cycle in the wait-for graph "
+        "(every member held by the next), or no progress by any robot for the deadlock time."
+    )
+    blocked_by: int = Field(
+        ge=0,
+        description="Index of the highest-ranked robot this one was held by last tick (0: none).",
+    )
+    blocking: int = Field(ge=0, description="How many robots were held by this one last tick.")
+    held_s: float = Field(
+        ge=0,
+        description="How long the robot has been held without a break: waiting, yielding, or "
+        "stopped by the safety filter.",
     )
     zone: RobotZoneFacts
     route: RouteFacts
@@ -75,6 +105,13 @@ class RobotFacts(BaseModel):
 
 class ProjectionFacts(BaseModel):
     robot_conflict: bool = Field(description="Predicted distance to a robot below d_min, closing.")
+    conflicts: int = Field(
+        ge=0, description="How many robots robot_conflict or standing_conflict is with."
+    )
+    standing_conflict: bool = Field(
+        description="The requested motion closes within d_min of where another robot stands "
+        "now: were that robot to stop, the safety filter would stop this one."
+    )
     obstacle_conflict: bool = Field(description="Predicted entry into an inflated obstacle box.")
     zone_conflict: bool = Field(description="Predicted simultaneous occupancy of the shared zone.")
     min_distance_m: float = Field(ge=0, description="Smallest predicted distance to another robot.")
@@ -84,13 +121,35 @@ class ProjectionFacts(BaseModel):
 class SharedZoneFacts(BaseModel):
     occupied: bool = Field(description="At least one robot is inside the zone.")
     occupants: int = Field(ge=0, description="How many robots are inside the zone.")
+    capacity: int = Field(ge=1, description="How many robots the zone admits at once.")
+
+
+class OthersFacts(BaseModel):
+    count: int = Field(ge=1, description="How many other robots there are.")
+    any_inside: bool = Field(description="Another robot is inside the zone.")
+    approaching: int = Field(ge=0, description="How many other robots approach the zone.")
+    nearest_m: float = Field(ge=0, description="Distance to the nearest other robot.")
+
+
+class DeadlockFacts(BaseModel):
+    members: int = Field(
+        ge=0, description="How many robots the deadlock this robot is in has (0: none)."
+    )
+    lowest_rank: int = Field(
+        ge=0,
+        description="The rank of the member that gives way: the lowest-priority member not "
+        "admitted to the zone (a robot admitted to the zone inherits the priority of those "
+        "waiting for it), or the lowest of all when every member is admitted; 0: no deadlock.",
+    )
 
 
 NAMESPACES: dict[str, type[BaseModel]] = {
     "self": RobotFacts,
     "other": RobotFacts,
+    "others": OthersFacts,
     "zone": SharedZoneFacts,
     "projection": ProjectionFacts,
+    "deadlock": DeadlockFacts,
 }
 
 
@@ -141,6 +200,7 @@ FIELD_RANGES: dict[str, tuple[float, float]] = {
 tell a divisor that can be 0 from one that cannot)."""
 
 _ROBOT_KEYS = [p[len("self.") :] for p in FIELDS if p.startswith("self.")]
+_BACK_OFF = Action.BACK_OFF
 
 
 class Score(NamedTuple):
@@ -163,28 +223,49 @@ def score(weights: Any, load: float, urgency: float, distance: float, cost: floa
     return Score(a, b, g, d, a + b - g - d)
 
 
-def priority_holders(
-    state: SituationState, scores: dict[str, Score], tie_margin: float
-) -> set[str]:
-    """The robot(s) with priority: highest score; within ``tie_margin``, the lower index wins."""
-    robots = state.robots
-    holders = set()
-    for i in robots:
-        pi = scores[i].total
-        for j in robots:
-            if j == i:
-                continue
-            pj = scores[j].total
-            beats = robots[i].index < robots[j].index if abs(pi - pj) <= tie_margin else pi > pj
-            if not beats:
-                break
-        else:
-            holders.add(i)
-    return holders
+class Context(NamedTuple):
+    """What comprehension worked out for every robot this tick, before the rules run."""
+
+    scores: dict[str, Score]
+    rank: dict[str, int]
+    claimants: list[str]
+    """The zone's queue: robots inside first, then those approaching it, each by rank."""
+    admitted: frozenset[str]
+    queue: dict[str, int]
+    """Queue position of each claimant not admitted (1: next)."""
+    other: dict[str, str]
+    """The robot ``other.*`` means, for each robot."""
+    live: dict[str, tuple[bool, int, int, float, int, int]]
+    """Per robot held or holding last tick: (in_deadlock, blocked_by, blocking, held_s,
+    deadlock members, deadlock lowest rank); a robot not listed is free."""
+
+
+_FREE = (False, 0, 0, 0.0, 0, 0)
+
+
+def beats(state: SituationState, scores: dict[str, Score], tie_margin: float, i: str, j: str) -> bool:
+    """Robot ``i`` beats ``j``: a higher score, or within ``tie_margin`` a lower index."""
+    pi, pj = scores[i].total, scores[j].total
+    if abs(pi - pj) <= tie_margin:
+        return state.robots[i].index < state.robots[j].index
+    return pi > pj
+
+
+def ranks(state: SituationState, scores: dict[str, Score], tie_margin: float) -> dict[str, int]:
+    """The priority order over all robots, 1 first: by how many others each beats (see
+    :func:`beats`), then by index. A total order even where the pairwise rule is not
+    transitive; with two robots, the winner of the pair ranks first."""
+    ids = list(state.robots)
+    if len(ids) == 2:
+        a, b = ids
+        return {a: 1, b: 2} if beats(state, scores, tie_margin, a, b) else {a: 2, b: 1}
+    wins = {i: sum(beats(state, scores, tie_margin, i, j) for j in ids if j != i) for i in ids}
+    order = sorted(ids, key=lambda i: (-wins[i], state.robots[i].index))
+    return {rid: k + 1 for k, rid in enumerate(order)}
 
 
 def nearest_other(state: SituationState, rid: str) -> str:
-    """The robot ``other.*`` refers to: the nearest one (ties: the lower index)."""
+    """The nearest other robot (ties: the lower index)."""
     others = [o for o in state.robots if o != rid]
     if len(others) == 1:
         return others[0]
@@ -196,6 +277,78 @@ def nearest_other(state: SituationState, rid: str) -> str:
             state.robots[o].index,
         ),
     )
+
+
+def context(state: SituationState, scores: dict[str, Score], tie_margin: float) -> Context:
+    """Ranks, the zone's queue, whom ``other.*`` means and the liveness facts, for every robot."""
+    robots, z = state.robots, state.zone
+    rank = ranks(state, scores, tie_margin)
+    by_rank = rank.__getitem__
+    inside = sorted(z.inside, key=by_rank)
+    claimants = inside + sorted(
+        (r for r in z.approaching if robots[r].action is not _BACK_OFF), key=by_rank
+    )
+    places = max(z.capacity, len(inside))
+    admitted = frozenset(claimants[:places])
+    queue = {rid: k - places + 1 for k, rid in enumerate(claimants) if k >= places}
+    ids = list(robots)
+    if len(ids) == 2:
+        a, b = ids
+        other = {a: b, b: a}
+    else:
+        other = important_others(state, rank, claimants)
+    live: dict[str, tuple[bool, int, int, float, int, int]] = {}
+    lv = state.liveness
+    if lv is not None and (lv.edges or lv.held_s or lv.deadlocks):
+        live = _liveness(state, rank, admitted)
+    return Context(scores, rank, claimants, admitted, queue, other, live)
+
+
+def important_others(
+    state: SituationState, rank: dict[str, int], claimants: list[str]
+) -> dict[str, str]:
+    """The robot that matters most to each robot: the highest-ranked one it is predicted to
+    collide with; else, when it is in the zone's queue, the robot at the head of the queue
+    (at the head itself: the next in line); else the nearest."""
+    conflicts = state.conflicts.robots if state.conflicts is not None else None
+    out = {}
+    for rid in state.robots:
+        with_ = conflicts[rid].conflicts_with if conflicts is not None else ()
+        if with_:
+            out[rid] = min(with_, key=rank.__getitem__)
+        elif rid in claimants and len(claimants) > 1:
+            out[rid] = claimants[1] if claimants[0] == rid else claimants[0]
+        else:
+            out[rid] = nearest_other(state, rid)
+    return out
+
+
+def _liveness(
+    state: SituationState, rank: dict[str, int], admitted: frozenset[str]
+) -> dict[str, tuple[bool, int, int, float, int, int]]:
+    lv = state.liveness
+    assert lv is not None
+    robots = state.robots
+    holders: dict[str, list[str]] = {}
+    blocking: dict[str, int] = {}
+    for e in lv.edges:
+        holders.setdefault(e.waiter, []).append(e.holder)
+        blocking[e.holder] = blocking.get(e.holder, 0) + 1
+    member: dict[str, tuple[int, int]] = {}
+    for d in lv.deadlocks:
+        waiting = [m for m in d.members if m not in admitted] or list(d.members)
+        lowest = max(rank[m] for m in waiting)
+        for m in d.members:
+            member.setdefault(m, (len(d.members), lowest))
+    out = {}
+    for rid in robots:
+        hs = holders.get(rid)
+        by = robots[min(hs, key=rank.__getitem__)].index if hs else 0
+        size, lowest = member.get(rid, (0, 0))
+        row = (rid in member, by, blocking.get(rid, 0), lv.held_s.get(rid, 0.0), size, lowest)
+        if row != _FREE:
+            out[rid] = row
+    return out
 
 
 ROBOT_FACTS: dict[str, str] = {
@@ -212,12 +365,19 @@ ROBOT_FACTS: dict[str, str] = {
     "urgency": "{R}.urgency",
     "at_goal": "{R}.at_goal",
     "action": "{R}.action",
-    "score": "{S}.total",
-    "has_priority": "{HP}",
+    "score": "c.scores[{ID}].total",
+    "has_priority": "c.rank[{ID}] == 1",
+    "rank": "c.rank[{ID}]",
+    "queue_position": "c.queue.get({ID}, 0)",
+    "in_deadlock": "c.live.get({ID}, FREE)[0]",
+    "blocked_by": "c.live.get({ID}, FREE)[1]",
+    "blocking": "c.live.get({ID}, FREE)[2]",
+    "held_s": "c.live.get({ID}, FREE)[3]",
     "zone.inside": "{ID} in z.inside",
     "zone.approaching": "{ID} in z.approaching",
     "zone.on_route": "{ID} in z.on_route",
     "zone.distance_m": "z.distance_m[{ID}]",
+    "zone.admitted": "{ID} in c.admitted",
     "route.blocked": "bool(st.obstacles.on_route[{ID}])",
     "route.obstacles": "len(st.obstacles.on_route[{ID}])",
     "route.has_recovery": "{R}.has_recovery",
@@ -226,29 +386,45 @@ ROBOT_FACTS: dict[str, str] = {
     "route.waypoints_left": "len({R}.waypoints)",
 }
 """How each ``self.*`` / ``other.*`` fact is read off S_t: an expression over the robot's
-observation ``R``, its id ``ID``, its score ``S`` and priority ``HP``, the zone state ``z``
+observation ``R`` and its id ``ID``, the tick's :class:`Context` ``c``, the zone state ``z``
 and the state ``st``."""
 assert list(ROBOT_FACTS) == _ROBOT_KEYS, "ROBOT_FACTS must list every RobotFacts field in order"
 _ROLES = {
-    "self": {"R": "me", "ID": "rid", "S": "s_me", "HP": "hp_me", "DISTANCE": "0.0"},
+    "self": {"R": "me", "ID": "rid", "DISTANCE": "0.0"},
     "other": {
         "R": "it",
         "ID": "oid",
-        "S": "s_it",
-        "HP": "hp_it",
         "DISTANCE": "hypot(it.pose.x - me.pose.x, it.pose.y - me.pose.y)",
     },
 }
-SHARED_FACTS = {"occupied": "z.occupied", "occupants": "len(z.inside)"}
-PROJECTION_FACTS = {name: f"p.{name}" for name in ProjectionFacts.model_fields}
-PROJECTION_PATHS = frozenset(f"projection.{name}" for name in PROJECTION_FACTS)
+SHARED_FACTS = {
+    "zone": {"occupied": "z.occupied", "occupants": "len(z.inside)", "capacity": "z.capacity"},
+    "others": {
+        "count": "len(st.robots) - 1",
+        "any_inside": "len(z.inside) > (rid in z.inside)",
+        "approaching": "len(z.approaching) - (rid in z.approaching)",
+        "nearest_m": "min(hypot(o.pose.x - me.pose.x, o.pose.y - me.pose.y) "
+        "for o in st.robots.values() if o is not me)",
+    },
+    "deadlock": {
+        "members": "c.live.get(rid, FREE)[4]",
+        "lowest_rank": "c.live.get(rid, FREE)[5]",
+    },
+    "projection": {
+        name: "len(p.conflicts_with)" if name == "conflicts" else f"p.{name}"
+        for name in ProjectionFacts.model_fields
+    },
+}
+PROJECTION_PATHS = frozenset(f"projection.{name}" for name in SHARED_FACTS["projection"])
+QUEUE_PATHS = frozenset({"self.zone.admitted", "self.queue_position"})
+"""The facts that say a robot is held by the zone's queue (see Rule.blames)."""
 
 
 def _expression(path: str) -> str:
     ns, _, name = path.partition(".")
     if ns in _ROLES:
         return ROBOT_FACTS[name].format(**_ROLES[ns])
-    return (SHARED_FACTS if ns == "zone" else PROJECTION_FACTS)[name]
+    return SHARED_FACTS[ns][name]
 
 
 @lru_cache(maxsize=64)
@@ -262,26 +438,24 @@ def fact_builder(paths: frozenset[str] | None = None) -> Callable[..., dict[str,
     selected = [p for p in FIELDS if paths is None or p in paths]
     entries = ", ".join(f"{p!r}: {_expression(p)}" for p in selected)
     source = (
-        "def build(st, rid, oid, s_me, s_it, hp_me, hp_it):\n"
+        "def build(st, rid, oid, c):\n"
         "    me, it, z = st.robots[rid], st.robots[oid], st.zone\n"
         + ("    p = st.conflicts.robots[rid]\n" if PROJECTION_PATHS.intersection(selected) else "")
         + f"    return {{{entries}}}\n"
     )
     namespace = {
-        "__builtins__": {"len": len, "bool": bool},
+        "__builtins__": {"len": len, "bool": bool, "min": min},
         "hypot": math.hypot,
         "polyline_length": polyline_length,
         "route_of": route_of,
+        "FREE": _FREE,
     }
     exec(compile(source, "<sa_rules.facts builder>", "exec"), namespace)  # noqa: S102 - our source
     return namespace["build"]
 
 
 def build_facts(
-    state: SituationState,
-    scores: dict[str, Score],
-    holders: set[str],
-    paths: frozenset[str] | None = None,
+    state: SituationState, ctx: Context, paths: frozenset[str] | None = None
 ) -> dict[str, dict[str, Any]]:
     """The fact mapping each robot's rules read this tick: ``paths`` only (default: all).
 
@@ -292,11 +466,8 @@ def build_facts(
         "project() must run before projection facts are built"
     )
     build = fact_builder(paths)
-    out = {}
-    for rid in state.robots:
-        oid = nearest_other(state, rid)
-        out[rid] = build(state, rid, oid, scores[rid], scores[oid], rid in holders, oid in holders)
-    return out
+    other = ctx.other
+    return {rid: build(state, rid, other[rid], ctx) for rid in state.robots}
 
 
 def default_facts(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
@@ -316,8 +487,13 @@ def default_facts(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
         {
             "self.index": 1,
             "other.index": 2,
+            "self.rank": 1,
+            "other.rank": 2,
             "self.zone.distance_m": 2.0,
             "other.zone.distance_m": 2.0,
+            "zone.capacity": 1,
+            "others.count": 1,
+            "others.nearest_m": 2.0,
         }
     )
     base.update({"other.distance_m": 2.0, "projection.min_distance_m": 2.0})

@@ -47,9 +47,11 @@ def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> Situatio
                     "approaching": approaching,
                     "on_route": on_route,
                     "distance_m": dist,
+                    "capacity": site.zone_capacity,
                 }
             ),
             "obstacles": ObstacleState.build({"on_route": blocked}),
             "conflicts": None,
+            "liveness": None,
         }
     )

@@ -1,7 +1,9 @@
 """Projection: roll each robot's requested motion forward and look for conflicts.
 
 The prediction is the paper's unicycle (eqs. 5–7) applied step by step over the horizon with
-the same :func:`sa_rules.motion.step` the simulator integrates with. A robot–robot conflict is
+the same :func:`sa_rules.motion.step` the simulator integrates with, each robot's own motion
+with the command it would request by proceeding, the others' with their intentions (the
+command their last decision implies: a waiting or yielding robot stands). A robot–robot conflict is
 a predicted distance below d_min that is also closer than now (closing motion only, so robots
 already too close but separating are not flagged).
 """
@@ -12,30 +14,57 @@ import math
 from operator import and_
 
 from sa_rules.geometry import distances, enters_box, signed_distance
-from sa_rules.motion import Command, rollout
+from sa_rules.motion import Command, Pose, Track, rollout
 from sa_rules.state import ConflictState, RobotProjection, Site, SituationState
 
 
-def project(state: SituationState, requested: dict[str, Command], site: Site) -> SituationState:
-    """Return ``state`` with C filled in from the robots' requested commands."""
+def project(
+    state: SituationState,
+    requested: dict[str, Command],
+    site: Site,
+    intended: dict[str, Command] | None = None,
+) -> SituationState:
+    """Return ``state`` with C filled in.
+
+    Each robot's own motion is its ``requested`` command (what proceeding would do); every
+    other robot moves as it ``intended`` (the command its last decision implies: a robot that
+    waits or yields where it stands stands still; default: its requested command too).
+    """
     n, dt, d_min, zone = site.horizon_steps, site.dt_s, site.d_min_m, site.zone
     robots = state.robots
     ids = list(robots)
+    intended = requested if intended is None else intended
     paths = {rid: rollout(robots[rid].pose, requested[rid], dt, n) for rid in ids}
-    reach = {rid: abs(requested[rid].v) * n * dt for rid in ids}
-    zone_near = {rid: state.zone.distance_m[rid] <= reach[rid] for rid in ids}
-    in_zone: dict[str, list[bool]] = {}  # per robot, when needed: which samples are in the zone
+    same = {rid: intended[rid] == requested[rid] for rid in ids}
+    ipaths = {
+        rid: paths[rid] if same[rid] else rollout(robots[rid].pose, intended[rid], dt, n)
+        for rid in ids
+    }
+    zone_d = state.zone.distance_m
+    # which robots can reach the zone within the horizon, moving as requested / as intended
+    near = {rid: zone_d[rid] <= abs(requested[rid].v) * n * dt for rid in ids}
+    inear = {rid: zone_d[rid] <= abs(intended[rid].v) * n * dt for rid in ids}
+    # per robot and track (requested, intended), when needed: which samples are in the zone
+    in_zone: dict[tuple[str, bool], list[bool]] = {}
 
-    def samples_in_zone(rid: str) -> list[bool]:
-        if rid not in in_zone:
+    def samples_in_zone(rid: str, as_intended: bool) -> list[bool]:
+        key = (rid, as_intended and not same[rid])
+        if key not in in_zone:
+            track = ipaths[rid] if key[1] else paths[rid]
             xmin, ymin, xmax, ymax = zone
-            in_zone[rid] = [
+            in_zone[key] = [
                 xmin <= x <= xmax and ymin <= y <= ymax  # geometry.inside, inlined
-                for x, y in zip(paths[rid].xs, paths[rid].ys, strict=True)
+                for x, y in zip(track.xs, track.ys, strict=True)
             ]
-        return in_zone[rid]
+        return in_zone[key]
 
-    robot_conflict = dict.fromkeys(ids, False)
+    def zone_clash(mover: str, other: str) -> bool:
+        """``mover`` as requested and ``other`` as intended are in the zone at the same time."""
+        return any(map(and_, samples_in_zone(mover, False), samples_in_zone(other, True)))
+
+    conflicts_with: dict[str, list[str]] = {rid: [] for rid in ids}
+    in_way: dict[str, list[str]] = {rid: [] for rid in ids}
+    reach = {rid: abs(requested[rid].v) * n * dt for rid in ids}
     zone_conflict = dict.fromkeys(ids, False)
     min_d = dict.fromkeys(ids, math.inf)
     for a, i in enumerate(ids):
@@ -43,21 +72,31 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
             pi, pj = robots[i].pose, robots[j].pose
             d0 = math.hypot(pi.x - pj.x, pi.y - pj.y)
             ti, tj = paths[i], paths[j]
-            d = min(distances(ti.xs, ti.ys, tj.xs, tj.ys))
+            # i moving as requested against j as intended, and the other way round
+            d_i = min(distances(ti.xs, ti.ys, ipaths[j].xs, ipaths[j].ys))
+            if same[i] and same[j]:
+                d_j = d_i
+            else:
+                d_j = min(distances(ipaths[i].xs, ipaths[i].ys, tj.xs, tj.ys))
             # some predicted distance below d_min and below the current one (closing only)
-            if d < d_min and d < d0:
-                robot_conflict[i] = robot_conflict[j] = True
-            if d < min_d[i]:
-                min_d[i] = d
-            if d < min_d[j]:
-                min_d[j] = d
+            if d_i < d_min and d_i < d0:
+                conflicts_with[i].append(j)
+            if d_j < d_min and d_j < d0:
+                conflicts_with[j].append(i)
+            # and against where the other stands now (the safety filter's other outcome)
+            if d0 - reach[i] < d_min and _closes(ti, pj, d_min, d0):
+                in_way[i].append(j)
+            if d0 - reach[j] < d_min and _closes(tj, pi, d_min, d0):
+                in_way[j].append(i)
+            if d_i < min_d[i]:
+                min_d[i] = d_i
+            if d_j < min_d[j]:
+                min_d[j] = d_j
             # both must be able to reach the zone within the horizon
-            if (
-                zone_near[i]
-                and zone_near[j]
-                and any(map(and_, samples_in_zone(i), samples_in_zone(j)))
-            ):
-                zone_conflict[i] = zone_conflict[j] = True
+            if near[i] and inear[j] and zone_clash(i, j):
+                zone_conflict[i] = True
+            if near[j] and inear[i] and zone_clash(j, i):
+                zone_conflict[j] = True
     out: dict[str, RobotProjection] = {}
     for rid in ids:
         pose = robots[rid].pose
@@ -69,13 +108,19 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
             obstacle_conflict = enters_box(paths[rid], box, s0) is not None
             if obstacle_conflict:
                 break
+        mine, way = conflicts_with[rid], in_way[rid]
+        robot_conflict = bool(mine)
+        if way:
+            mine = sorted(set(mine + way), key=ids.index)
         out[rid] = RobotProjection.build(
             {
-                "robot_conflict": robot_conflict[rid],
+                "robot_conflict": robot_conflict,
+                "conflicts_with": mine,
+                "standing_conflict": bool(way),
                 "min_distance_m": min_d[rid],
                 "obstacle_conflict": obstacle_conflict,
                 "zone_conflict": zone_conflict[rid],
-                "cost": float(robot_conflict[rid] + zone_conflict[rid] + obstacle_conflict),
+                "cost": float(robot_conflict + zone_conflict[rid] + obstacle_conflict),
             }
         )
     return SituationState.build(
@@ -85,5 +130,14 @@ def project(state: SituationState, requested: dict[str, Command], site: Site) ->
             "zone": state.zone,
             "obstacles": state.obstacles,
             "conflicts": ConflictState.build({"horizon_s": site.horizon_s, "robots": out}),
+            "liveness": state.liveness,
         }
+    )
+
+
+def _closes(track: Track, other: Pose, d_min: float, d0: float) -> bool:
+    """``track`` comes within ``d_min`` of a robot standing at ``other``, closer than now."""
+    ox, oy = other.x, other.y
+    return any(
+        d < d_min and d < d0 for d in map(math.hypot, [x - ox for x in track.xs], [y - oy for y in track.ys])
     )

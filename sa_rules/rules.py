@@ -15,12 +15,12 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, field_validator
 
 from sa_rules.common import Action
 from sa_rules.conditions import Condition, ConditionError, first_match
 from sa_rules.errors import SaRulesError
-from sa_rules.facts import FIELD_RANGES, FIELD_TYPES
+from sa_rules.facts import FIELD_RANGES, FIELD_TYPES, QUEUE_PATHS
 from sa_rules.loading import Located, expect_kind, parse_yaml, read_yaml, validate_all
 from sa_rules.text import Description, RuleId, RuleSetName
 
@@ -79,6 +79,12 @@ class RuleSetFile(_Strict):
     priority: Priority = Field(default_factory=Priority)
     rules: list[RuleSpec] = Field(min_length=1)
     default_action: Action = Field(Action.PROCEED, description="The action when no rule fires.")
+    deadlock_s: PositiveFloat | None = Field(
+        None,
+        description="No progress toward any goal for this long (while not every robot has "
+        "arrived) is a deadlock the rules see (self.in_deadlock); default: the scenario's "
+        "deadlock_s.",
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,6 +105,19 @@ class Rule:
     hold_until: Condition | None
     line: int | None
 
+    @cached_property
+    def blames(self) -> tuple[bool, bool]:
+        """Whom a robot this rule holds (wait, yield) is held by, for the wait-for graph:
+        (``other``, the robots ahead of it in the zone queue), from the facts the rule reads:
+        a rule that reads ``other.*`` is held by that robot, one that reads the zone's
+        admission (``self.zone.admitted``, ``self.queue_position``, ``others.*``, ``zone.*``)
+        by the robots ahead of it in the queue."""
+        paths = set(self.when.paths) | set(self.hold_until.paths if self.hold_until else ())
+        return (
+            any(p.startswith("other.") for p in paths),
+            any(p in QUEUE_PATHS or p.startswith(("others.", "zone.")) for p in paths),
+        )
+
 
 @dataclass(frozen=True)
 class RuleSet:
@@ -112,6 +131,8 @@ class RuleSet:
     default_action: Action
     source: str
     sha256: str
+    deadlock_s: float | None = None
+    """The rule set's no-progress time (None: the scenario's)."""
 
     @property
     def ids(self) -> list[str]:
@@ -144,6 +165,11 @@ class RuleSet:
     def latching(self) -> frozenset[str]:
         """The ids of the rules with ``hold_until``."""
         return frozenset(r.id for r in self.rules if r.hold_until is not None)
+
+    @cached_property
+    def blames(self) -> dict[str, tuple[bool, bool]]:
+        """Per rule id: whom it holds a robot back for (:attr:`Rule.blames`)."""
+        return {r.id: r.blames for r in self.rules}
 
     @cached_property
     def reads(self) -> frozenset[str]:
@@ -228,6 +254,7 @@ def compile_all(doc: Located) -> tuple[RuleSet | None, list[SaRulesError]]:
         tie_margin=spec.priority.tie_margin,
         rules=tuple(rules),
         default_action=spec.default_action,
+        deadlock_s=spec.deadlock_s,
         source=doc.file,
         sha256=doc.sha256,
     ), problems

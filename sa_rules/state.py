@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any, Self
+from typing import Any, NamedTuple, Self
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -79,6 +79,7 @@ class ZoneState(_Model):
     )
     on_route: list[str] = Field(description="Ids of robots whose remaining route enters the zone.")
     distance_m: dict[str, float] = Field(description="D_i: distance of each robot to the zone.")
+    capacity: int = Field(1, description="How many robots the zone admits at once.")
 
 
 class ObstacleState(_Model):
@@ -93,6 +94,13 @@ class RobotProjection(_Model):
     robot_conflict: bool = Field(
         description="Predicted distance to another robot below d_min, closing."
     )
+    conflicts_with: list[str] = Field(
+        description="Ids of the robots of robot_conflict and standing_conflict, in scenario order."
+    )
+    standing_conflict: bool = Field(
+        description="The requested motion closes within d_min of where another robot stands "
+        "now (the safety filter's other outcome: that robot stopped)."
+    )
     min_distance_m: float = Field(description="Smallest predicted distance to another robot.")
     obstacle_conflict: bool = Field(description="Predicted entry into an inflated obstacle box.")
     zone_conflict: bool = Field(description="Predicted simultaneous occupancy of the shared zone.")
@@ -106,6 +114,35 @@ class ConflictState(_Model):
     robots: dict[str, RobotProjection]
 
 
+class WaitEdge(NamedTuple):
+    """One edge of the wait-for graph: ``waiter`` was held last tick because of ``holder``."""
+
+    waiter: str
+    holder: str
+    cause: str
+    """The rule that held it (its id) or ``safety filter``."""
+
+
+class Deadlock(NamedTuple):
+    members: tuple[str, ...]
+    """In scenario order."""
+    kind: str
+    """``cycle`` (every member held by the next) or ``no progress`` (every robot still driving,
+    for the deadlock time)."""
+    since_s: float
+
+
+class LivenessState(_Model):
+    """Who waits for whom: the wait-for graph of the last tick and the deadlocks in it."""
+
+    edges: list[WaitEdge] = Field(description="Who was held by whom, and by which rule.")
+    held_s: dict[str, float] = Field(
+        description="How long each robot has been held without a break (waiting, yielding or "
+        "stopped by the safety filter)."
+    )
+    deadlocks: list[Deadlock] = Field(description="The deadlocks detected, oldest first.")
+
+
 class SituationState(_Model):
     """S_t."""
 
@@ -114,6 +151,7 @@ class SituationState(_Model):
     zone: ZoneState
     obstacles: ObstacleState
     conflicts: ConflictState | None = None
+    liveness: LivenessState | None = None
 
 
 @dataclass(frozen=True)
@@ -132,6 +170,8 @@ class Site:
     dt_s: float
     workspace: Rect | None = None
     """The walls: the safety filter keeps every footprint inside (None: no walls)."""
+    zone_capacity: int = 1
+    """How many robots the shared zone admits at once."""
 
     @cached_property
     def inflated_obstacles(self) -> tuple[Rect, ...]:

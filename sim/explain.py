@@ -16,7 +16,6 @@ from typing import Any
 
 from sa_rules.comprehension import RuleResult
 from sa_rules.conditions import WhyNot
-from sa_rules.facts import nearest_other
 from sa_rules.planning import Plan
 from sa_rules.rules import Rule, RuleSet
 from sim.scenario import Scenario
@@ -98,7 +97,7 @@ def tick_entries(t: Tick, rules: RuleSet | None = None) -> list[dict[str, Any]]:
                         "detour": _detour(t.detours.get(rid)),
                     },
                     "other": {
-                        "robot": nearest_other(t.state, rid),
+                        "robot": e.other,
                         "distance_m": _r(f["other.distance_m"]),
                     },
                     "projection": {

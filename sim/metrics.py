@@ -15,12 +15,16 @@ Definitions (also in the README):
   ``stop_hold_s`` (a scenario parameter) for as long as it goes on doing so, each issue
   counted; a stop event lasting ``d`` seconds counts ``ceil(d / stop_hold_s)``. It is a way of
   counting, not of filtering: the filter still decides every tick afresh.
-* **deadlock_at_s** — the first time at which no robot had made progress for ``deadlock_s``
-  (a scenario parameter) while not every robot had arrived; a robot makes progress when its
-  remaining route becomes ``PROGRESS_M`` shorter than it has ever been on its current path.
-* **conflict** — 1 if at any tick two robots were inside the shared zone at once, or two robots
-  were *admitted* to it at once (inside or approaching it while proceeding or recovering, i.e.
-  without a yield or wait decision); else 0.
+* **deadlock_at_s** — the first time a deadlock was detected (:mod:`sa_rules.liveness`): a
+  cycle in the wait-for graph, or no robot's progress for ``deadlock_s`` (the rule set's or the
+  scenario's) while not every robot had arrived; a robot makes progress when its remaining
+  route becomes ``PROGRESS_M`` shorter than it has ever been on its current path.
+  ``deadlocks_detected`` / ``deadlocks_resolved`` count them and those that ended before the
+  trial did; ``deadlocks`` lists the first 20 (when, kind, members, what ended them).
+* **conflict** — 1 if at any tick more robots than the zone's capacity (1 unless the scenario
+  says otherwise) were inside the shared zone at once, or were *admitted* to it at once (inside
+  or approaching it while proceeding or recovering, i.e. without a yield, wait or back-off
+  decision); else 0.
 """
 
 from __future__ import annotations
@@ -36,7 +40,6 @@ from sa_rules.safety import Verdict
 from sa_rules.state import SituationState
 
 ADMITTING = (Action.PROCEED, Action.RECOVER)
-PROGRESS_M = 0.05
 _NAME = {a: a.value for a in Action}
 
 
@@ -69,18 +72,13 @@ class Metrics:
         self,
         robot_ids: list[str],
         dt: float,
-        deadlock_s: float = math.inf,
         stop_hold_s: float = math.inf,
+        capacity: int = 1,
     ) -> None:
         self.dt = dt
         self.stop_hold_s = stop_hold_s
         """Re-issue period of a lasting safety stop; infinite: one issue per stop event."""
-        self.deadlock_ticks = round(deadlock_s / dt) if math.isfinite(deadlock_s) else None
-        self.best: dict[tuple[str, bool], float] = {}
-        """Per robot and path (default, recovery): the shortest remaining route so far."""
-        self.progress_tick = 0
-        """The last tick after which some robot had made progress."""
-        self.deadlock_at: float | None = None
+        self.capacity = capacity
         self.robots = {rid: RobotTally() for rid in robot_ids}
         self.min_distance = math.inf
         self.conflict_at: float | None = None
@@ -98,20 +96,6 @@ class Metrics:
                 d = math.dist(poses[i], poses[j])
                 if d < self.min_distance:
                     self.min_distance = d
-
-    def progress(self, tick: int, remaining: dict[tuple[str, bool], float]) -> None:
-        """Remaining route of each robot still driving, keyed by (id, on recovery path), after
-        ``tick`` ticks; a ``tick`` past ticks not computed (fast-forward) counts them too."""
-        best = self.best
-        for key, r in remaining.items():
-            if key not in best:
-                best[key] = r
-            elif r < best[key] - PROGRESS_M:
-                best[key] = r
-                self.progress_tick = tick
-        n = self.deadlock_ticks
-        if self.deadlock_at is None and n is not None and tick - self.progress_tick >= n:
-            self.deadlock_at = (self.progress_tick + n) * self.dt
 
     def update(
         self,
@@ -142,7 +126,7 @@ class Metrics:
                 tally.stop_events[-1]["until_s"] = round(state.t_s, 6)
             tally.stopping = v.intervened
         z = state.zone
-        if self.both_inside_at is None and len(z.inside) >= 2:
+        if self.both_inside_at is None and len(z.inside) > self.capacity:
             self.both_inside_at = state.t_s
             self._reason(state.t_s, f"both inside the zone: {', '.join(z.inside)}")
         if self.admitted_at is None:
@@ -152,7 +136,7 @@ class Metrics:
                 if (rid in z.inside or rid in z.approaching)
                 and evals[rid].decision.action in ADMITTING
             ]
-            if len(admitted) >= 2:
+            if len(admitted) > self.capacity:
                 self.admitted_at = state.t_s
                 self._reason(
                     state.t_s, f"admitted to the zone without a yield: {', '.join(admitted)}"

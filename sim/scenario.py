@@ -55,6 +55,9 @@ class Zone(Box):
         1.0,
         description="A robot within this distance whose route enters the zone is 'approaching'.",
     )
+    capacity: int = Field(
+        1, ge=1, description="How many robots the zone admits at once (its admission queue)."
+    )
 
 
 class StartPose(_Strict):
@@ -159,6 +162,7 @@ class Scenario:
         self.site = Site(
             zone=spec.zone.rect,
             approach_m=spec.zone.approach_m,
+            zone_capacity=spec.zone.capacity,
             obstacles=tuple(o.rect for o in spec.obstacles),
             footprint_radius_m=spec.footprint_radius_m,
             d_min_m=spec.d_min_m,

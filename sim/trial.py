@@ -8,17 +8,16 @@ from typing import Any
 
 import numpy as np
 
-from sa_rules.comprehension import Evaluation, evaluate
+from sa_rules.comprehension import Evaluation
+from sa_rules.liveness import Coordinator
 from sa_rules.motion import STOP, Command, Pose
-from sa_rules.perception import perceive
 from sa_rules.planning import Plan
-from sa_rules.projection import project
 from sa_rules.rules import RuleSet
 from sa_rules.safety import Verdict, filter_command
-from sa_rules.state import SituationState
+from sa_rules.state import RobotObservation, SituationState
 from sim.metrics import Metrics
 from sim.scenario import Scenario
-from sim.world import World
+from sim.world import Body, World
 
 
 def trial_rng(seed: int, trial: int) -> np.random.Generator:
@@ -42,6 +41,49 @@ class Tick:
     """The planned detour (or the reason there is none) of each robot that has one."""
 
 
+def control(
+    coordinator: Coordinator,
+    bodies: list[Body],
+    t_s: float,
+    observations: list[RobotObservation] | None = None,
+    *,
+    explain: bool = False,
+) -> tuple[
+    SituationState,
+    dict[str, Command],
+    dict[str, Evaluation],
+    dict[str, Command],
+    dict[str, Verdict],
+]:
+    """The deciding half of a tick, for the simulator and for a robot link alike: observe,
+    perceive, project, evaluate, turn decisions into commands, filter them, and settle the
+    wait-for graph. Returns (state, nominal, evaluations, requested, verdicts)."""
+    site = coordinator.site
+    obs = [b.observe() for b in bodies] if observations is None else observations
+    nominal = {b.id: b.nominal() for b in bodies}
+    intended = {b.id: b.intent(nominal[b.id]) for b in bodies}
+    state, evals = coordinator.decide(t_s, obs, nominal, intended, explain=explain)
+    waiters: dict[str, list[tuple[float, float]]] = {}
+    for e in coordinator.edges:
+        p = state.robots[e.waiter].pose
+        waiters.setdefault(e.holder, []).append((p.x, p.y))
+    requested = {}
+    for b in bodies:
+        a = evals[b.id].decision.action
+        requested[b.id] = b.command_for(a, nominal[b.id], tuple(waiters.get(b.id, ())))
+    verdicts = {
+        b.id: filter_command(
+            b.pose,
+            requested[b.id],
+            [(o.id, o.pose, requested[o.id]) for o in bodies if o is not b],
+            site,
+        )
+        for b in bodies
+    }
+    coordinator.settle(t_s, state, evals, verdicts)
+    return state, nominal, evals, requested, verdicts
+
+
 def run_trial(
     scenario: Scenario,
     rules: RuleSet,
@@ -54,56 +96,40 @@ def run_trial(
     """Run one trial to completion or timeout and return its record.
 
     A tick is a function of the trial's dynamic state (poses, commands, actions, path progress,
-    latches, safety-stop flags) and of nothing else, time included. So when a tick leaves that
-    state exactly as it found it (the robots are standing still: waiting behind an occupied
-    zone, stopped for good by the filter), every later tick would repeat it, and with
-    ``fast_forward`` the remaining ticks are counted in one go instead of computed. The record
-    is the same either way (a test runs every shipped cell both ways); an ``observer`` sees
-    every tick, so it turns fast-forwarding off.
+    latches, the wait-for graph, safety-stop flags) and of nothing else, time included. So
+    when a tick leaves that state exactly as it found it (the robots are standing still:
+    waiting behind an occupied zone, stopped for good by the filter), every later tick would
+    repeat it, and with ``fast_forward`` the remaining ticks are counted in one go instead of
+    computed. The record is the same either way (a test runs every shipped cell both ways); an
+    ``observer`` sees every tick, so it turns fast-forwarding off.
     """
-    spec, site = scenario.spec, scenario.site
+    spec = scenario.spec
     world = World(scenario, trial_rng(seed, trial))
     initial = {
         b.id: [round(b.pose.x, 6), round(b.pose.y, 6), round(b.pose.theta, 6)] for b in world.bodies
     }
     ids = [b.id for b in world.bodies]
-    metrics = Metrics(ids, spec.dt_s, spec.deadlock_s, spec.stop_hold_s)
+    coordinator = Coordinator(rules, scenario.site, ids, spec.deadlock_s)
+    metrics = Metrics(ids, spec.dt_s, spec.stop_hold_s, spec.zone.capacity)
     metrics.distance([(b.pose.x, b.pose.y) for b in world.bodies])
-    metrics.progress(0, _remaining(world))
-    latches: dict[str, str | None] = {}
+    coordinator.progress(0, _remaining(world))
     n_ticks = round(spec.timeout_s / spec.dt_s)
     explain = observer is not None
     fast_forward = fast_forward and not explain
     bodies = world.bodies
-    projecting = explain or rules.uses_projection  # the independent baseline predicts nothing
     tick = 0
     before = None  # the dynamic state this tick starts from, when it may be a fixed point
     while tick < n_ticks and not world.arrived:
         t = tick * spec.dt_s
-        state = perceive(t, [b.observe() for b in bodies], site)
-        nominal = {b.id: b.nominal() for b in bodies}
-        if projecting:
-            state = project(state, nominal, site)
-        evals = evaluate(rules, state, latches, explain=explain)
-        latches, requested, actions = {}, {}, {}
-        for b in bodies:
-            e = evals[b.id]
-            latches[b.id], actions[b.id] = e.latch, e.decision.action
-            requested[b.id] = b.command_for(e.decision.action, nominal[b.id])
-        verdicts = {
-            b.id: filter_command(
-                b.pose,
-                requested[b.id],
-                [(o.id, o.pose, requested[o.id]) for o in bodies if o is not b],
-                site,
-            )
-            for b in bodies
-        }
+        state, nominal, evals, requested, verdicts = control(
+            coordinator, bodies, t, explain=explain
+        )
         metrics.update(state, evals, verdicts)
         commands = {rid: v.command for rid, v in verdicts.items()}
+        actions = {rid: e.decision.action for rid, e in evals.items()}
         world.step(commands, actions, (tick + 1) * spec.dt_s)
         metrics.distance([(b.pose.x, b.pose.y) for b in bodies])
-        metrics.progress(tick + 1, _remaining(world))
+        coordinator.progress(tick + 1, _remaining(world))
         if observer is not None:
             poses = {b.id: b.pose for b in world.bodies}
             detours = {b.id: b.detour for b in bodies if b.detour is not None}
@@ -111,31 +137,34 @@ def run_trial(
         tick += 1
         # Only a tick in which no robot moved can have left the state as it found it.
         if fast_forward and set(commands.values()) == {STOP}:
-            after = _dynamic_state(world, latches, metrics)
+            after = _dynamic_state(world, coordinator, metrics, tick)
             if after == before and tick < n_ticks:
                 metrics.update(state, evals, verdicts, ticks=n_ticks - tick)
                 tick = n_ticks
-                metrics.progress(tick, _remaining(world))
+                coordinator.progress(tick, _remaining(world))
             before = after
         else:
             before = None
-    return _record(scenario, rules, seed, trial, world, metrics, initial, tick)
+    return _record(scenario, rules, seed, trial, world, metrics, coordinator, initial, tick)
 
 
 def _remaining(world: World) -> dict[tuple[str, bool], float]:
     return {(b.id, b.on_recovery): b.remaining_m() for b in world.bodies if not b.at_goal}
 
 
-def _dynamic_state(world: World, latches: dict[str, str | None], metrics: Metrics) -> tuple:
+def _dynamic_state(world: World, coordinator: Coordinator, metrics: Metrics, tick: int) -> tuple:
     """Everything a tick reads that can change from one tick to the next."""
     return (
-        [(b.pose, b.command, b.action, b.wp, b.on_recovery, b.at_goal) for b in world.bodies],
-        latches,
+        [(b.pose, b.command, b.action, b.wp, b.on_recovery, b.at_goal, b.hold) for b in world.bodies],
+        coordinator.latches,
+        coordinator.key(tick),
         [t.stopping for t in metrics.robots.values()],
     )
 
 
-def _record(scenario, rules, seed, trial, world, metrics, initial, ticks) -> dict[str, Any]:
+def _record(
+    scenario, rules, seed, trial, world, metrics, coordinator, initial, ticks
+) -> dict[str, Any]:
     spec = scenario.spec
     success = all(b.at_goal for b in world.bodies)
     time_s = max(b.arrived_s for b in world.bodies) if success else spec.timeout_s
@@ -173,7 +202,7 @@ def _record(scenario, rules, seed, trial, world, metrics, initial, ticks) -> dic
         "conflict_reason": metrics.conflict_reason,
         "both_inside_at_s": _t(metrics.both_inside_at),
         "admitted_at_s": _t(metrics.admitted_at),
-        "deadlock_at_s": _t(metrics.deadlock_at),
+        **coordinator.summary(),
         "ticks": ticks,
         "robots": robots,
     }

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sa_rules.common import Action, ArmState
-from sa_rules.geometry import wrap_angle
+from sa_rules.geometry import inside, wrap_angle
 from sa_rules.motion import STOP, Command, Pose, step
 from sa_rules.planning import Plan, blocking, plan_detour
 from sa_rules.state import RobotObservation, Site
@@ -16,7 +16,8 @@ from sim.controller import advance, track, tracking_margin_m
 from sim.scenario import Controller, RobotSpec, Scenario
 
 # Enum members looked up once (a class attribute lookup on an Enum is slow in the hot path).
-_WAIT, _YIELD, _RECOVER, _ARM_WAITING = Action.WAIT, Action.YIELD, Action.RECOVER, ArmState.WAITING
+_WAIT, _YIELD, _RECOVER, _BACK_OFF = Action.WAIT, Action.YIELD, Action.RECOVER, Action.BACK_OFF
+_ARM_WAITING = ArmState.WAITING
 
 
 @dataclass
@@ -37,6 +38,11 @@ class Body:
     """The map a detour is planned on when no recovery path is drawn (None: never planned)."""
     detour: Plan | None = None
     """The plan for the current blockage of the default route, or the one being followed."""
+    hold: tuple[float, float] | None = None
+    """Where the robot last backed off to: it waits there instead of at its waiting point,
+    until it enters the zone."""
+    away: tuple[tuple[float, float], ...] = ()
+    """Where the robots it backs off from stood, when it last backed off."""
 
     def __post_init__(self) -> None:
         self.id: str = self.spec.id
@@ -117,27 +123,90 @@ class Body:
             return STOP
         return track(self.pose, self.path[self.wp], self.gains)
 
-    def command_for(self, action: Action, nominal: Command | None = None) -> Command:
+    def command_for(
+        self,
+        action: Action,
+        nominal: Command | None = None,
+        away: tuple[tuple[float, float], ...] = (),
+    ) -> Command:
         """Turn a decision into a requested command (``nominal``: this tick's :meth:`nominal`,
-        when the caller has it already)."""
+        when the caller has it already; ``away``: where the robots held up by this one stand,
+        which a back-off drives away from)."""
         if self.at_goal:
             return STOP
         if action is _YIELD:
             return STOP
         if action is _WAIT:
-            target = self.spec.waiting_point
-            if (
-                target is None
-                or math.dist((self.pose.x, self.pose.y), target) <= self.gains.waypoint_tolerance_m
-            ):
-                return STOP
-            return track(self.pose, target, self.gains)
+            return self._waiting()
+        if action is _BACK_OFF:
+            self.away = away
+            return self._backing_off()
         if action is _RECOVER and not self.on_recovery:
             path = self.spec.recovery or self._planned_path()
             if path is not None:
                 self.path, self.wp, self.on_recovery = path, 0, True
                 return self.nominal()  # the new path's
         return self.nominal() if nominal is None else nominal
+
+    def note_position(self) -> None:
+        """After a move: a robot that backed off waits where it got to; one in the zone no
+        longer needs to."""
+        if self.action is _BACK_OFF:
+            self.hold = (self.pose.x, self.pose.y)
+        elif self.hold is not None and self.site is not None and inside(
+            self.pose.x, self.pose.y, self.site.zone
+        ):
+            self.hold = None
+
+    def intent(self, nominal: Command) -> Command:
+        """The command the robot's last decision implies, as the others' projection sees it:
+        a yielding robot stands, a waiting one drives to (or stands at) where it waits, one
+        proceeding follows its path (``nominal``), and one backing off goes on backing off."""
+        a = self.action
+        if self.at_goal or a is _YIELD:
+            return STOP
+        if a is _WAIT:
+            return self._waiting()
+        if a is _BACK_OFF:
+            return self._backing_off()
+        return nominal
+
+    def _waiting(self) -> Command:
+        """To the waiting point and stop there; after a back-off, stay where it ended."""
+        here = (self.pose.x, self.pose.y)
+        if self.hold is not None:
+            hx, hy = self.hold
+            ahead = (hx - here[0]) * math.cos(self.pose.theta) + (hy - here[1]) * math.sin(
+                self.pose.theta
+            )
+            if ahead <= 0.0 or math.dist(here, self.hold) <= self.gains.waypoint_tolerance_m:
+                return STOP
+            return track(self.pose, self.hold, self.gains)
+        target = self.spec.waiting_point
+        if target is None or math.dist(here, target) <= self.gains.waypoint_tolerance_m:
+            return STOP
+        return track(self.pose, target, self.gains)
+
+    def _backing_off(self) -> Command:
+        """Straight back or ahead at full speed, whichever leads away from ``self.away`` (back
+        when there is no one to leave), never from outside into the shared zone."""
+        x, y, th = self.pose
+        c, s = math.cos(th), math.sin(th)
+        ahead = sum(
+            ((x - ax) * c + (y - ay) * s) / (math.hypot(x - ax, y - ay) or 1.0)
+            for ax, ay in self.away
+        )
+        v = self.gains.v_max_mps * (1.0 if ahead > 0.0 else -1.0)
+        site = self.site
+        if site is not None:
+            dt = site.dt_s
+            nx, ny = x + v * c * dt, y + v * s * dt
+            if v > 0.0 and not inside(x, y, site.zone) and inside(nx, ny, site.zone):
+                return STOP
+            free = site.free_space
+            if free is not None and not inside(nx, ny, free):  # the wall: as far as it goes
+                return STOP
+        return Command(v, 0.0)
 
     def _planned_path(self) -> list[tuple[float, float]] | None:
         """The planned detour's waypoints, planned again from here if the robot has moved
@@ -189,6 +258,7 @@ class World:
             b.pose = Pose(x, y, wrap_angle(th))
             b.command = cmd
             b.action = actions[b.id]
+            b.note_position()
             b.wp = advance(b.pose, b.path, b.wp, b.gains)
             if (
                 b.arrived_s is None
