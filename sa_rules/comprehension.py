@@ -102,8 +102,11 @@ def _held_by(ctx: Context, rid: str, blame: tuple[bool, bool] | None) -> tuple[s
         return ()
     by_other, by_queue = blame
     out = (ctx.other[rid],) if by_other else ()
-    if by_queue and rid in ctx.claimants:
-        ahead = ctx.claimants[: ctx.claimants.index(rid)]
+    if by_queue:
+        if rid in ctx.claimants:
+            ahead = ctx.claimants[: ctx.claimants.index(rid)]
+        else:  # out of the queue while it lets others pass first
+            ahead = ctx.defers.get(rid, ())
         out += tuple(o for o in ahead if o not in out)
     return out
 

@@ -37,8 +37,8 @@ class RobotZoneFacts(BaseModel):
     distance_m: float = Field(ge=0, description="D_i: distance to the zone, 0 inside.")
     admitted: bool = Field(
         description="The zone admits the robot: it is inside, or it claims the zone (approaching, "
-        "not backing off) and is among the first `capacity` claimants of the queue (robots "
-        "inside first, then the approaching ones by rank)."
+        "not backing off, letting no robot pass first) and is among the first `capacity` "
+        "claimants of the queue (robots inside first, then the approaching ones by rank)."
     )
 
 
@@ -53,6 +53,13 @@ class RouteFacts(BaseModel):
     )
     on_recovery: bool = Field(
         description="The robot is following its recovery path (drawn or planned)."
+    )
+    goal_in_way: int = Field(
+        ge=0,
+        description="How many robots still driving this one lets pass first because, parked at "
+        "its goal, it would be in their way (its goal inside the zone their route enters, or "
+        "beside their route); of two robots each in the other's way so, the higher-ranked goes "
+        "first. While it lets any pass it does not claim the zone.",
     )
     remaining_m: float = Field(ge=0, description="Length of the remaining route.")
     waypoints_left: int = Field(ge=0, description="Waypoints left in the active sequence.")
@@ -229,12 +236,15 @@ class Context(NamedTuple):
     scores: dict[str, Score]
     rank: dict[str, int]
     claimants: list[str]
-    """The zone's queue: robots inside first, then those approaching it, each by rank."""
+    """The zone's queue: robots inside first, then those approaching it (not backing off, not
+    letting another pass first), each by rank."""
     admitted: frozenset[str]
     queue: dict[str, int]
     """Queue position of each claimant not admitted (1: next)."""
     other: dict[str, str]
     """The robot ``other.*`` means, for each robot."""
+    defers: dict[str, list[str]]
+    """The robots each robot lets pass first (see RouteFacts.goal_in_way)."""
     live: dict[str, tuple[bool, int, int, float, int, int]]
     """Per robot held or holding last tick: (in_deadlock, blocked_by, blocking, held_s,
     deadlock members, deadlock lowest rank); a robot not listed is free."""
@@ -284,10 +294,22 @@ def context(state: SituationState, scores: dict[str, Score], tie_margin: float) 
     robots, z = state.robots, state.zone
     rank = ranks(state, scores, tie_margin)
     by_rank = rank.__getitem__
+    parked = state.obstacles.parked_in_way
+    defers = {
+        r: [o for o in way if not (r in parked.get(o, ()) and rank[r] < rank[o])]
+        for r, way in parked.items()
+    }
+    defers = {r: way for r, way in defers.items() if way}
     inside = sorted(z.inside, key=by_rank)
-    claimants = inside + sorted(
-        (r for r in z.approaching if robots[r].action is not _BACK_OFF), key=by_rank
+    waiting = sorted(
+        (r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers),
+        key=by_rank,
     )
+    if len(waiting) > 1:  # first the robots none of the others, waiting where they are, is in the way of
+        in_way = state.obstacles.robots_in_way
+        clear = [r for r in waiting if not any(o in waiting for o in in_way.get(r, ()))]
+        waiting = clear + [r for r in waiting if r not in clear]
+    claimants = inside + waiting
     places = max(z.capacity, len(inside))
     admitted = frozenset(claimants[:places])
     queue = {rid: k - places + 1 for k, rid in enumerate(claimants) if k >= places}
@@ -301,7 +323,7 @@ def context(state: SituationState, scores: dict[str, Score], tie_margin: float) 
     lv = state.liveness
     if lv is not None and (lv.edges or lv.held_s or lv.deadlocks):
         live = _liveness(state, rank, admitted)
-    return Context(scores, rank, claimants, admitted, queue, other, live)
+    return Context(scores, rank, claimants, admitted, queue, other, defers, live)
 
 
 def important_others(
@@ -382,6 +404,7 @@ ROBOT_FACTS: dict[str, str] = {
     "route.obstacles": "len(st.obstacles.on_route[{ID}])",
     "route.has_recovery": "{R}.has_recovery",
     "route.on_recovery": "{R}.on_recovery",
+    "route.goal_in_way": "len(c.defers.get({ID}, ()))",
     "route.remaining_m": "polyline_length(route_of({R}))",
     "route.waypoints_left": "len({R}.waypoints)",
 }

@@ -105,6 +105,19 @@ def polyline_hits_rect(points: list[tuple[float, float]], r: Rect) -> bool:
     return False
 
 
+def distance_to_polyline(x: float, y: float, points: list[tuple[float, float]]) -> float:
+    """Distance from (x, y) to the polyline through ``points`` (one point: to that point)."""
+    best = math.hypot(x - points[0][0], y - points[0][1])
+    for (ax, ay), (bx, by) in zip(points, points[1:]):
+        dx, dy = bx - ax, by - ay
+        seg = dx * dx + dy * dy
+        t = 0.0 if seg == 0.0 else clip(((x - ax) * dx + (y - ay) * dy) / seg, 0.0, 1.0)
+        d = math.hypot(x - ax - t * dx, y - ay - t * dy)
+        if d < best:
+            best = d
+    return best
+
+
 def polyline_length(points: list[tuple[float, float]]) -> float:
     return sum(math.dist(a, b) for a, b in zip(points, points[1:], strict=False))
 

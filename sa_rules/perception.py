@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from sa_rules.geometry import distance_to_rect, inside, polyline_hits_rect
+import math
+
+from sa_rules.geometry import distance_to_polyline, distance_to_rect, inside, polyline_hits_rect
 from sa_rules.state import ObstacleState, RobotObservation, Site, SituationState, ZoneState
 
 
@@ -11,14 +13,19 @@ def route_of(obs: RobotObservation) -> list[tuple[float, float]]:
     return [(obs.pose.x, obs.pose.y), *obs.waypoints]
 
 
+PARKING_MARGIN_M = 0.1
+"""Beyond d_min: how close to a route a parked robot is in the way (the tracker cuts corners)."""
+
+
 def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> SituationState:
     """Build S_t: shared-zone occupancy and approach, and obstacles on each remaining route."""
     zone = site.zone
     inside_ids, approaching, on_route, dist = [], [], [], {}
     blocked: dict[str, list[int]] = {}
+    routes = {}
     for r in robots:
         x, y = r.pose.x, r.pose.y
-        route = route_of(r)
+        route = routes[r.id] = route_of(r)
         d = distance_to_rect(x, y, zone)
         dist[r.id] = d
         is_in = inside(x, y, zone)
@@ -36,6 +43,36 @@ def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> Situatio
                 i for i, box in enumerate(site.inflated_obstacles) if polyline_hits_rect(route, box)
             ]
         )
+    parked: dict[str, list[str]] = {}
+    in_way: dict[str, list[str]] = {}
+    driving = [r for r in robots if not r.at_goal]
+    if len(driving) > 1:
+        d_min = site.d_min_m
+        reach = d_min + PARKING_MARGIN_M
+        for r in driving:
+            gx, gy = r.goal
+            goal_in_zone = inside(gx, gy, zone)
+            way = [
+                o.id
+                for o in driving
+                if o is not r
+                and (
+                    (goal_in_zone and o.id in on_route)
+                    or distance_to_polyline(gx, gy, routes[o.id]) < reach
+                )
+            ]
+            if way:
+                parked[r.id] = way
+            x, y = r.pose.x, r.pose.y
+            ahead = [
+                o.id
+                for o in driving
+                if o is not r
+                and (d := distance_to_polyline(o.pose.x, o.pose.y, routes[r.id])) < d_min
+                and d < math.hypot(o.pose.x - x, o.pose.y - y) - 1e-9
+            ]
+            if ahead:
+                in_way[r.id] = ahead
     return SituationState.build(
         {
             "t_s": t_s,
@@ -50,7 +87,7 @@ def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> Situatio
                     "capacity": site.zone_capacity,
                 }
             ),
-            "obstacles": ObstacleState.build({"on_route": blocked}),
+            "obstacles": ObstacleState.build({"on_route": blocked, "parked_in_way": parked, "robots_in_way": in_way}),
             "conflicts": None,
             "liveness": None,
         }

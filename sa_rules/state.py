@@ -83,9 +83,22 @@ class ZoneState(_Model):
 
 
 class ObstacleState(_Model):
-    """O: which obstacle boxes (inflated by the footprint) lie on each robot's remaining route."""
+    """O: which obstacle boxes (inflated by the footprint) lie on each robot's remaining route,
+    and which robots each robot would be an obstacle to once parked at its goal."""
 
     on_route: dict[str, list[int]]
+    parked_in_way: dict[str, list[str]] = Field(
+        default_factory=dict,
+        description="Per robot still driving: the other robots still driving whose remaining "
+        "route enters the zone while this robot's goal lies inside it, or passes within "
+        "d_min + PARKING_MARGIN_M of its goal (robots with none are left out).",
+    )
+    robots_in_way: dict[str, list[str]] = Field(
+        default_factory=dict,
+        description="Per robot still driving: the other robots still driving that stand, where "
+        "they are now, within d_min of its remaining route ahead of it (robots with none are "
+        "left out).",
+    )
 
 
 class RobotProjection(_Model):
