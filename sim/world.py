@@ -181,11 +181,20 @@ class Body:
             )
             if ahead <= 0.0 or math.dist(here, self.hold) <= self.gains.waypoint_tolerance_m:
                 return STOP
-            return track(self.pose, self.hold, self.gains)
+            return self._outside_zone(track(self.pose, self.hold, self.gains))
         target = self.spec.waiting_point
         if target is None or math.dist(here, target) <= self.gains.waypoint_tolerance_m:
             return STOP
-        return track(self.pose, target, self.gains)
+        return self._outside_zone(track(self.pose, target, self.gains))
+
+    def _outside_zone(self, cmd: Command) -> Command:
+        """``cmd``, or a stop if its next step would take the robot from outside into the zone
+        (a robot waiting or backing off stays out of it)."""
+        site = self.site
+        if site is None or cmd.v <= 0.0 or inside(self.pose.x, self.pose.y, site.zone):
+            return cmd
+        x, y, _ = step(self.pose, cmd, site.dt_s)
+        return STOP if inside(x, y, site.zone) else cmd
 
     def _backing_off(self) -> Command:
         """Straight back or ahead at full speed, whichever leads away from ``self.away`` (back
@@ -198,15 +207,11 @@ class Body:
         )
         v = self.gains.v_max_mps * (1.0 if ahead > 0.0 else -1.0)
         site = self.site
-        if site is not None:
-            dt = site.dt_s
-            nx, ny = x + v * c * dt, y + v * s * dt
-            if v > 0.0 and not inside(x, y, site.zone) and inside(nx, ny, site.zone):
+        if site is not None and site.free_space is not None:
+            nx, ny = x + v * c * site.dt_s, y + v * s * site.dt_s
+            if not inside(nx, ny, site.free_space):  # the wall: as far as it goes
                 return STOP
-            free = site.free_space
-            if free is not None and not inside(nx, ny, free):  # the wall: as far as it goes
-                return STOP
-        return Command(v, 0.0)
+        return self._outside_zone(Command(v, 0.0))
 
     def _planned_path(self) -> list[tuple[float, float]] | None:
         """The planned detour's waypoints, planned again from here if the robot has moved
