@@ -12,7 +12,7 @@ from cli.main import main
 
 ROOT = Path(__file__).parents[1]
 S = (ROOT / "scenarios" / "s2_intersection.yaml").read_text()
-R = (ROOT / "rules" / "situation_aware.yaml").read_text()
+R = (ROOT / "tests" / "data" / "two_robot_rules.yaml").read_text()  # the rule set as it was for two robots: its lines stay put
 
 # name: (file kind, the file text, the exact error line; FILE stands for the file name)
 CASES = {
@@ -139,7 +139,7 @@ CASES = {
     "rules_unknown_action": (
         "r",
         R.replace("action: recover", "action: recovr"),
-        "error: FILE:20: rules[1].action: must be one of 'proceed', 'yield', 'wait' or 'recover' (got 'recovr') (did you mean 'recover'?)",
+        "error: FILE:20: rules[1].action: must be one of 'proceed', 'yield', 'wait', 'recover' or 'back_off' (got 'recovr') (did you mean 'recover'?)",
     ),
     "rules_cond_syntax": (
         "r",

@@ -12,7 +12,7 @@ from cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted((ROOT / "rules").glob("*.yaml")) + sorted((ROOT / "scenarios").glob("*.yaml"))
-SA = ROOT / "rules" / "situation_aware.yaml"
+SA = ROOT / "tests" / "data" / "two_robot_rules.yaml"  # the rule set as it was for two robots: its lines stay put
 S1 = ROOT / "scenarios" / "s1_loaded_priority.yaml"
 S3 = ROOT / "scenarios" / "s3_blocked_path.yaml"
 
@@ -123,7 +123,7 @@ def test_unknown_action_lists_the_actions(here):
     assert out == (
         [
             f"bad.yaml:{ln('action: recovr')}: rules[1].action: must be one of 'proceed', "
-            "'yield', 'wait' or 'recover' (got 'recovr') (did you mean 'recover'?)"
+            "'yield', 'wait', 'recover' or 'back_off' (got 'recovr') (did you mean 'recover'?)"
         ],
         1,
     )

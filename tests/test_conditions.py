@@ -294,7 +294,7 @@ def test_unknown_field_without_close_match_lists_namespace():
     """With no close match, the fields under the same prefix are listed."""
     rejects(
         "zone.xyzzy",
-        "unknown field 'zone.xyzzy'; fields under 'zone': zone.occupants, zone.occupied (at column 1)",
+        "unknown field 'zone.xyzzy'; fields under 'zone': zone.capacity, zone.occupants, zone.occupied (at column 1)",
     )
 
 
@@ -394,7 +394,7 @@ def test_enums_of_different_types_cannot_be_compared():
     rejects(
         "self.arm == self.action",
         f"cannot compare 'self.arm' (one of {ARM_CHOICES}) with 'self.action' "
-        "(one of ['proceed', 'yield', 'wait', 'recover']) (at column 1)",
+        "(one of ['proceed', 'yield', 'wait', 'recover', 'back_off']) (at column 1)",
     )
 
 

@@ -150,13 +150,13 @@ def test_tracing_does_not_change_the_trial(scenario, method, seed, trial):
 
 
 def test_why_not_names_the_failed_clause_and_its_value():
-    """S1 tick 0: r2's wait rule did not fire because r2 has priority."""
+    """S1 tick 0: r2's wait rule did not fire because the zone admits r2 (it has priority)."""
     _, entries, _ = trace("s1", "situation_aware")
     (rule,) = [r for r in at(entries, 0, "r2")["rules"] if r["id"] == "wait-for-priority-robot"]
     assert rule["fired"] is False
     assert rule["why_not"] == {
-        "clause": "not self.has_priority",
-        "values": {"self.has_priority": True},
+        "clause": "not self.zone.admitted",
+        "values": {"self.zone.admitted": True},
     }
 
 
@@ -178,21 +178,22 @@ def test_fired_rules_have_no_why_not_and_unfired_ones_have_one():
 
 
 def test_a_latched_rule_is_carried_while_its_release_condition_fails(tmp_path):
-    """With a wait rule that needs other.zone.approaching, the latch holds r1 from tick 12."""
+    """With a release that also wants r2 0.5 m from the zone, the latch holds r1 from tick 132,
+    when the zone has admitted it but r2 is still that close."""
     rules = variant(
         tmp_path,
         "latched.yaml",
-        "(other.zone.inside or other.zone.approaching)",
-        "other.zone.approaching",
+        "hold_until: self.zone.admitted",
+        "hold_until: self.zone.admitted and other.zone.distance_m > 0.5",
     )
     entries = ticks_of(jsonl("s1", "--rules", str(rules), "--robot", "r1", "--all"))
     carried = [e["tick"] for e in entries if e["decision"]["carried"]]
-    assert carried[0] == 12
-    e = next(e for e in entries if e["tick"] == 12)
+    assert carried[0] == 132
+    e = next(e for e in entries if e["tick"] == 132)
     assert e["decision"] == {"action": "wait", "rule": "wait-for-priority-robot", "carried": True}
     (rule,) = [r for r in e["rules"] if r["id"] == "wait-for-priority-robot"]
     assert rule["fired"] and rule["carried"] and rule["decided"]
-    assert next(e for e in entries if e["tick"] == 11)["decision"]["carried"] is False
+    assert next(e for e in entries if e["tick"] == 131)["decision"]["carried"] is False
 
 
 def test_rich_view_marks_a_held_decision(tmp_path):
@@ -200,11 +201,11 @@ def test_rich_view_marks_a_held_decision(tmp_path):
     rules = variant(
         tmp_path,
         "latched.yaml",
-        "(other.zone.inside or other.zone.approaching)",
-        "other.zone.approaching",
+        "hold_until: self.zone.admitted",
+        "hold_until: self.zone.admitted and other.zone.distance_m > 0.5",
     )
     res = invoke(
-        "explain", "s1", "--rules", str(rules), "--robot", "r1", "--ticks", "12:12", "--all"
+        "explain", "s1", "--rules", str(rules), "--robot", "r1", "--ticks", "132:132", "--all"
     )
     assert res.exit_code == 0
     assert "(held from an earlier tick)" in res.stdout
@@ -321,7 +322,7 @@ def test_rich_view_shows_rules_why_not_and_outcome():
     assert res.exit_code == 0
     out = res.stdout
     assert "wait-for-priority-robot" in out
-    assert "failed: not self.has_priority" in out
+    assert "failed: not self.zone.admitted" in out
     assert "situation_aware: success in 25.70 s" in out
 
 
@@ -413,7 +414,9 @@ def test_compare_with_an_identical_rule_set_never_diverges(tmp_path):
 
 
 def test_alpha_zero_hands_the_aisle_to_robot_1_from_tick_0(tmp_path):
-    """With alpha = 0 the S1 priority tie goes to r1: divergence at tick 0, and a timeout."""
+    """With alpha = 0 the S1 priority tie goes to r1: divergence at tick 0. r1's station is
+    in r2's way, so r1 lets r2 pass first all the same, and both arrive as with alpha = 10
+    (before the N-robot rules this variant timed out)."""
     rules = variant(tmp_path, "alpha0.yaml", "alpha: 10.0", "alpha: 0.0")
     objs = jsonl("s1", "--rules", "situation_aware", "--compare", str(rules))
     div = objs[2]
@@ -425,7 +428,7 @@ def test_alpha_zero_hands_the_aisle_to_robot_1_from_tick_0(tmp_path):
     assert priority_holder(div["b"]) == "r1"
     ra, rb = objs[3], objs[4]
     assert (ra["success"], ra["time_s"]) == (True, 25.7)
-    assert (rb["success"], rb["time_s"]) == (False, 55.0)
+    assert (rb["success"], rb["time_s"]) == (True, 25.7)
 
 
 def test_zero_tie_margin_diverges_at_tick_4_in_s2(tmp_path):

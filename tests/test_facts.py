@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from sa_rules.common import Action
 from sa_rules.comprehension import decide, evaluate
-from sa_rules.facts import FIELDS, build_facts, default_facts, nearest_other, priority_holders
+from sa_rules.facts import FIELDS, build_facts, context, default_facts
 from sa_rules.geometry import polyline_length
 from sa_rules.rules import load_rules, parse_rules
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS
@@ -41,9 +41,15 @@ def ticks(scenario: str, method: str):
     return out
 
 
-def plainly(state, rid: str, scores, holders) -> dict:
-    """The facts of robot ``rid``, read off S_t the long way (the reference)."""
-    oid = nearest_other(state, rid)
+def plainly(state, rid: str, ctx) -> dict:
+    """The facts of robot ``rid``, read off S_t and the tick's context the long way."""
+    oid = ctx.other[rid]
+    live = {}
+    lv = state.liveness
+    if lv is not None:
+        for e in lv.edges:
+            live.setdefault(("by", e.waiter), []).append(e.holder)
+            live[("blocking", e.holder)] = live.get(("blocking", e.holder), 0) + 1
     out = {}
     for role, who in (("self", rid), ("other", oid)):
         r = state.robots[who]
@@ -66,25 +72,56 @@ def plainly(state, rid: str, scores, holders) -> dict:
             "urgency": r.urgency,
             "at_goal": r.at_goal,
             "action": r.action,
-            "score": scores[who].total,
-            "has_priority": who in holders,
+            "score": ctx.scores[who].total,
+            "has_priority": ctx.rank[who] == 1,
+            "rank": ctx.rank[who],
+            "queue_position": ctx.queue.get(who, 0),
+            "in_deadlock": lv is not None and any(who in d.members for d in lv.deadlocks),
+            "blocked_by": min(
+                (state.robots[h].index for h in live.get(("by", who), ())),
+                key=lambda i: ctx.rank[next(r for r, o in state.robots.items() if o.index == i)],
+                default=0,
+            ),
+            "blocking": live.get(("blocking", who), 0),
+            "held_s": lv.held_s.get(who, 0.0) if lv is not None else 0.0,
             "zone.inside": who in state.zone.inside,
             "zone.approaching": who in state.zone.approaching,
             "zone.on_route": who in state.zone.on_route,
             "zone.distance_m": state.zone.distance_m[who],
+            "zone.admitted": who in ctx.admitted,
             "route.blocked": len(blocking) > 0,
             "route.obstacles": len(blocking),
             "route.has_recovery": r.has_recovery,
             "route.on_recovery": r.on_recovery,
+            "route.goal_in_way": len(ctx.defers.get(who, [])),
             "route.remaining_m": polyline_length([(r.pose.x, r.pose.y), *r.waypoints]),
             "route.waypoints_left": len(r.waypoints),
         }
         out.update({f"{role}.{k}": v for k, v in values.items()})
+    me = state.robots[rid]
+    others = [o for o in state.robots.values() if o is not me]
+    out["others.count"] = len(others)
+    out["others.any_inside"] = any(o.id in state.zone.inside for o in others)
+    out["others.approaching"] = sum(o.id in state.zone.approaching for o in others)
+    out["others.nearest_m"] = min(
+        math.dist((o.pose.x, o.pose.y), (me.pose.x, me.pose.y)) for o in others
+    )
     out["zone.occupied"] = bool(state.zone.inside)
     out["zone.occupants"] = len(state.zone.inside)
+    out["zone.capacity"] = state.zone.capacity
     p = state.conflicts.robots[rid]
-    for name in ("robot_conflict", "obstacle_conflict", "zone_conflict", "min_distance_m", "cost"):
+    out["projection.robot_conflict"] = p.robot_conflict
+    out["projection.conflicts"] = len(p.conflicts_with)
+    out["projection.standing_conflict"] = p.standing_conflict
+    for name in ("obstacle_conflict", "zone_conflict", "min_distance_m", "cost"):
         out[f"projection.{name}"] = getattr(p, name)
+    mine = [d for d in (lv.deadlocks if lv is not None else ()) if rid in d.members]
+    out["deadlock.members"] = len(mine[0].members) if mine else 0
+    if mine:
+        waiting = [m for m in mine[0].members if m not in ctx.admitted] or list(mine[0].members)
+        out["deadlock.lowest_rank"] = max(ctx.rank[m] for m in waiting)
+    else:
+        out["deadlock.lowest_rank"] = 0
     return out
 
 
@@ -95,10 +132,10 @@ CELLS = [(s, m) for s in PAPER_SCENARIOS for m in PAPER_METHODS]
 def test_every_fact_equals_its_plain_reading_of_the_state(scenario, method):
     """On every tick of a real trial: each fact, value and type, in the order of FIELDS."""
     for tick in ticks(scenario, method):
+        scores = {r: x.score for r, x in tick.evaluations.items()}
+        ctx = context(tick.state, scores, ruleset(method).tie_margin)
         for rid, e in tick.evaluations.items():
-            scores = {r: x.score for r, x in tick.evaluations.items()}
-            holders = {r for r, x in tick.evaluations.items() if x.has_priority}
-            expected = plainly(tick.state, rid, scores, holders)
+            expected = plainly(tick.state, rid, ctx)
             assert list(e.facts) == list(FIELDS)
             assert e.facts == expected
             assert [type(v) for v in e.facts.values()] == [type(v) for v in expected.values()]
@@ -110,9 +147,9 @@ def test_facts_of_some_paths_are_those_paths_of_all_facts(paths, k):
     tick = ticks("s3_blocked_path", "situation_aware")[k * 4]
     state = tick.state
     scores = {r: x.score for r, x in tick.evaluations.items()}
-    holders = priority_holders(state, scores, 0.25)
-    every = build_facts(state, scores, holders)
-    some = build_facts(state, scores, holders, frozenset(paths))
+    ctx = context(state, scores, 0.25)
+    every = build_facts(state, ctx)
+    some = build_facts(state, ctx, frozenset(paths))
     for rid in state.robots:
         assert some[rid] == {p: every[rid][p] for p in FIELDS if p in paths}
 
@@ -177,7 +214,7 @@ def test_a_rule_set_too_deep_for_python_decides_by_the_loop():
 def test_only_a_rule_set_that_can_use_the_projection_gets_one(monkeypatch):
     """No rule reads projection.* and δ = 0 (independent): a campaign trial does not project;
     the record equals the traced one, which always projects."""
-    import sim.trial
+    import sa_rules.liveness
 
     assert not ruleset("independent").uses_projection
     assert ruleset("fixed_priority").uses_projection  # reads projection.robot_conflict
@@ -190,8 +227,8 @@ def test_only_a_rule_set_that_can_use_the_projection_gets_one(monkeypatch):
     assert weighted.uses_projection
 
     calls = []
-    project = sim.trial.project
-    monkeypatch.setattr(sim.trial, "project", lambda *a: calls.append(1) or project(*a))
+    project = sa_rules.liveness.project
+    monkeypatch.setattr(sa_rules.liveness, "project", lambda *a: calls.append(1) or project(*a))
     sc = load_scenario(ROOT / "scenarios" / "s1_loaded_priority.yaml")
     untraced = run_trial(sc, ruleset("independent"), 0, 1)
     assert calls == []

@@ -325,11 +325,13 @@ def test_fast_forward_gives_the_record_of_every_tick_computed(scenario_name, met
 
 def test_fast_forward_skips_the_ticks_of_a_deadlock(monkeypatch):
     """S3 independent: r2 stands at the pallet until the timeout; those ticks are not computed."""
-    import sim.trial
+    import sa_rules.liveness
 
     calls = []
-    evaluate = sim.trial.evaluate
-    monkeypatch.setattr(sim.trial, "evaluate", lambda *a, **k: calls.append(1) or evaluate(*a, **k))
+    evaluate = sa_rules.liveness.evaluate
+    monkeypatch.setattr(
+        sa_rules.liveness, "evaluate", lambda *a, **k: calls.append(1) or evaluate(*a, **k)
+    )
     sc, rs = scenario("s3_blocked_path"), ruleset("independent")
     rec = run_trial(sc, rs, 0, 0)
     assert not rec["success"] and rec["ticks"] == round(sc.spec.timeout_s / sc.spec.dt_s)

@@ -104,7 +104,7 @@ def test_unknown_top_level_key_without_close_match_lists_keys(tmp_path):
     """An unknown key with no close match lists the keys allowed there."""
     file, exc = load_error(tmp_path, RULE + "zzzzzz: 1\n")
     assert str(exc) == (
-        f"{file}:7: zzzzzz: unknown key 'zzzzzz'; expected one of: name, description, priority, rules, default_action"
+        f"{file}:7: zzzzzz: unknown key 'zzzzzz'; expected one of: name, description, priority, rules, default_action, deadlock_s"
     )
 
 
@@ -127,7 +127,8 @@ def test_unknown_action_suggests_close_action(tmp_path):
     """A misspelt action value names the choices and the closest one."""
     file, exc = load_error(tmp_path, RULE.replace("action: proceed", "action: procede"))
     assert str(exc) == (
-        f"{file}:6: rules[0].action: must be one of 'proceed', 'yield', 'wait' or 'recover' "
+        f"{file}:6: rules[0].action: must be one of 'proceed', 'yield', 'wait', 'recover' "
+        "or 'back_off' "
         "(got 'procede') (did you mean 'proceed'?)"
     )
 
@@ -137,7 +138,7 @@ def test_unknown_default_action(tmp_path):
     file, exc = load_error(tmp_path, RULE + "default_action: stop\n")
     assert (
         str(exc)
-        == f"{file}:7: default_action: must be one of 'proceed', 'yield', 'wait' or 'recover' (got 'stop')"
+        == f"{file}:7: default_action: must be one of 'proceed', 'yield', 'wait', 'recover' or 'back_off' (got 'stop')"
     )
 
 

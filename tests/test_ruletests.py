@@ -103,7 +103,7 @@ cases:
     given: {self.at_goal: true}
     expect: {action: yield, rule: null}
   - name: wrongly expects a wait
-    given: {self.zone.approaching: true, self.has_priority: true, other.zone.approaching: true}
+    given: {self.zone.approaching: true, self.zone.admitted: true, other.zone.approaching: true}
     expect: {action: wait, rule: wait-for-priority-robot}
 """
 
@@ -116,7 +116,7 @@ def test_failing_case_exits_1_with_expected_actual_and_why_not(here):
         f"PASS t.yaml:{ln('- name: passes', 't.yaml')}: passes",
         f"FAIL t.yaml:{ln('- name: wrongly', 't.yaml')}: wrongly expects a wait: "
         "expected wait by wait-for-priority-robot, got proceed by proceed; "
-        "'wait-for-priority-robot' did not fire: not self.has_priority  [self.has_priority = true]",
+        "'wait-for-priority-robot' did not fire: not self.zone.admitted  [self.zone.admitted = true]",
         "1 passed, 1 failed",
     ]
 
@@ -208,8 +208,8 @@ def test_coverage_flags_rules_that_never_decide(here):
     res = invoke("test", "--coverage", write("t.yaml", ONLY_PROCEED))
     assert res.exit_code == 0
     lines = res.stdout.splitlines()
-    start = lines.index("coverage situation_aware: 1/5 rules (20%)")
-    table = lines[start + 1 : start + 6]
+    start = lines.index("coverage situation_aware: 1/6 rules (17%)")
+    table = lines[start + 1 : start + 7]
     assert [line.split()[0] for line in table] == load_rules(SA).ids
     for line in table:
         if line.split()[0] == "proceed":
@@ -219,16 +219,16 @@ def test_coverage_flags_rules_that_never_decide(here):
 
 
 def test_min_coverage_above_the_actual_fails(here):
-    """--min-coverage 50 with 20% of the rules covered exits 1 and says why."""
+    """--min-coverage 50 with 1 of 6 rules covered exits 1 and says why."""
     res = invoke("test", "--min-coverage", "50", write("t.yaml", ONLY_PROCEED))
     assert res.exit_code == 1
     assert res.stdout.splitlines()[-1] == "1 passed, 0 failed"
-    assert res.stderr.splitlines() == ["rule coverage 20.0% is below --min-coverage 50%"]
+    assert res.stderr.splitlines() == ["rule coverage 16.7% is below --min-coverage 50%"]
 
 
 def test_min_coverage_at_the_actual_passes(here):
     """--min-coverage equal to the actual coverage passes."""
-    res = invoke("test", "--min-coverage", "20", write("t.yaml", ONLY_PROCEED))
+    res = invoke("test", "--min-coverage", "16.6", write("t.yaml", ONLY_PROCEED))
     assert res.exit_code == 0
 
 
@@ -337,8 +337,8 @@ def test_unknown_expected_action_suggests_the_known_one(here):
     res = invoke("test", "t.yaml")
     assert res.exit_code == 2
     assert res.stderr.splitlines() == [
-        "error: t.yaml:4: cases[0].expect.action: must be one of 'proceed', 'yield', 'wait' or "
-        "'recover' (got 'proced') (did you mean 'proceed'?)"
+        "error: t.yaml:4: cases[0].expect.action: must be one of 'proceed', 'yield', 'wait', "
+        "'recover' or 'back_off' (got 'proced') (did you mean 'proceed'?)"
     ]
 
 

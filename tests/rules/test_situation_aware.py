@@ -28,6 +28,7 @@ def test_rule_order(ruleset):
     assert ruleset.ids == [
         "hold-while-sensing",
         "recover-blocked-route",
+        "back-off-from-deadlock",
         WAIT,
         "yield-predicted-collision",
         "proceed",
@@ -116,71 +117,117 @@ def test_recover_blocked_route_does_not_fire_on_clear_route(ruleset):
     assert r.why_not.values == {"self.route.blocked": False}
 
 
+# --------------------------------------------------------------------------- back-off-from-deadlock
+
+BACK_OFF = "back-off-from-deadlock"
+
+
+def test_back_off_fires_for_the_member_that_gives_way(ruleset):
+    """In a deadlock, the member whose rank is the one chosen to give way backs off."""
+    facts = default_facts(
+        {"self.in_deadlock": True, "self.rank": 2, "deadlock.lowest_rank": 2, "deadlock.members": 2}
+    )
+    decision, _ = decide(ruleset, facts, explain=True)
+    assert (decision.action, decision.rule) == (Action.BACK_OFF, BACK_OFF)
+
+
+def test_back_off_does_not_fire_for_the_other_members(ruleset):
+    """The member that does not give way fails on the rank clause."""
+    facts = default_facts(
+        {"self.in_deadlock": True, "self.rank": 1, "deadlock.lowest_rank": 2, "deadlock.members": 2}
+    )
+    _, results = decide(ruleset, facts, explain=True)
+    r = result(results, BACK_OFF)
+    assert r.fired is False
+    assert r.why_not.clause == "self.rank == deadlock.lowest_rank"
+    assert r.why_not.values == {"self.rank": 1, "deadlock.lowest_rank": 2}
+
+
+def test_back_off_does_not_fire_outside_a_deadlock(ruleset):
+    """No deadlock: the rule fails on its first clause."""
+    _, results = decide(ruleset, default_facts({"self.rank": 2}), explain=True)
+    r = result(results, BACK_OFF)
+    assert r.why_not.clause == "self.in_deadlock"
+    assert r.why_not.values == {"self.in_deadlock": False}
+
+
+def test_back_off_goes_on_while_a_robot_is_held_by_it(ruleset):
+    """Latched: the deadlock is broken (the cycle is gone) but a robot is still held by this
+    one, so it goes on backing off."""
+    facts = default_facts({"self.blocking": 1})
+    decision, _ = decide(ruleset, facts, latched=BACK_OFF, explain=True)
+    assert (decision.action, decision.rule, decision.carried) == (Action.BACK_OFF, BACK_OFF, True)
+
+
+def test_back_off_ends_when_no_robot_is_held_by_it(ruleset):
+    """Latched and nobody held by it: released, and the robot waits for the zone again."""
+    facts = default_facts({"self.zone.approaching": True, "self.blocking": 0})
+    decision, results = decide(ruleset, facts, latched=BACK_OFF, explain=True)
+    assert (decision.action, decision.rule) == (Action.WAIT, WAIT)
+    assert result(results, BACK_OFF).released is True
+
+
 # --------------------------------------------------------------------------- wait-for-priority-robot
 
 
-def test_wait_for_priority_robot_fires_when_other_inside(ruleset):
-    """Approaching without priority while the other robot is inside the zone waits."""
-    facts = default_facts({"self.zone.approaching": True, "other.zone.inside": True})
+def test_wait_fires_until_admitted(ruleset):
+    """Approaching and not admitted to the zone (it is held, or another is first in the queue):
+    wait."""
+    facts = default_facts({"self.zone.approaching": True, "self.queue_position": 1})
     decision, _ = decide(ruleset, facts, explain=True)
     assert (decision.action, decision.rule, decision.carried) == (Action.WAIT, WAIT, False)
 
 
-def test_wait_for_priority_robot_fires_when_other_approaching(ruleset):
-    """Approaching without priority while the other robot also approaches waits."""
-    facts = default_facts({"self.zone.approaching": True, "other.zone.approaching": True})
-    decision, _ = decide(ruleset, facts, explain=True)
-    assert (decision.action, decision.rule) == (Action.WAIT, WAIT)
-
-
-def test_wait_for_priority_robot_does_not_fire_with_priority(ruleset):
-    """The priority holder fails on `not self.has_priority` and proceeds."""
-    facts = default_facts(
-        {"self.zone.approaching": True, "self.has_priority": True, "other.zone.inside": True}
-    )
+def test_wait_does_not_fire_when_admitted(ruleset):
+    """Admitted to the zone, the robot fails on `not self.zone.admitted` and proceeds."""
+    facts = default_facts({"self.zone.approaching": True, "self.zone.admitted": True})
     decision, results = decide(ruleset, facts, explain=True)
     r = result(results, WAIT)
     assert r.fired is False
-    assert r.why_not.clause == "not self.has_priority"
-    assert r.why_not.values == {"self.has_priority": True}
+    assert r.why_not.clause == "not self.zone.admitted"
+    assert r.why_not.values == {"self.zone.admitted": True}
     assert decision.rule == "proceed"
 
 
-def test_wait_for_priority_robot_does_not_fire_when_other_clear(ruleset):
-    """With the other robot neither in nor approaching the zone the parenthesised clause fails."""
-    _, results = decide(ruleset, default_facts({"self.zone.approaching": True}), explain=True)
+def test_wait_does_not_fire_far_from_the_zone(ruleset):
+    """Not approaching the zone: the first clause fails."""
+    _, results = decide(ruleset, default_facts({}), explain=True)
     r = result(results, WAIT)
-    assert r.fired is False
-    assert r.why_not.clause == "(other.zone.inside or other.zone.approaching)"
-    assert r.why_not.values == {"other.zone.inside": False, "other.zone.approaching": False}
+    assert r.why_not.clause == "self.zone.approaching"
+    assert r.why_not.values == {"self.zone.approaching": False}
 
 
 # --------------------------------------------------------------------------- yield-predicted-collision
 
 
-def test_yield_predicted_collision_fires(ruleset):
-    """A predicted robot conflict without priority yields."""
-    decision, _ = decide(ruleset, default_facts({"projection.robot_conflict": True}), explain=True)
+def test_yield_predicted_collision_fires_for_a_higher_ranked_robot(ruleset):
+    """A predicted robot conflict with a higher-ranked robot yields."""
+    facts = default_facts({"projection.robot_conflict": True, "self.rank": 2, "other.rank": 1})
+    decision, _ = decide(ruleset, facts, explain=True)
     assert (decision.action, decision.rule) == (Action.YIELD, "yield-predicted-collision")
 
 
-def test_yield_predicted_collision_does_not_fire_with_priority(ruleset):
-    """The priority holder fails on `not self.has_priority` and proceeds."""
-    facts = default_facts({"projection.robot_conflict": True, "self.has_priority": True})
+def test_yield_predicted_collision_fires_for_a_robot_standing_in_the_way(ruleset):
+    """Where another robot stands is in the way: yield, whatever the ranks."""
+    facts = default_facts({"projection.standing_conflict": True, "self.rank": 1, "other.rank": 2})
+    decision, _ = decide(ruleset, facts, explain=True)
+    assert (decision.action, decision.rule) == (Action.YIELD, "yield-predicted-collision")
+
+
+def test_yield_predicted_collision_does_not_fire_for_a_lower_ranked_robot(ruleset):
+    """The higher-ranked robot of a conflict between moving robots proceeds: both clauses fail,
+    the why-not names the first alternative's failing clause."""
+    facts = default_facts({"projection.robot_conflict": True, "self.rank": 1, "other.rank": 2})
     decision, results = decide(ruleset, facts, explain=True)
     r = result(results, "yield-predicted-collision")
     assert r.fired is False
-    assert r.why_not.clause == "not self.has_priority"
-    assert r.why_not.values == {"self.has_priority": True}
     assert decision.rule == "proceed"
 
 
 def test_yield_predicted_collision_does_not_fire_without_conflict(ruleset):
-    """With no conflict predicted the rule fails on `projection.robot_conflict`."""
+    """With no conflict predicted the rule does not fire."""
     _, results = decide(ruleset, default_facts({"projection.zone_conflict": True}), explain=True)
-    r = result(results, "yield-predicted-collision")
-    assert r.why_not.clause == "projection.robot_conflict"
-    assert r.why_not.values == {"projection.robot_conflict": False}
+    assert result(results, "yield-predicted-collision").fired is False
 
 
 # --------------------------------------------------------------------------- proceed
@@ -191,7 +238,7 @@ def test_proceed_fires(ruleset):
     decision, results = decide(ruleset, default_facts({}), explain=True)
     assert (decision.action, decision.rule) == (Action.PROCEED, "proceed")
     assert [r.id for r in results] == ruleset.ids
-    assert [r.fired for r in results] == [False, False, False, False, True]
+    assert [r.fired for r in results] == [False, False, False, False, False, True]
 
 
 def test_proceed_does_not_fire_at_goal(ruleset):
@@ -214,28 +261,22 @@ def test_default_action_at_goal(ruleset):
 # --------------------------------------------------------------------------- hold / latch
 
 
-def test_hold_carries_wait_after_gaining_priority(ruleset):
-    """Latched and release false: wait is carried although `when` is false (priority flipped)."""
-    facts = default_facts(
-        {"self.zone.approaching": True, "self.has_priority": True, "other.zone.inside": True}
-    )
-    assert not next(r for r in ruleset.rules if r.id == WAIT).when(facts)
+def test_hold_carries_wait_until_admitted(ruleset):
+    """Latched and not admitted: wait is carried although `when` is false (it left the
+    approach distance, say, on its way to the waiting point)."""
+    facts = default_facts({"self.zone.approaching": False})
     decision, results = decide(ruleset, facts, latched=WAIT, explain=True)
     assert (decision.action, decision.rule, decision.carried) == (Action.WAIT, WAIT, True)
     assert result(results, WAIT).carried is True
 
 
-def test_hold_carries_wait_while_other_approaching(ruleset):
-    """Latched: the other robot still approaching keeps the hold (release needs both clear)."""
-    facts = default_facts({"other.zone.approaching": True})
-    decision, _ = decide(ruleset, facts, latched=WAIT, explain=True)
-    assert (decision.action, decision.rule, decision.carried) == (Action.WAIT, WAIT, True)
-
-
 def test_hold_released_falls_through_to_proceed(ruleset):
-    """Latched and release true: not carried, and the later proceed rule decides."""
+    """Latched and admitted: not carried, and the later proceed rule decides."""
     decision, results = decide(
-        ruleset, default_facts({"self.zone.approaching": True}), latched=WAIT, explain=True
+        ruleset,
+        default_facts({"self.zone.approaching": True, "self.zone.admitted": True}),
+        latched=WAIT,
+        explain=True,
     )
     assert (decision.action, decision.rule, decision.carried) == (Action.PROCEED, "proceed", False)
     r = result(results, WAIT)
@@ -243,8 +284,12 @@ def test_hold_released_falls_through_to_proceed(ruleset):
 
 
 def test_hold_released_then_predicted_collision_yields(ruleset):
-    """Released while a robot conflict is predicted: the yield rule after it decides."""
-    facts = default_facts({"projection.robot_conflict": True})
+    """Released while a conflict with a higher-ranked robot is predicted: the yield rule
+    after it decides."""
+    facts = default_facts(
+        {"self.zone.admitted": True, "projection.robot_conflict": True, "self.rank": 2,
+         "other.rank": 1}
+    )  # fmt: skip
     decision, _ = decide(ruleset, facts, latched=WAIT, explain=True)
     assert (decision.action, decision.rule, decision.carried) == (
         Action.YIELD,
@@ -255,7 +300,7 @@ def test_hold_released_then_predicted_collision_yields(ruleset):
 
 def test_hold_does_not_block_earlier_rule(ruleset):
     """An earlier rule (sensing) still takes over from a latched wait."""
-    facts = default_facts({"self.arm": "sensing", "other.zone.inside": True})
+    facts = default_facts({"self.arm": "sensing"})
     decision, _ = decide(ruleset, facts, latched=WAIT, explain=True)
     assert (decision.action, decision.rule, decision.carried) == (
         Action.YIELD,
