@@ -52,13 +52,39 @@ def entry(e: dict[str, Any]) -> Group:
             f"predicted: {', '.join(flags) or 'no conflict'}"
         )
     )
+    queue = (
+        "admitted"
+        if z["admitted"]
+        else (f"queue {z['queue_position']}" if z["queue_position"] else "")
+    )
+    if z["lets_pass"]:
+        queue = f"lets {', '.join(z['lets_pass'])} pass first"
     lines.append(
         Text(
             f"  P = αL {sc['load']:.2f} + βQ {sc['urgency']:.2f} − γD {sc['distance']:.2f}"
-            f" − δC {sc['conflict']:.2f} = {sc['total']:.2f}"
+            f" − δC {sc['conflict']:.2f} = {sc['total']:.2f}  rank {sc['rank']}"
             f"{'  (has priority)' if sc['has_priority'] else ''}"
+            f"{'  zone: ' + queue if queue else ''}"
         )
     )
+    if e["waits_for"]:
+        lines.append(
+            Text(
+                "  waits for "
+                + ", ".join(f"{w['robot']} ({w['because']})" for w in e["waits_for"]),
+                style="cyan",
+            )
+        )
+    if e["deadlock"]:
+        dl = e["deadlock"]
+        how = "; ".join(f"{x['from']} → {x['to']} ({x['because']})" for x in dl["edges"])
+        lines.append(
+            Text(
+                f"  DEADLOCK ({dl['kind']}, since {dl['since_s']:.1f} s): {', '.join(dl['members'])}"
+                + (f": {how}" if how else ""),
+                style="bold red",
+            )
+        )
     for rr in e["rules"]:
         t = Text("    ")
         if rr["fired"]:

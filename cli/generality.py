@@ -130,8 +130,10 @@ def stress(methods, family, n, seed, trials, workers, dask, search, out, resume,
     The oracle drives the robots one at a time in every order; a layout no order solves is
     "not shown solvable" and counts for no rule set. A trial passes when every robot arrives
     with no zone conflict and no safety stop; a failing one is a conflict, stopped (by the
-    safety filter), deadlock (no progress for the scenario's deadlock_s) or too slow.
-    Efficiency is a passing trial's time over the oracle's best one-at-a-time time.
+    safety filter), deadlock (a wait-for cycle, or no progress for deadlock_s, still
+    unresolved at the end) or too slow. "Deadlocks resolved" is the share of trials in which
+    every deadlock detected was resolved, of the share in which one was detected. Efficiency
+    is a passing trial's time over the oracle's best one-at-a-time time.
     """
     from sim.stress import StressTally
 
@@ -222,7 +224,7 @@ def _print_stress(summary: dict, fmt: str) -> None:
     if fmt == "json":
         click.echo(json.dumps(summary, indent=1))
         return
-    head = ["Rule set", "Solvable", "Trials", "Pass", "Success", "Conflict", "Deadlock", "Safety stop", "Min dist p1 (m)", "Median efficiency", "Failures"]  # fmt: skip
+    head = ["Rule set", "Solvable", "Trials", "Pass", "Success", "Conflict", "Deadlock", "Deadlocks resolved", "Safety stop", "Min dist p1 (m)", "Median efficiency", "Failures"]  # fmt: skip
     rows = []
     for m in summary["methods"]:
         rows.append(
@@ -234,6 +236,7 @@ def _print_stress(summary: dict, fmt: str) -> None:
                 _pct(m["success_rate"]),
                 _pct(m["conflict_rate"]),
                 _pct(m["deadlock_rate"]),
+                f"{_pct(m['resolved_rate'])} of {_pct(m['deadlocked_rate'])}",
                 _pct(m["stop_rate"]),
                 "–" if m["min_distance_p1_m"] is None else f"{m['min_distance_p1_m']:.2f}",
                 "–" if m["median_efficiency"] is None else f"{m['median_efficiency']:.2f}",

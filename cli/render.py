@@ -52,7 +52,7 @@ def table_rows(
     best = _best(cells)
     head = ["Scenario", "Method", "Success", "Time (s)", "Stops"]
     head += ["Stop events"] if events else []
-    head += ["Conflicts", "Min dist (m)"]
+    head += ["Conflicts", "Min dist (m)", "Deadlocks (resolved)"]
     if paper:
         head += ["Paper success", "Paper time (s)", "Δ time", "Paper stops", "Δ stops"]
         head += ["Paper conflicts"]
@@ -68,6 +68,7 @@ def table_rows(
             *([(_ms(c["stops"]), False)] if events else []),
             (_ms(c["conflicts"]), key in best["conflicts"]),
             (_ms(c["min_distance_m"]), key in best["min_distance"]),
+            (f"{c['deadlocks']['detected']} ({c['deadlocks']['resolved']})", False),
         ]
         if paper:
             p = TABLE_I.get(key)
@@ -140,6 +141,12 @@ def print_trial(console: Console, rec: dict[str, Any]) -> None:
         + (
             f" at {rec['conflict_at_s']:.1f} s ({rec['conflict_reason']})"
             if rec["conflict"]
+            else ""
+        )
+        + (
+            f"; {rec['deadlocks_detected']} deadlock(s) detected (first at "
+            f"{rec['deadlock_at_s']:.1f} s), {rec['deadlocks_resolved']} resolved"
+            if rec["deadlocks_detected"]
             else ""
         )
     )

@@ -121,7 +121,11 @@ class Link:
             x, y, th = step(b.pose, verdicts[b.id].command, dt)
             poses[b.id] = Pose(x, y, wrap_angle(th))  # where the command takes it, predicted
         detours = {b.id: b.detour for b in bodies if b.detour is not None}
-        tick = Tick(self.ticks, state, nominal, evals, requested, verdicts, poses, detours)
+        live = self.coordinator.liveness_state()
+        tick = Tick(
+            self.ticks, state, nominal, evals, requested, verdicts, poses, detours,
+            tuple(live.edges), tuple(live.deadlocks),
+        )  # fmt: skip
         self.ticks += 1
         return Step(
             {rid: v.command for rid, v in verdicts.items()},

@@ -87,7 +87,9 @@ def evaluate(
         decision, results = decide(ruleset, facts, latches.get(rid), explain=explain)
         latch = decision.rule if decision.rule in ruleset.latching else None
         rank = ctx.rank[rid]
-        held_by = _held_by(ctx, rid, blames.get(decision.rule)) if decision.action in _HOLDING else ()
+        held_by = (
+            _held_by(ctx, rid, blames.get(decision.rule)) if decision.action in _HOLDING else ()
+        )
         out[rid] = Evaluation(
             scores[rid], rank == 1, decision, latch, facts, results, rank, ctx.other[rid], held_by
         )

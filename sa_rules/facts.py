@@ -253,7 +253,9 @@ class Context(NamedTuple):
 _FREE = (False, 0, 0, 0.0, 0, 0)
 
 
-def beats(state: SituationState, scores: dict[str, Score], tie_margin: float, i: str, j: str) -> bool:
+def beats(
+    state: SituationState, scores: dict[str, Score], tie_margin: float, i: str, j: str
+) -> bool:
     """Robot ``i`` beats ``j``: a higher score, or within ``tie_margin`` a lower index."""
     pi, pj = scores[i].total, scores[j].total
     if abs(pi - pj) <= tie_margin:
@@ -305,7 +307,9 @@ def context(state: SituationState, scores: dict[str, Score], tie_margin: float) 
         (r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers),
         key=by_rank,
     )
-    if len(waiting) > 1:  # first the robots none of the others, waiting where they are, is in the way of
+    if (
+        len(waiting) > 1
+    ):  # first the robots none of the others, waiting where they are, is in the way of
         in_way = state.obstacles.robots_in_way
         clear = [r for r in waiting if not any(o in waiting for o in in_way.get(r, ()))]
         waiting = clear + [r for r in waiting if r not in clear]

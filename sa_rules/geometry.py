@@ -108,7 +108,7 @@ def polyline_hits_rect(points: list[tuple[float, float]], r: Rect) -> bool:
 def distance_to_polyline(x: float, y: float, points: list[tuple[float, float]]) -> float:
     """Distance from (x, y) to the polyline through ``points`` (one point: to that point)."""
     best = math.hypot(x - points[0][0], y - points[0][1])
-    for (ax, ay), (bx, by) in zip(points, points[1:]):
+    for (ax, ay), (bx, by) in zip(points, points[1:], strict=False):
         dx, dy = bx - ax, by - ay
         seg = dx * dx + dy * dy
         t = 0.0 if seg == 0.0 else clip(((x - ax) * dx + (y - ay) * dy) / seg, 0.0, 1.0)

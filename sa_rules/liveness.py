@@ -141,9 +141,7 @@ class Coordinator:
         """The cycles found at the last tick, by members."""
         self.detected = self.resolved = 0
         self.reads_time = bool(rules.reads & TIMED_PATHS)
-        self.reads_stall = bool(
-            {p for p in rules.reads if "deadlock" in p} or self.reads_time
-        )
+        self.reads_stall = bool({p for p in rules.reads if "deadlock" in p} or self.reads_time)
 
     # -- each tick ----------------------------------------------------------------------------
 

@@ -87,7 +87,9 @@ def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> Situatio
                     "capacity": site.zone_capacity,
                 }
             ),
-            "obstacles": ObstacleState.build({"on_route": blocked, "parked_in_way": parked, "robots_in_way": in_way}),
+            "obstacles": ObstacleState.build(
+                {"on_route": blocked, "parked_in_way": parked, "robots_in_way": in_way}
+            ),
             "conflicts": None,
             "liveness": None,
         }

@@ -139,5 +139,6 @@ def _closes(track: Track, other: Pose, d_min: float, d0: float) -> bool:
     """``track`` comes within ``d_min`` of a robot standing at ``other``, closer than now."""
     ox, oy = other.x, other.y
     return any(
-        d < d_min and d < d0 for d in map(math.hypot, [x - ox for x in track.xs], [y - oy for y in track.ys])
+        d < d_min and d < d0
+        for d in map(math.hypot, [x - ox for x in track.xs], [y - oy for y in track.ys])
     )

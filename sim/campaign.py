@@ -90,6 +90,10 @@ def aggregate(
                 "stops_issued": _mean_std([r["stops_issued"] for r in rs]),
                 "conflicts": _mean_std([r["conflict"] for r in rs]),
                 "min_distance_m": _mean_std([r["min_distance_m"] for r in rs]),
+                "deadlocks": {
+                    "detected": sum(r["deadlocks_detected"] for r in rs),
+                    "resolved": sum(r["deadlocks_resolved"] for r in rs),
+                },
             }
         )
     methods: dict[str, list[dict[str, Any]]] = {}

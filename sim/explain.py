@@ -88,6 +88,11 @@ def tick_entries(t: Tick, rules: RuleSet | None = None) -> list[dict[str, Any]]:
                         "approaching": f["self.zone.approaching"],
                         "distance_m": _r(f["self.zone.distance_m"]),
                         "occupied": f["zone.occupied"],
+                        "admitted": f["self.zone.admitted"],
+                        "queue_position": f["self.queue_position"],
+                        "lets_pass": t.state.obstacles.parked_in_way.get(rid, [])
+                        if f["self.route.goal_in_way"]
+                        else [],
                     },
                     "route": {
                         "blocked": f["self.route.blocked"],
@@ -114,7 +119,12 @@ def tick_entries(t: Tick, rules: RuleSet | None = None) -> list[dict[str, Any]]:
                     "conflict": _r(s.conflict),
                     "total": _r(s.total),
                     "has_priority": e.has_priority,
+                    "rank": e.rank,
                 },
+                "waits_for": [
+                    {"robot": w.holder, "because": w.cause} for w in t.waits if w.waiter == rid
+                ],
+                "deadlock": _deadlock(t, rid),
                 "rules": [_rule(r, i, rules, f) for i, r in enumerate(e.rules or ())],
                 "decision": {
                     "action": e.decision.action.value,
@@ -138,6 +148,20 @@ def tick_entries(t: Tick, rules: RuleSet | None = None) -> list[dict[str, Any]]:
             }
         )
     return out
+
+
+def _deadlock(t: Tick, rid: str) -> dict[str, Any] | None:
+    """The deadlock ``rid`` is in after this tick: its kind, members and, for a cycle, each
+    edge with the rule (or the safety filter) behind it."""
+    d = next((d for d in t.deadlocks if rid in d.members), None)
+    if d is None:
+        return None
+    edges = [
+        {"from": w.waiter, "to": w.holder, "because": w.cause}
+        for w in t.waits
+        if w.waiter in d.members and w.holder in d.members
+    ]
+    return {"kind": d.kind, "members": list(d.members), "since_s": _r(d.since_s), "edges": edges}
 
 
 def _detour(plan: Plan | None) -> dict[str, Any] | None:

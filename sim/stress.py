@@ -6,8 +6,9 @@ runs it ``trials`` times (trial k perturbs the start poses with ``trial_rng(seed
 trial *passes* when every robot arrived with no shared-zone conflict and no safety stop — the
 oracle's own standard. A failing trial is classified by the first of: ``conflict`` (two robots
 in or admitted to the zone at once), ``stopped`` (the safety filter had to stop a robot),
-``deadlock`` (no robot made progress for the scenario's ``deadlock_s`` while not all had
-arrived), ``too_slow`` (still moving at the timeout). Only layouts the oracle solves count for
+``deadlock`` (a deadlock — a wait-for cycle, or no progress for ``deadlock_s`` — was still
+unresolved when the trial ended), ``too_slow`` (still moving at the timeout). Deadlocks that
+the rules resolved are counted apart (detected, resolved). Only layouts the oracle solves count for
 or against a rule set; the rest are reported apart as "not shown solvable".
 
 Each layout is one task (:func:`run_layout`), so a campaign streams: results reach the log and
@@ -42,7 +43,7 @@ def category(rec: dict[str, Any]) -> str:
         return "conflict"
     if rec["stops"]:
         return "stopped"
-    if rec["deadlock_at_s"] is not None:
+    if rec["deadlocks_detected"] > rec["deadlocks_resolved"]:
         return "deadlock"
     return "too_slow"
 
@@ -91,6 +92,7 @@ def run_layout(task: LayoutTask) -> dict[str, Any]:
                     "conflict": rec["conflict"],
                     "stops": rec["stops"],
                     "deadlock_at_s": rec["deadlock_at_s"],
+                    "deadlocks": [rec["deadlocks_detected"], rec["deadlocks_resolved"]],
                     "min_distance_m": rec["min_distance_m"],
                     "efficiency": (
                         round(rec["time_s"] / verdict.time_s, 6)
@@ -137,6 +139,11 @@ class MethodTally:
     success: int = 0
     conflict: int = 0
     deadlock: int = 0
+    """Trials that ended in an unresolved deadlock."""
+    deadlocked: int = 0
+    """Trials in which a deadlock was detected."""
+    resolved: int = 0
+    """Trials in which every deadlock detected was resolved."""
     stopped: int = 0
     categories: Counter = field(default_factory=Counter)
     min_distances: list[float] = field(default_factory=list)
@@ -173,7 +180,10 @@ class StressTally:
             t.passed += r["category"] == "pass"
             t.success += r["success"]
             t.conflict += r["conflict"]
-            t.deadlock += r["deadlock_at_s"] is not None
+            detected, resolved = r["deadlocks"]
+            t.deadlock += detected > resolved
+            t.deadlocked += detected > 0
+            t.resolved += 0 < detected == resolved
             t.stopped += r["stops"] > 0
             t.categories[r["category"]] += 1
             t.min_distances.append(r["min_distance_m"])
@@ -201,6 +211,8 @@ class StressTally:
                     "success_rate": round(t.success / n, 6),
                     "conflict_rate": round(t.conflict / n, 6),
                     "deadlock_rate": round(t.deadlock / n, 6),
+                    "deadlocked_rate": round(t.deadlocked / n, 6),
+                    "resolved_rate": round(t.resolved / n, 6),
                     "stop_rate": round(t.stopped / n, 6),
                     "min_distance_p1_m": _quantile(t.min_distances, 0.01),
                     "median_efficiency": _quantile(t.efficiencies, 0.5),

@@ -14,7 +14,7 @@ from sa_rules.motion import STOP, Command, Pose
 from sa_rules.planning import Plan
 from sa_rules.rules import RuleSet
 from sa_rules.safety import Verdict, filter_command
-from sa_rules.state import RobotObservation, SituationState
+from sa_rules.state import Deadlock, RobotObservation, SituationState, WaitEdge
 from sim.metrics import Metrics
 from sim.scenario import Scenario
 from sim.world import Body, World
@@ -39,6 +39,10 @@ class Tick:
     """Every robot's pose after the tick's simulation step."""
     detours: dict[str, Plan] = field(default_factory=dict)
     """The planned detour (or the reason there is none) of each robot that has one."""
+    waits: tuple[WaitEdge, ...] = ()
+    """The wait-for graph this tick's decisions and verdicts made."""
+    deadlocks: tuple[Deadlock, ...] = ()
+    """The deadlocks in it, and a stall if one is going on."""
 
 
 def control(
@@ -133,7 +137,13 @@ def run_trial(
         if observer is not None:
             poses = {b.id: b.pose for b in world.bodies}
             detours = {b.id: b.detour for b in bodies if b.detour is not None}
-            observer(Tick(tick, state, nominal, evals, requested, verdicts, poses, detours))
+            live = coordinator.liveness_state()
+            observer(
+                Tick(
+                    tick, state, nominal, evals, requested, verdicts, poses, detours,
+                    tuple(live.edges), tuple(live.deadlocks),
+                )
+            )  # fmt: skip
         tick += 1
         # Only a tick in which no robot moved can have left the state as it found it.
         if fast_forward and set(commands.values()) == {STOP}:
@@ -155,7 +165,10 @@ def _remaining(world: World) -> dict[tuple[str, bool], float]:
 def _dynamic_state(world: World, coordinator: Coordinator, metrics: Metrics, tick: int) -> tuple:
     """Everything a tick reads that can change from one tick to the next."""
     return (
-        [(b.pose, b.command, b.action, b.wp, b.on_recovery, b.at_goal, b.hold) for b in world.bodies],
+        [
+            (b.pose, b.command, b.action, b.wp, b.on_recovery, b.at_goal, b.hold)
+            for b in world.bodies
+        ],
         coordinator.latches,
         coordinator.key(tick),
         [t.stopping for t in metrics.robots.values()],

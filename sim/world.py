@@ -153,8 +153,10 @@ class Body:
         longer needs to."""
         if self.action is _BACK_OFF:
             self.hold = (self.pose.x, self.pose.y)
-        elif self.hold is not None and self.site is not None and inside(
-            self.pose.x, self.pose.y, self.site.zone
+        elif (
+            self.hold is not None
+            and self.site is not None
+            and inside(self.pose.x, self.pose.y, self.site.zone)
         ):
             self.hold = None
 
