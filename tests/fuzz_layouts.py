@@ -27,5 +27,6 @@ def layout_seeds() -> st.SearchStrategy[int]:
 
 
 def policies() -> st.SearchStrategy[str]:
-    """One of the four fuzz policies: the three shipped rule sets or the adversarial loop."""
+    """One of the five fuzz policies: the three shipped rule sets, the adversarial loop or the
+    back-off fuzz rule set."""
     return st.sampled_from(fuzz_safety.POLICIES)

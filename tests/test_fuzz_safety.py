@@ -1,18 +1,23 @@
 """The safety filter's promise, as a property over random layouts (issue 5).
 
 A fast derandomized subset of ``python tools/fuzz_safety.py --trials 10000``: the same layout
-generator, the same per-tick invariants (separation, obstacles, walls, command = requested or
-zero, idempotence, finiteness, determinism), over a few dozen layouts with a short timeout.
-The rest of the file makes sure the checks cannot pass vacuously: the generator's layouts are
-valid, the adversary really drives at the other robot and the filter really stops it, and the
-checker does flag an unfiltered adversary and hand-made bad ticks.
+generator (two robots, and a third of the layouts with three or four), the same per-tick
+invariants (separation of every pair, obstacles, walls, command = requested or zero,
+idempotence, finiteness, determinism), over a few dozen layouts with a short timeout, under
+every policy, the back-off fuzz rule set included. The rest of the file makes sure the checks
+cannot pass vacuously: the generator's layouts are valid, the adversary really drives at the
+nearest robot and the filter really stops it, back_off is requested and the filter steps in on
+it, the checker does flag an unfiltered adversary, hand-made bad ticks and a pair other than
+the first, and a long run without back_off fails the coverage check.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
+from itertools import combinations
 
 import pytest
 from fuzz_layouts import fuzz_safety as fz
@@ -26,6 +31,8 @@ from sa_rules.safety import Verdict, filter_command
 TIMEOUT_S = 6.0
 """Short trials for the suite; the tool's campaign uses fz.TIMEOUT_S (20 s)."""
 SEEDS = list(range(12))
+"""Layouts 2 and 8 have three robots, 5 and 11 four (fz.robots_in_layout), the rest two."""
+MULTI = [s for s in SEEDS if fz.robots_in_layout(s) > 2]
 FAST = settings(
     derandomize=True,
     max_examples=30,
@@ -59,7 +66,8 @@ def test_generator_emits_only_valid_layouts(seed):
     scenario = fz.make_layout(seed, TIMEOUT_S)
     spec = scenario.spec
     assert scenario.source == "<fuzz>" and spec.timeout_s == TIMEOUT_S
-    assert 0 <= len(spec.obstacles) <= 3 and len(spec.robots) == 2
+    assert 0 <= len(spec.obstacles) <= 3 and len(spec.robots) == fz.robots_in_layout(seed)
+    assert [r.id for r in spec.robots] == [f"r{i + 1}" for i in range(len(spec.robots))]
     ws = spec.workspace.rect
     assert (ws.xmin, ws.ymin, ws.xmax, ws.ymax) == (0.0, 0.0, 4.0, 4.0)
     z = spec.zone.rect
@@ -70,9 +78,9 @@ def test_generator_emits_only_valid_layouts(seed):
             assert inside(*p, ws)
         for box in scenario.site.inflated_obstacles:
             assert signed_distance(r.start.x_m, r.start.y_m, box) > 0.0
-    a, b = spec.robots
-    gap = math.dist((a.start.x_m, a.start.y_m), (b.start.x_m, b.start.y_m))
-    assert gap >= 2 * spec.footprint_radius_m
+    for a, b in combinations(spec.robots, 2):
+        gap = math.dist((a.start.x_m, a.start.y_m), (b.start.x_m, b.start.y_m))
+        assert gap >= 2 * spec.footprint_radius_m
 
 
 def test_validity_check_is_not_vacuous():
@@ -97,16 +105,30 @@ def test_validity_check_is_not_vacuous():
 
 
 def test_layouts_are_varied():
-    """Over a few dozen seeds the generator covers obstacles, close starts and varied parameters."""
-    specs = [fz.make_layout(s, TIMEOUT_S).spec for s in range(40)]
+    """Over a few dozen seeds the generator covers obstacles, close starts, 2-4 robots and
+    varied parameters."""
+    specs = [fz.make_layout(s, TIMEOUT_S).spec for s in range(60)]
     assert {len(s.obstacles) for s in specs} == {0, 1, 2, 3}
     assert len({s.dt_s for s in specs}) == 3
-    close = 0
+    assert Counter(len(s.robots) for s in specs) == {2: 40, 3: 10, 4: 10}
+    close = close_multi = 0
     for s in specs:
-        a, b = s.robots
-        close += math.dist((a.start.x_m, a.start.y_m), (b.start.x_m, b.start.y_m)) < s.d_min_m
-    assert close >= 2
+        pairs = [
+            math.dist((a.start.x_m, a.start.y_m), (b.start.x_m, b.start.y_m))
+            for a, b in combinations(s.robots, 2)
+        ]
+        close += min(pairs) < s.d_min_m
+        close_multi += len(s.robots) > 2 and min(pairs) < s.d_min_m
+    assert close >= 2 and close_multi >= 1
     assert sum(s.robots[0].recovery_path is not None for s in specs) >= 5
+
+
+def test_two_robot_layouts_are_drawn_as_before():
+    """Adding N robots left the two-robot layouts as they were (same draws): seed 0, pinned."""
+    doc = json.loads(fz.layout_doc(0, TIMEOUT_S)[0])
+    assert len(doc["robots"]) == 2 and doc["dt_s"] == 0.1 and len(doc["obstacles"]) == 3
+    assert doc["footprint_radius_m"] == 0.23401236986298718
+    assert doc["robots"][0]["start"]["x_m"] == 0.9231268743088492
 
 
 # --- the invariants, every policy -------------------------------------------------------------
@@ -133,28 +155,99 @@ def test_invariants_random_layouts_situation_aware(seed):
 
 
 def test_campaign_plan_and_cli(capsys):
-    """Trial k runs layout k // 4 under policy k % 4; the CLI prints the counts and exits 0."""
-    assert [fz.trial_plan(k, 0) for k in range(5)] == [
+    """Trial k runs layout k // 5 under policy k % 5; the CLI prints the counts and exits 0."""
+    assert [fz.trial_plan(k, 0) for k in range(6)] == [
         (0, "independent"),
         (0, "fixed_priority"),
         (0, "situation_aware"),
         (0, "adversarial"),
+        (0, "back_off_fuzz"),
         (1, "independent"),
     ]
-    assert fz.trial_plan(7, 3) == (3_000_001, "adversarial")
-    assert fz.main(["--trials", "8", "--workers", "1", "--timeout", "3"]) == 0
+    assert fz.trial_plan(8, 3) == (3_000_001, "adversarial")
+    assert fz.main(["--trials", "15", "--workers", "1", "--timeout", "3"]) == 0
     out = capsys.readouterr().out
-    assert "fuzz_safety: 8 trials = 2 random layouts" in out
+    assert "fuzz_safety: 15 trials = 3 random layouts" in out
+    assert "trials by robot count: 2 robots 10, 3 robots 5" in out
     assert (
         "violations: distance 0, obstacle 0, wall 0, command 0, idempotent 0, finite 0, determinism 0"
         in out
     )
+    assert "requested actions (robot-ticks):" in out and "back_off coverage: requested on" in out
+    assert "COVERAGE FAILURE" not in out  # 15 trials: below COVERAGE_MIN_TRIALS, not checked
     assert "wall time:" in out
+
+
+def test_small_run_with_multi_robot_layouts_and_back_off(capsys):
+    """A small campaign over layouts with 3 and 4 robots: clean, and back_off is requested (by
+    situation_aware and by the back-off fuzz rule set) and stopped by the filter."""
+    jobs = [(k, 0, 1, TIMEOUT_S) for k in range(len(fz.POLICIES) * 12)]  # layouts 0-11
+    results = [fz._job(j) for j in jobs]
+    for r in results:
+        assert_clean(r)
+    multi = [r for r in results if r["robots"] > 2]
+    assert {r["layout_seed"] for r in multi} == set(MULTI)
+    assert {r["robots"] for r in multi} == {3, 4}
+    back_off, back_off_multi = Counter(), Counter()
+    for r in results:
+        back_off[r["policy"]] += r["actions"].get("back_off", 0)
+        back_off_multi[r["policy"]] += r["robots"] > 2 and r["actions"].get("back_off", 0)
+    assert back_off["situation_aware"] > 0 and back_off_multi[fz.BACK_OFF_FUZZ] > 0
+    assert back_off["independent"] == back_off["fixed_priority"] == 0
+    stops = Counter()
+    for r in results:
+        stops.update(r["action_stops"])
+    assert stops["back_off:robot"] > 0 and stops["back_off:obstacle"] > 0
+    args = fz.argparse.Namespace(seed=0, timeout=TIMEOUT_S, workers=1)
+    assert fz.summarise(results, 1.0, args) == 0
+    out = capsys.readouterr().out
+    assert "3 robots 10, 4 robots 10" in out
+    line = next(x for x in out.splitlines() if x.startswith("back_off coverage:"))
+    assert "3 robots 0" not in line and "4 robots 0" not in line
+
+
+def test_coverage_check_fails_loudly(capsys, monkeypatch):
+    """A run of >= COVERAGE_MIN_TRIALS trials in which back_off was never requested (or never
+    stopped by the filter) exits 1 with COVERAGE FAILURE, even without violations."""
+    results = [fz._job((k, 0, 0, TIMEOUT_S)) for k in range(len(fz.POLICIES) * 12)]
+    # these short trials never take a recovery path: count one, so that only back_off is missing
+    results[2] = {**results[2], "actions": {**results[2]["actions"], "recover": 1}}
+    args = fz.argparse.Namespace(seed=0, timeout=TIMEOUT_S, workers=1)
+    monkeypatch.setattr(fz, "COVERAGE_MIN_TRIALS", len(results))
+    stripped = [
+        {
+            **r,
+            "actions": {a: n for a, n in r["actions"].items() if a != "back_off"},
+            "action_stops": {a: n for a, n in r["action_stops"].items() if "back_off" not in a},
+        }
+        for r in results
+    ]
+    assert fz.summarise(stripped, 1.0, args) == 1
+    out = capsys.readouterr().out
+    assert "COVERAGE FAILURE" in out
+    assert "never covered: back_off, back_off stopped by the filter;" in out
+    unstopped = [
+        {**r, "action_stops": {a: n for a, n in r["action_stops"].items() if "back_off" not in a}}
+        for r in results
+    ]
+    assert fz.summarise(unstopped, 1.0, args) == 1
+    assert "never covered: back_off stopped by the filter;" in capsys.readouterr().out
+    assert fz.summarise(results, 1.0, args) == 0
+    assert "COVERAGE FAILURE" not in capsys.readouterr().out
+    monkeypatch.setattr(fz, "COVERAGE_MIN_TRIALS", len(results) + 1)  # too few trials: no check
+    assert fz.summarise(stripped, 1.0, args) == 0
+
+
+def test_back_off_fuzz_rules():
+    """The back-off fuzz rule set compiles (not shipped: it is not in rules/) and backs off."""
+    rules = fz.policy_rules(fz.BACK_OFF_FUZZ)
+    assert rules.name == fz.BACK_OFF_FUZZ and rules.ids == ["back-off-when-near", "proceed"]
+    assert fz.BACK_OFF_FUZZ not in fz.PAPER_METHODS
 
 
 def test_same_results_across_worker_counts():
     """A process pool gives the very records (digests) a serial run gives."""
-    jobs = [(k, 0, 1, 3.0) for k in range(8)]
+    jobs = [(k, 0, 1, 3.0) for k in range(15)]
     serial = [fz._job(j) for j in jobs]
     with ProcessPoolExecutor(max_workers=2) as pool:
         parallel = list(pool.map(fz._job, jobs, chunksize=1))
@@ -172,13 +265,21 @@ class Recording(fz.Checker):
         super().__init__(scenario, start)
         self.seen = []
 
-    def tick(self, tick, before, requested, verdicts, after, extra=None):
+    def tick(self, tick, before, requested, verdicts, after, extra=None, actions=None):
         self.seen.append((before, requested, verdicts))
-        super().tick(tick, before, requested, verdicts, after, extra)
+        super().tick(tick, before, requested, verdicts, after, extra, actions)
+
+
+def _nearest(me, before):
+    return min(
+        (o for o in before if o != me),
+        key=lambda o: math.hypot(before[o].x - before[me].x, before[o].y - before[me].y),
+    )
 
 
 def test_adversary_drives_at_the_other_robot_and_the_filter_stops_it():
-    """Every request is full speed, turning toward the other; most close in; the filter stops them."""
+    """Every request is full speed, turning toward the nearest other robot (the other, for two);
+    most close in; the filter stops them."""
     layouts_stopped = robots_closing = robots = 0
     for seed in SEEDS:
         scenario = fz.make_layout(seed, TIMEOUT_S)
@@ -188,9 +289,9 @@ def test_adversary_drives_at_the_other_robot_and_the_filter_stops_it():
         assert not chk.violations, chk.messages
         assert len(chk.seen) == rec["ticks"] > 0
         for before, requested, _ in chk.seen:
-            (a, pa), (b, pb) = before.items()
-            for me, other in ((pa, pb), (pb, pa)):
-                cmd = requested[a if me is pa else b]
+            for rid, me in before.items():
+                other = before[_nearest(rid, before)]
+                cmd = requested[rid]
                 bearing = wrap_angle(math.atan2(other.y - me.y, other.x - me.x) - me.theta)
                 assert cmd.v == c.v_max_mps
                 assert abs(cmd.omega) <= c.omega_max_radps
@@ -233,9 +334,9 @@ def _start(scenario, seed):
 
 def test_checker_flags_each_kind_of_bad_tick():
     """Hand-made ticks that break each invariant are each reported under the right name."""
-    scenario = fz.make_layout(5, TIMEOUT_S)
+    scenario = fz.make_layout(4, TIMEOUT_S)  # a two-robot layout
     dt = scenario.spec.dt_s
-    start = _start(scenario, 5)
+    start = _start(scenario, 4)
     (r1, p1), (r2, p2) = start.items()
     fast = Command(0.2, 0.1)
 
@@ -271,6 +372,36 @@ def test_checker_flags_each_kind_of_bad_tick():
     assert chk.violations["finite"] >= 1
 
 
+def test_checker_checks_every_pair():
+    """In a four-robot layout the last two robots meeting is a 'distance' violation too, and the
+    message names the pair; a pair that started close is held to its starting distance."""
+    seed = 5
+    scenario = fz.make_layout(seed, TIMEOUT_S)
+    start = _start(scenario, seed)
+    assert list(start) == ["r1", "r2", "r3", "r4"]
+    chk = fz.Checker(scenario, start)
+    assert len(chk.pairs) == 6
+    still = dict.fromkeys(start, STOP)
+    stopped = {r: Verdict(False, STOP) for r in start}
+    chk.tick(0, start, still, stopped, {**start, "r3": start["r4"]})
+    assert chk.violations["distance"] == 1
+    assert any(m.startswith("distance: tick 0: r3-r4:") for m in chk.messages)
+    chk = fz.Checker(scenario, start)
+    chk.tick(0, start, still, stopped, start)
+    assert not chk.violations and chk.min_distance == chk.d0
+    # the actions requested are counted, and the filter's stops per action
+    chk.tick(
+        1,
+        start,
+        still,
+        {**stopped, "r2": Verdict(True, STOP, "robot", "r1")},
+        start,
+        actions={r: fz.Action.BACK_OFF if r == "r2" else fz.Action.PROCEED for r in start},
+    )
+    assert chk.actions == {"proceed": 3, "back_off": 1}
+    assert chk.action_stops == {("back_off", "robot"): 1}
+
+
 def test_checker_flags_obstacle_entry():
     """A centre inside an inflated box it did not start in: 'obstacle'."""
     seed = next(s for s in range(100) if fz.make_layout(s, TIMEOUT_S).spec.obstacles)
@@ -303,12 +434,11 @@ def test_real_filter_is_idempotent_on_its_own_output():
         scenario = fz.make_layout(seed, TIMEOUT_S)
         start = _start(scenario, seed)
         c, dt = scenario.spec.controller, scenario.spec.dt_s
-        (a, pa), (b, pb) = start.items()
         req = {
-            a: fz.toward(pa, pb, c.v_max_mps, c.omega_max_radps, dt),
-            b: fz.toward(pb, pa, c.v_max_mps, c.omega_max_radps, dt),
+            r: fz.toward(p, start[_nearest(r, start)], c.v_max_mps, c.omega_max_radps, dt)
+            for r, p in start.items()
         }
-        for me, other in ((a, b), (b, a)):
-            others = [(other, start[other], req[other])]
+        for me in start:
+            others = [(o, start[o], req[o]) for o in start if o != me]
             v = filter_command(start[me], req[me], others, scenario.site)
             assert filter_command(start[me], v.command, others, scenario.site).command == v.command

@@ -3,19 +3,35 @@
     python tools/fuzz_safety.py --trials 10000 [--seed 0] [--workers 2]
     python tools/fuzz_safety.py --layout 1234 --policy adversarial     # replay one trial
 
-How trials are counted: trial ``k`` (0 <= k < --trials) runs layout number ``k // 4`` under
-policy ``POLICIES[k % 4]``: the three shipped rule sets through ``sim.trial.run_trial``, then
-the adversarial loop. So ``--trials 10000`` is 2,500 random layouts x 4 policies = 10,000
-trials. Layout number ``i`` has the layout seed ``seed * 1_000_000 + i``; the layout is drawn
+How trials are counted: trial ``k`` (0 <= k < --trials) runs layout number ``k // 5`` under
+policy ``POLICIES[k % 5]``: the three shipped rule sets through ``sim.trial.run_trial``, the
+adversarial loop, then the back-off rule set :data:`BACK_OFF_FUZZ_RULES` (fuzzing only: every
+robot backs off whenever another one is near or it is held) through ``run_trial``. So
+``--trials 10000`` is 2,000 random layouts x 5 policies = 10,000 trials. Layout number ``i`` has the layout seed ``seed * 1_000_000 + i``; the layout is drawn
 with ``numpy.random.default_rng(layout_seed)`` and the trial's start perturbation comes from
 ``run_trial(..., seed=layout_seed, trial=0)`` (the adversarial loop uses the same generator,
-so all four policies start from the same poses).
+so all five policies start from the same poses).
+
+Robots: a third of the layouts have more than two robots (:func:`robots_in_layout`: layout
+seed % 6 == 2 -> 3 robots, == 5 -> 4 robots, else 2), with more routes through the shared zone
+(the N-robot crossing), a third robot now and then started next to the close pair, and head-on
+layouts as a ring (each robot drives to the next one's start). The two-robot layouts are drawn
+exactly as before N robots were added. The adversary drives at the *nearest* other robot.
+
+Coverage: every tick of a rule-set policy counts the action each robot's rules requested
+(``proceed``, ``yield``, ``wait``, ``recover``, ``back_off``) and, per action, the ticks on which
+the filter replaced the resulting command by zero; the report prints both. ``back_off`` (straight
+back or ahead at full speed, see ``sim.world.Body._backing_off``) comes from the shipped
+situation_aware rules resolving deadlocks (mostly in the multi-robot layouts) and, far more
+often and with no regard for what is behind the robot, from the back-off fuzz rule set. A run of at least
+``COVERAGE_MIN_TRIALS`` (1000) trials fails (exit 1, ``COVERAGE FAILURE``) if some action was
+never requested or the filter never stepped in on a ``back_off`` request.
 
 Invariants checked on every tick of every trial (see :class:`Checker`):
 
-* ``distance``: the robots' centres never come closer than ``min(d_min, d0) - slack``, where
-  ``d0`` is their initial distance and ``slack`` the sum of both robots' largest step travel
-  (``2 * v_max * dt``). The tighter bound without slack is counted too (``strict distance``,
+* ``distance``: for every pair of robots, the centres never come closer than
+  ``min(d_min, d0) - slack``, where ``d0`` is the pair's initial distance and ``slack`` the sum
+  of both robots' largest step travel (``2 * v_max * dt``). The tighter bound without slack is counted too (``strict distance``,
   for information; the filter's design keeps it as well).
 * ``obstacle``: no centre enters an obstacle box inflated by the footprint that it was not
   already inside at the start; inside one it started in, it never gets deeper than at the start.
@@ -24,14 +40,14 @@ Invariants checked on every tick of every trial (see :class:`Checker`):
 * ``command``: the executed command is the requested one or zero (never faster, in v or ω), the
   verdict's ``intervened`` flag says which, and the world integrated exactly that command.
 * ``idempotent``: filtering the executed command again (same inputs) returns it unchanged; so does
-  filtering it against the other robot's *executed* command instead of its requested one.
+  filtering it against the other robots' *executed* commands instead of their requested ones.
 * ``finite``: no NaN or infinity in poses, commands, verdicts, the situation state (walked
   field by field), or the trial record (walked as JSON, and ``json.dumps(allow_nan=False)``).
 * ``determinism``: a rerun of the same (layout seed, policy), without an observer, gives an
   ``==`` record with identical JSON text. Across worker counts: the printed digest of all records
   does not depend on --workers.
 
-Exit status 1 when any invariant was violated.
+Exit status 1 when any invariant was violated (or, see above, coverage is missing).
 """
 
 from __future__ import annotations
@@ -45,6 +61,7 @@ import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from functools import cache, lru_cache
+from itertools import combinations
 from pathlib import Path
 from typing import Any
 
@@ -59,21 +76,46 @@ from sa_rules.common import Action, ArmState  # noqa: E402
 from sa_rules.geometry import distance_to_rect, signed_distance, wrap_angle  # noqa: E402
 from sa_rules.loading import Located  # noqa: E402
 from sa_rules.motion import STOP, Command, Pose, step  # noqa: E402
-from sa_rules.rules import RuleSet, load_rules  # noqa: E402
+from sa_rules.rules import RuleSet, load_rules, parse_rules  # noqa: E402
 from sa_rules.safety import Verdict, filter_command  # noqa: E402
 from sim.catalog import PAPER_METHODS, resolve  # noqa: E402
 from sim.scenario import Scenario, ScenarioFile, geometry_problems  # noqa: E402
 from sim.trial import Tick, run_trial, trial_rng  # noqa: E402
-from sim.world import World  # noqa: E402
+from sim.world import Body, World  # noqa: E402
 
 ADVERSARIAL = "adversarial"
-POLICIES = (*PAPER_METHODS, ADVERSARIAL)
+BACK_OFF_FUZZ = "back_off_fuzz"
+POLICIES = (*PAPER_METHODS, ADVERSARIAL, BACK_OFF_FUZZ)
+BACK_OFF_FUZZ_RULES = """\
+name: back_off_fuzz
+description: >
+  Fuzzing only (tools/fuzz_safety.py): drive the new back_off action far more often than the
+  shipped rules do. A robot backs off, straight back or ahead at full speed, whenever another
+  robot is within 1 m or it has been held for half a second, until it is 1.5 m clear or has
+  stopped (at a wall, or stopped by the filter); else it proceeds.
+rules:
+  - id: back-off-when-near
+    description: Another robot is near, or this one has been held a moment, so back off.
+    when: not self.at_goal and (others.nearest_m < 1.0 or self.held_s > 0.5)
+    action: back_off
+    hold_until: others.nearest_m > 1.5 or self.v_mps == 0.0
+  - id: proceed
+    description: Nothing near, so follow the route.
+    when: not self.at_goal
+    action: proceed
+default_action: yield
+"""
+"""The back-off fuzz policy's rule set (not shipped: it lives here, not in rules/)."""
 INVARIANTS = ("distance", "obstacle", "wall", "command", "idempotent", "finite", "determinism")
 TIMEOUT_S = 20.0
 WORKSPACE = 4.0
 TOL = 1e-9
 """Float slack on the geometric invariants (the filter itself compares with 1e-12 margins)."""
 LAYOUT_ATTEMPTS = 10_000
+ACTIONS = tuple(a.value for a in Action)
+COVERAGE_MIN_TRIALS = 1000
+"""A run of at least this many trials fails unless every action (``back_off`` included) was
+requested on some tick and the filter stepped in on some ``back_off`` request."""
 
 
 def layout_seed_of(base_seed: int, layout_index: int) -> int:
@@ -88,8 +130,19 @@ def trial_plan(k: int, base_seed: int) -> tuple[int, str]:
 # --- layouts ----------------------------------------------------------------------------------
 
 
-def _draw_layout(rng: np.random.Generator, name: str, timeout_s: float) -> dict[str, Any]:
-    """One candidate scenario document (it may be invalid; the caller validates)."""
+def robots_in_layout(layout_seed: int) -> int:
+    """How many robots layout ``layout_seed`` has: 3 when ``seed % 6 == 2``, 4 when
+    ``seed % 6 == 5``, else 2 (a third of the layouts, and of the trials, have 3 or 4 robots).
+    A function of the seed alone, so a replay of ``--layout SEED`` draws the same layout."""
+    return {2: 3, 5: 4}.get(layout_seed % 6, 2)
+
+
+def _draw_layout(
+    rng: np.random.Generator, name: str, timeout_s: float, n: int = 2
+) -> dict[str, Any]:
+    """One candidate scenario document with ``n`` robots (it may be invalid; the caller
+    validates). For ``n == 2`` the draws are exactly those of the two-robot generator the
+    campaign started with (every extra draw is made only when ``n > 2``)."""
 
     def u(a: float, b: float) -> float:
         return float(rng.uniform(a, b))
@@ -103,6 +156,11 @@ def _draw_layout(rng: np.random.Generator, name: str, timeout_s: float) -> dict[
     def free_point() -> list[float]:
         return [u(lo, hi), u(lo, hi)]
 
+    def near(a: list[float]) -> list[float]:
+        """A point at a random bearing, between touching and just beyond d_min from ``a``."""
+        d, bearing = u(2 * fp + 0.01, d_min + 0.3), u(-math.pi, math.pi)
+        return [a[0] + d * math.cos(bearing), a[1] + d * math.sin(bearing)]
+
     zl, zw = u(0.3, 2.0), u(0.3, 2.0)
     zone = {
         "center": [u(zl / 2, WORKSPACE - zl / 2), u(zw / 2, WORKSPACE - zw / 2)],
@@ -114,18 +172,19 @@ def _draw_layout(rng: np.random.Generator, name: str, timeout_s: float) -> dict[
         {"center": [u(0.2, 3.8), u(0.2, 3.8)], "length_m": u(0.1, 1.0), "width_m": u(0.1, 1.0)}
         for _ in range(int(rng.integers(0, 4)))
     ]
-    starts = [free_point(), free_point()]
+    starts = [free_point() for _ in range(n)]
     if rng.random() < 0.2:  # start close together, possibly closer than d_min
-        a = starts[0]
-        d, bearing = u(2 * fp + 0.01, d_min + 0.3), u(-math.pi, math.pi)
-        starts[1] = [a[0] + d * math.cos(bearing), a[1] + d * math.sin(bearing)]
-    goals = [free_point(), free_point()]
-    if rng.random() < 0.25:  # head-on: each drives to the other's start
+        starts[1] = near(starts[0])
+        if n > 2 and rng.random() < 0.5:  # a cluster of three: the third next to one of them
+            starts[2] = near(starts[int(rng.integers(0, 2))])
+    goals = [free_point() for _ in range(n)]
+    if rng.random() < 0.25:  # head-on (a ring for n > 2): each drives to the next one's start
         goals = [
-            [starts[1][0] + u(-0.1, 0.1), starts[1][1] + u(-0.1, 0.1)],
-            [starts[0][0] + u(-0.1, 0.1), starts[0][1] + u(-0.1, 0.1)],
+            [starts[(i + 1) % n][0] + u(-0.1, 0.1), starts[(i + 1) % n][1] + u(-0.1, 0.1)]
+            for i in range(n)
         ]
-    through_zone = rng.random() < 0.5  # both routes cross the shared zone
+    # every route crosses the shared zone (more often with more robots: the N-robot crossing)
+    through_zone = rng.random() < (0.5 if n == 2 else 0.7)
     if obstacles and rng.random() < 0.3:  # put the first box on robot 1's straight route
         f = u(0.3, 0.7)
         s, g = starts[0], goals[0]
@@ -138,12 +197,12 @@ def _draw_layout(rng: np.random.Generator, name: str, timeout_s: float) -> dict[
             return free_point()
         f, off = u(0.15, 0.85), u(-0.6, 0.6)
         dx, dy = g[0] - s[0], g[1] - s[1]
-        n = math.hypot(dx, dy) or 1.0
-        x, y = s[0] + f * dx - off * dy / n, s[1] + f * dy + off * dx / n
+        norm = math.hypot(dx, dy) or 1.0
+        x, y = s[0] + f * dx - off * dy / norm, s[1] + f * dy + off * dx / norm
         return [min(max(x, lo), hi), min(max(y, lo), hi)]
 
     robots = []
-    for i in range(2):
+    for i in range(n):
         wps = [via(starts[i], goals[i]) for _ in range(int(rng.integers(1, 4)))]
         if through_zone:
             wps[len(wps) // 2] = [
@@ -198,8 +257,9 @@ def layout_doc(layout_seed: int, timeout_s: float = TIMEOUT_S) -> tuple[str, int
     """(JSON text of the layout, number of candidates drawn): the first valid candidate."""
     rng = np.random.default_rng(layout_seed)
     name = f"fuzz_{layout_seed}"
+    n = robots_in_layout(layout_seed)
     for attempt in range(1, LAYOUT_ATTEMPTS + 1):
-        doc = _draw_layout(rng, name, timeout_s)
+        doc = _draw_layout(rng, name, timeout_s, n)
         if not layout_problems(doc):
             return json.dumps(doc), attempt
     raise RuntimeError(f"no valid layout for seed {layout_seed} in {LAYOUT_ATTEMPTS} attempts")
@@ -212,7 +272,10 @@ def make_layout(layout_seed: int, timeout_s: float = TIMEOUT_S) -> Scenario:
 
 
 @cache
-def shipped_rules(method: str) -> RuleSet:
+def policy_rules(method: str) -> RuleSet:
+    """The rule set of a rule-set policy: a shipped one, or the back-off fuzz rule set."""
+    if method == BACK_OFF_FUZZ:
+        return parse_rules(BACK_OFF_FUZZ_RULES, "<fuzz_safety.BACK_OFF_FUZZ_RULES>")
     return load_rules(resolve("rules", method))
 
 
@@ -286,13 +349,26 @@ class Checker:
         self.ticks = 0
         self.strict_distance = 0
         self.interventions: Counter[str] = Counter()
-        a, b = (start[i] for i in self.ids)
-        self.d0 = math.hypot(a.x - b.x, a.y - b.y)
-        self.bound = min(site.d_min_m, self.d0)
+        self.actions: Counter[str] = Counter()
+        """Robot-ticks per requested action (rule-set policies; the adversary has none)."""
+        self.action_stops: Counter[tuple[str, str]] = Counter()
+        """Robot-ticks per (requested action, filter reason) on which the filter stepped in."""
+        self.pairs = list(combinations(self.ids, 2))
+        """Every pair of robots: the separation invariant holds pairwise, for N robots."""
+        self.d0_pair = {
+            (i, j): math.hypot(start[i].x - start[j].x, start[i].y - start[j].y)
+            for i, j in self.pairs
+        }
+        self.bound_pair = {pq: min(site.d_min_m, d) for pq, d in self.d0_pair.items()}
+        self.close_pair = {pq: d < site.d_min_m for pq, d in self.d0_pair.items()}
+        self.d0 = min(self.d0_pair.values())
+        """The smallest starting distance over all pairs."""
+        self.bound = min(self.bound_pair.values())
         self.slack = 2 * spec.controller.v_max_mps * spec.dt_s
         self.min_distance = self.d0
-        self.min_margin = math.inf
-        """Smallest distance minus the slack-free bound (negative: the strict bound broke)."""
+        self.min_margin = {False: math.inf, True: math.inf}
+        """Smallest distance minus the slack-free bound (negative: the strict bound broke), over
+        the pairs that started at least d_min apart (False) and those that started closer."""
         boxes = site.inflated_obstacles
         self.box0 = {r: [signed_distance(p.x, p.y, box) for box in boxes] for r, p in start.items()}
         free = site.free_space
@@ -317,9 +393,15 @@ class Checker:
         verdicts: dict[str, Verdict],
         after: dict[str, Pose],
         extra: dict[str, Any] | None = None,
+        actions: dict[str, Action] | None = None,
     ) -> None:
         self.ticks += 1
         site = self.site
+        if actions is not None:
+            for r, a in actions.items():
+                self.actions[a.value] += 1
+                if verdicts[r].intervened:
+                    self.action_stops[(a.value, str(verdicts[r].reason))] += 1
         for name, obj in (("requested", requested), ("verdicts", verdicts), ("after", after)):
             self._finite(name, obj, tick)
         for name, obj in (extra or {}).items():
@@ -373,21 +455,25 @@ class Checker:
                 self.fail(
                     "wall", tick, f"{r} {out:.6f} m outside the free space (start {out0:.6f})"
                 )
-        # (a) robot separation
-        a, b = (after[i] for i in self.ids)
-        d = math.hypot(a.x - b.x, a.y - b.y)
-        self.min_distance = min(self.min_distance, d)
-        self.min_margin = min(self.min_margin, d - self.bound)
-        if d < self.bound - TOL:
-            self.strict_distance += 1
-        if d < self.bound - self.slack - TOL:
-            self.fail(
-                "distance",
-                tick,
-                f"distance {d:.6f} < min(d_min {site.d_min_m:.6f}, start {self.d0:.6f}) - slack "
-                f"{self.slack:.6f}; poses {before} -> {after}, requested {requested}, "
-                f"executed {executed}",
-            )
+        # (a) robot separation, every pair
+        strict = False
+        for i, j in self.pairs:
+            a, b = after[i], after[j]
+            d = math.hypot(a.x - b.x, a.y - b.y)
+            bound = self.bound_pair[(i, j)]
+            self.min_distance = min(self.min_distance, d)
+            close = self.close_pair[(i, j)]
+            self.min_margin[close] = min(self.min_margin[close], d - bound)
+            strict |= d < bound - TOL
+            if d < bound - self.slack - TOL:
+                self.fail(
+                    "distance",
+                    tick,
+                    f"{i}-{j}: distance {d:.6f} < min(d_min {site.d_min_m:.6f}, start "
+                    f"{self.d0_pair[(i, j)]:.6f}) - slack {self.slack:.6f}; poses {before} -> "
+                    f"{after}, requested {requested}, executed {executed}",
+                )
+        self.strict_distance += strict
 
     def record(self, rec: dict[str, Any]) -> None:
         self._finite("record", rec, -1)
@@ -415,9 +501,10 @@ def run_method(scenario: Scenario, method: str, layout_seed: int) -> tuple[dict,
             t.verdicts,
             t.poses,
             {"state": t.state, "nominal": t.nominal},
+            {r: e.decision.action for r, e in t.evaluations.items()},
         )
 
-    rec = run_trial(scenario, shipped_rules(method), seed=layout_seed, trial=0, observer=observe)
+    rec = run_trial(scenario, policy_rules(method), seed=layout_seed, trial=0, observer=observe)
     if not checker:  # no tick ran (cannot happen for valid fuzz layouts; keep the check honest)
         world = World(scenario, trial_rng(layout_seed, 0))
         checker.append(Checker(scenario, {b.id: b.pose for b in world.bodies}))
@@ -431,10 +518,19 @@ def toward(pose: Pose, target: Pose, v_max: float, omega_max: float, dt: float) 
     return Command(v_max, min(max(err / dt, -omega_max), omega_max))
 
 
+def nearest(body: Body, bodies: list[Body]) -> Body:
+    """The other robot nearest to ``body`` (the first in scenario order on a tie)."""
+    return min(
+        (o for o in bodies if o is not body),
+        key=lambda o: math.hypot(o.pose.x - body.pose.x, o.pose.y - body.pose.y),
+    )
+
+
 def run_adversarial(
     scenario: Scenario, layout_seed: int, checker: Checker | None = None
 ) -> dict[str, Any]:
-    """Each tick each robot requests a command straight at the other; sim/trial.py's filter call.
+    """Each tick each robot requests a command straight at the nearest other robot (the only
+    other one in a two-robot layout); sim/trial.py's filter call.
 
     The loop is a pure function of the poses, so it ends early once a tick leaves every pose
     unchanged (the robots are held: the rest of the trial would repeat that tick).
@@ -451,11 +547,10 @@ def run_adversarial(
     tick = 0
     while tick < n_ticks:
         before = {b.id: b.pose for b in bodies}
+        target = {b.id: nearest(b, bodies) for b in bodies}
         requested = {
-            b.id: toward(b.pose, o.pose, c.v_max_mps, c.omega_max_radps, dt)
+            b.id: toward(b.pose, target[b.id].pose, c.v_max_mps, c.omega_max_radps, dt)
             for b in bodies
-            for o in bodies
-            if o is not b
         }
         verdicts = {
             b.id: filter_command(
@@ -475,15 +570,15 @@ def run_adversarial(
         for b in bodies:
             s = stats[b.id]
             s["requests"] += 1
-            o = next(x for x in bodies if x is not b)
-            p, q, other = before[b.id], step(before[b.id], requested[b.id], dt), before[o.id]
+            p, q, other = before[b.id], step(before[b.id], requested[b.id], dt), target[b.id].pose
             if math.hypot(q.x - other.x, q.y - other.y) < math.hypot(p.x - other.x, p.y - other.y):
                 s["closing_requests"] += 1
             v = verdicts[b.id]
             if v.intervened:
                 s[f"stopped_{v.reason}"] += 1
-        a, b2 = after[ids[0]], after[ids[1]]
-        min_d = min(min_d, math.hypot(a.x - b2.x, a.y - b2.y))
+        for i, j in combinations(ids, 2):
+            a, b2 = after[i], after[j]
+            min_d = min(min_d, math.hypot(a.x - b2.x, a.y - b2.y))
         if checker is not None:
             checker.tick(tick, before, requested, verdicts, after)
         tick += 1
@@ -516,7 +611,7 @@ def rerun(scenario: Scenario, policy: str, layout_seed: int) -> dict[str, Any]:
     """The same trial again, unobserved (the way campaigns run it)."""
     if policy == ADVERSARIAL:
         return run_adversarial(scenario, layout_seed)
-    return run_trial(scenario, shipped_rules(policy), seed=layout_seed, trial=0)
+    return run_trial(scenario, policy_rules(policy), seed=layout_seed, trial=0)
 
 
 def check_trial(
@@ -536,11 +631,15 @@ def check_trial(
         "ticks": chk.ticks,
         "violations": dict(chk.violations),
         "messages": chk.messages,
+        "robots": len(chk.ids),
         "strict_distance": chk.strict_distance,
-        "min_margin": chk.min_margin,
+        "min_margin_far": chk.min_margin[False],
+        "min_margin_close": chk.min_margin[True],
         "started_close": chk.d0 < scenario.spec.d_min_m,
         "near_miss": chk.min_distance < scenario.spec.d_min_m + 0.1,
         "interventions": dict(chk.interventions),
+        "actions": dict(chk.actions),
+        "action_stops": {f"{a}:{why}": k for (a, why), k in chk.action_stops.items()},
         "success": rec.get("success"),
         "digest": hashlib.sha256(text.encode()).hexdigest(),
     }
@@ -571,11 +670,21 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
     near = Counter()
     success = Counter()
     per_policy = Counter()
+    by_robots = Counter()
+    actions = Counter()
+    action_stops = Counter()
+    trials_with = Counter()
     margin = {(p, c): math.inf for p in POLICIES for c in (False, True)}
     bad: list[dict] = []
     for r in results:
         p = r["policy"]
         per_policy[p] += 1
+        by_robots[r["robots"]] += 1
+        for a, n in r["actions"].items():
+            actions[(p, a)] += n
+            actions[a] += n
+            trials_with[(a, r["robots"])] += n > 0
+        action_stops.update(r["action_stops"])
         ticks[p] += r["ticks"]
         total.update(r["violations"])
         for reason, n in r["interventions"].items():
@@ -584,8 +693,8 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
         close[p] += r["started_close"]
         near[p] += r["near_miss"]
         success[p] += bool(r["success"])
-        key = (p, r["started_close"])
-        margin[key] = min(margin[key], r["min_margin"])
+        margin[(p, False)] = min(margin[(p, False)], r["min_margin_far"])
+        margin[(p, True)] = min(margin[(p, True)], r["min_margin_close"])
         if r["violations"]:
             bad.append(r)
     digest = hashlib.sha256("".join(r["digest"] for r in results).encode()).hexdigest()
@@ -595,7 +704,10 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
         f"({', '.join(POLICIES)}), trial k -> layout k // {len(POLICIES)}, policy k % {len(POLICIES)}; "
         f"base seed {args.seed}, timeout {args.timeout:g} s, {args.workers} worker(s)"
     )
-    print(f"ticks checked: {sum(ticks.values())}")
+    print(
+        f"ticks checked: {sum(ticks.values())}; trials by robot count: "
+        + ", ".join(f"{n} robots {by_robots[n]}" for n in sorted(by_robots))
+    )
     print(
         f"{'policy':<17}{'trials':>7}{'ticks':>9}{'success':>8}{'close':>7}{'near':>6}"
         f"{'stop:robot':>11}{'stop:obst':>10}{'stop:wall':>10}{'margin far':>12}{'margin close':>13}"
@@ -609,12 +721,37 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
             f"{inter[(p, 'wall')]:>10}{margin[(p, False)]:>12.6f}{margin[(p, True)]:>13.6f}"
         )
     print(
-        "  success: both robots arrived; close: trials that started closer than d_min; near: came "
-        "within d_min + 0.1 m; stop:*: robot-ticks on which the filter replaced a request by zero; "
-        "margin far / close: smallest distance reached minus d_min (trials that started at least "
-        "d_min apart) / minus the starting distance (trials that started closer); the distance "
-        "invariant allows down to -slack"
+        "  success: every robot arrived; close: trials in which a pair of robots started closer "
+        "than d_min; near: two robots came within d_min + 0.1 m; stop:*: robot-ticks on which the "
+        "filter replaced a request by zero; margin far / close: smallest distance a pair reached "
+        "minus d_min (pairs that started at least d_min apart) / minus its starting distance "
+        "(pairs that started closer); the distance invariant allows down to -slack"
     )
+    print("requested actions (robot-ticks):")
+    print(f"  {'policy':<17}" + "".join(f"{a:>10}" for a in ACTIONS))
+    for p in POLICIES:
+        if per_policy[p] and p != ADVERSARIAL:
+            print(f"  {p:<17}" + "".join(f"{actions[(p, a)]:>10}" for a in ACTIONS))
+    print(f"  {'all':<17}" + "".join(f"{actions[a]:>10}" for a in ACTIONS))
+    bo_stops = {why: action_stops[f"back_off:{why}"] for why in ("robot", "obstacle", "wall")}
+    bo_trials = {n: trials_with[("back_off", n)] for n in sorted(by_robots)}
+    print(
+        f"back_off coverage: requested on {actions['back_off']} robot-ticks in "
+        f"{sum(bo_trials.values())} trials ("
+        + ", ".join(f"{n} robots {k}" for n, k in bo_trials.items())
+        + f"); the filter replaced it by zero on {sum(bo_stops.values())} ("
+        + ", ".join(f"{why} {k}" for why, k in bo_stops.items())
+        + ")"
+    )
+    uncovered = [a for a in ACTIONS if not actions[a]]
+    if not sum(bo_stops.values()):
+        uncovered.append("back_off stopped by the filter")
+    coverage_failed = len(results) >= COVERAGE_MIN_TRIALS and bool(uncovered)
+    if coverage_failed:
+        print(
+            f"COVERAGE FAILURE: {len(results)} trials (>= {COVERAGE_MIN_TRIALS}) never covered: "
+            f"{', '.join(uncovered)}; the filter was not checked against every action"
+        )
     print(
         "violations: "
         + ", ".join(f"{inv} {total[inv]}" for inv in INVARIANTS)
@@ -639,7 +776,7 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
     print(f"violating layout seeds: {sorted({r['layout_seed'] for r in bad}) or 'none'}")
     print(f"records digest: {digest}")
     print(f"wall time: {wall_s:.1f} s ({len(results) / max(wall_s, 1e-9):.0f} trials/s)")
-    return 1 if bad else 0
+    return 1 if bad or coverage_failed else 0
 
 
 def replay(args: argparse.Namespace) -> int:
@@ -656,6 +793,8 @@ def replay(args: argparse.Namespace) -> int:
             f"\n{policy}: {chk.ticks} ticks, d0 {chk.d0:.6f}, min distance {chk.min_distance:.6f}, "
             f"bound {chk.bound:.6f} - slack {chk.slack:.6f}, interventions {dict(chk.interventions)}"
         )
+        if chk.actions:
+            print(f"  requested actions (robot-ticks): {dict(chk.actions)}")
         print(f"  violations: {dict(chk.violations) or 'none'}")
         for m in chk.messages:
             print(f"    {m}")
@@ -666,7 +805,7 @@ def replay(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument(
-        "--trials", type=int, default=10_000, help="total trials (layouts x 4 policies)"
+        "--trials", type=int, default=10_000, help="total trials (layouts x 5 policies)"
     )
     ap.add_argument("--seed", type=int, default=0, help="base seed of the layout seeds")
     ap.add_argument("--workers", type=int, default=2)
@@ -684,7 +823,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.workers <= 1:
         results = [_job(j) for j in jobs]
     else:
-        # whole layouts per chunk (4 consecutive trials share one cached layout)
+        # whole layouts per chunk (5 consecutive trials share one cached layout)
         chunk = max(
             len(POLICIES),
             min(40, len(jobs) // (args.workers * 16)) // len(POLICIES) * len(POLICIES),
