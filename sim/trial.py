@@ -129,15 +129,16 @@ def run_trial(
             coordinator, bodies, t, explain=explain
         )
         metrics.update(state, evals, verdicts)
+        # what this tick's decisions made of the wait-for graph (as a robot link sees it too)
+        live = coordinator.liveness_state() if observer is not None else None
         commands = {rid: v.command for rid, v in verdicts.items()}
         actions = {rid: e.decision.action for rid, e in evals.items()}
         world.step(commands, actions, (tick + 1) * spec.dt_s)
         metrics.distance([(b.pose.x, b.pose.y) for b in bodies])
         coordinator.progress(tick + 1, _remaining(world))
-        if observer is not None:
+        if live is not None:
             poses = {b.id: b.pose for b in world.bodies}
             detours = {b.id: b.detour for b in bodies if b.detour is not None}
-            live = coordinator.liveness_state()
             observer(
                 Tick(
                     tick, state, nominal, evals, requested, verdicts, poses, detours,

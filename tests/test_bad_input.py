@@ -12,7 +12,9 @@ from cli.main import main
 
 ROOT = Path(__file__).parents[1]
 S = (ROOT / "scenarios" / "s2_intersection.yaml").read_text()
-R = (ROOT / "tests" / "data" / "two_robot_rules.yaml").read_text()  # the rule set as it was for two robots: its lines stay put
+R = (
+    ROOT / "tests" / "data" / "two_robot_rules.yaml"
+).read_text()  # the rule set as it was for two robots: its lines stay put
 
 # name: (file kind, the file text, the exact error line; FILE stands for the file name)
 CASES = {

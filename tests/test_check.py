@@ -12,7 +12,9 @@ from cli.main import main
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted((ROOT / "rules").glob("*.yaml")) + sorted((ROOT / "scenarios").glob("*.yaml"))
-SA = ROOT / "tests" / "data" / "two_robot_rules.yaml"  # the rule set as it was for two robots: its lines stay put
+SA = (
+    ROOT / "tests" / "data" / "two_robot_rules.yaml"
+)  # the rule set as it was for two robots: its lines stay put
 S1 = ROOT / "scenarios" / "s1_loaded_priority.yaml"
 S3 = ROOT / "scenarios" / "s3_blocked_path.yaml"
 

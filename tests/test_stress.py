@@ -18,7 +18,8 @@ from sim.shrink import failure_of, shrink
 from sim.stress import LayoutTask, StressTally, category, run_layout
 from sim.trial import run_trial
 
-BASE = {"success": True, "conflict": 0, "stops": 0, "deadlock_at_s": None}
+BASE = {"success": True, "conflict": 0, "stops": 0, "deadlocks_detected": 0, "deadlocks_resolved": 0}
+LEFT = {"deadlocks_detected": 2, "deadlocks_resolved": 1}  # one deadlock left unresolved
 
 
 @pytest.mark.parametrize(
@@ -28,8 +29,10 @@ BASE = {"success": True, "conflict": 0, "stops": 0, "deadlock_at_s": None}
         ({"conflict": 1}, "conflict"),
         ({"conflict": 1, "stops": 2, "success": False}, "conflict"),
         ({"stops": 1}, "stopped"),
-        ({"success": False, "stops": 1, "deadlock_at_s": 12.0}, "stopped"),
-        ({"success": False, "deadlock_at_s": 12.0}, "deadlock"),
+        ({"success": False, "stops": 1, **LEFT}, "stopped"),
+        ({"success": False, **LEFT}, "deadlock"),
+        ({"success": False, "deadlocks_detected": 3, "deadlocks_resolved": 3}, "too_slow"),
+        ({"deadlocks_detected": 3, "deadlocks_resolved": 3}, "pass"),
         ({"success": False}, "too_slow"),
     ],
 )
@@ -218,7 +221,7 @@ def test_cross_entropy_moves_toward_the_failing_bins():
 
 def test_the_tally_counts_only_solvable_layouts():
     tally = StressTally()
-    r = {"category": "deadlock", "success": False, "conflict": 0, "stops": 0, "deadlock_at_s": 10.0, "min_distance_m": 1.0, "efficiency": None, "method": "m", "trial": 0}  # fmt: skip
+    r = {"category": "deadlock", "success": False, "conflict": 0, "stops": 0, "deadlock_at_s": 10.0, "deadlocks": [1, 0], "min_distance_m": 1.0, "efficiency": None, "method": "m", "trial": 0}  # fmt: skip
     tally.add(
         {
             "robots": 2,
