@@ -56,6 +56,7 @@ def evaluate(
     latches: dict[str, str | None],
     *,
     explain: bool = False,
+    d_min: float = 0.0,
 ) -> dict[str, Evaluation]:
     """Score the robots and decide an action for each, from the projected state ``state``.
 
@@ -78,7 +79,7 @@ def evaluate(
         )
         for rid, r in state.robots.items()
     }
-    ctx = context(state, scores, ruleset.tie_margin)
+    ctx = context(state, scores, ruleset.tie_margin, explain or ruleset.reads_queue, d_min)
     all_facts = build_facts(state, ctx, None if explain else ruleset.reads)
     blames = ruleset.blames
     out = {}

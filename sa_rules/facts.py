@@ -23,9 +23,9 @@ from pydantic import BaseModel, Field
 
 from sa_rules.common import Action, ArmState
 from sa_rules.errors import did_you_mean
-from sa_rules.geometry import polyline_length
+from sa_rules.geometry import distance_to_polyline, polyline_length
 from sa_rules.perception import route_of
-from sa_rules.state import SituationState
+from sa_rules.state import LivenessState, SituationState
 
 
 class RobotZoneFacts(BaseModel):
@@ -245,12 +245,15 @@ class Context(NamedTuple):
     """The robot ``other.*`` means, for each robot."""
     defers: dict[str, list[str]]
     """The robots each robot lets pass first (see RouteFacts.goal_in_way)."""
-    live: dict[str, tuple[bool, int, int, float, int, int]]
-    """Per robot held or holding last tick: (in_deadlock, blocked_by, blocking, held_s,
-    deadlock members, deadlock lowest rank); a robot not listed is free."""
+    blocked_by: dict[str, int]
+    """Per robot held last tick: the index of the highest-ranked robot holding it."""
+    lowest: dict[str, int]
+    """Per robot in a deadlock: deadlock.lowest_rank."""
 
 
-_FREE = (False, 0, 0, 0.0, 0, 0)
+_NO_LIVENESS = LivenessState.build(
+    {"edges": [], "held_s": {}, "deadlocks": [], "holders": {}, "blocking": {}, "membership": {}}
+)
 
 
 def beats(
@@ -291,43 +294,81 @@ def nearest_other(state: SituationState, rid: str) -> str:
     )
 
 
-def context(state: SituationState, scores: dict[str, Score], tie_margin: float) -> Context:
-    """Ranks, the zone's queue, whom ``other.*`` means and the liveness facts, for every robot."""
+def context(
+    state: SituationState,
+    scores: dict[str, Score],
+    tie_margin: float,
+    queue: bool = True,
+    d_min: float = 0.0,
+) -> Context:
+    """Ranks, the zone's queue, whom ``other.*`` means and the liveness facts, for every robot.
+
+    Without ``queue`` (a two-robot tick whose rules read nothing of the queue) the queue is
+    left empty: with two robots ``other`` needs none of it. ``d_min``: how close to a route a
+    standing robot is in the way.
+    """
     robots, z = state.robots, state.zone
     rank = ranks(state, scores, tie_margin)
-    by_rank = rank.__getitem__
-    parked = state.obstacles.parked_in_way
-    defers = {
-        r: [o for o in way if not (r in parked.get(o, ()) and rank[r] < rank[o])]
-        for r, way in parked.items()
-    }
-    defers = {r: way for r, way in defers.items() if way}
-    inside = sorted(z.inside, key=by_rank)
-    waiting = sorted(
-        (r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers),
-        key=by_rank,
-    )
-    if (
-        len(waiting) > 1
-    ):  # first the robots none of the others, waiting where they are, is in the way of
-        in_way = state.obstacles.robots_in_way
-        clear = [r for r in waiting if not any(o in waiting for o in in_way.get(r, ()))]
-        waiting = clear + [r for r in waiting if r not in clear]
-    claimants = inside + waiting
-    places = max(z.capacity, len(inside))
-    admitted = frozenset(claimants[:places])
-    queue = {rid: k - places + 1 for k, rid in enumerate(claimants) if k >= places}
     ids = list(robots)
-    if len(ids) == 2:
+    two = len(ids) == 2
+    claimants: list[str] = []
+    admitted: frozenset[str] = frozenset()
+    queue_at: dict[str, int] = {}
+    defers: dict[str, list[str]] = {}
+    if queue or not two:
+        by_rank = rank.__getitem__
+        parked = state.obstacles.parked_in_way
+        if parked:
+            defers = {
+                r: [o for o in way if not (r in parked.get(o, ()) and rank[r] < rank[o])]
+                for r, way in parked.items()
+            }
+            defers = {r: way for r, way in defers.items() if way}
+        inside = sorted(z.inside, key=by_rank)
+        waiting = sorted(
+            (r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers),
+            key=by_rank,
+        )
+        if (
+            len(waiting) > 1
+        ):  # first those robots no other one, waiting where it is, is in the way of
+            clear = [r for r in waiting if not _stands_in_way(state, r, waiting, d_min)]
+            waiting = clear + [r for r in waiting if r not in clear]
+        claimants = inside + waiting
+        places = max(z.capacity, len(inside))
+        admitted = frozenset(claimants[:places])
+        queue_at = {rid: k - places + 1 for k, rid in enumerate(claimants) if k >= places}
+    if two:
         a, b = ids
         other = {a: b, b: a}
     else:
         other = important_others(state, rank, claimants)
-    live: dict[str, tuple[bool, int, int, float, int, int]] = {}
     lv = state.liveness
-    if lv is not None and (lv.edges or lv.held_s or lv.deadlocks):
-        live = _liveness(state, rank, admitted)
-    return Context(scores, rank, claimants, admitted, queue, other, defers, live)
+    blocked_by: dict[str, int] = {}
+    lowest: dict[str, int] = {}
+    if lv is not None:
+        for rid, hs in lv.holders.items():
+            blocked_by[rid] = robots[hs[0] if len(hs) == 1 else min(hs, key=rank.__getitem__)].index
+        for rid, d in lv.membership.items():
+            waiting = [m for m in d.members if m not in admitted] or d.members
+            lowest[rid] = max(rank[m] for m in waiting)
+    return Context(scores, rank, claimants, admitted, queue_at, other, defers, blocked_by, lowest)
+
+
+def _stands_in_way(state: SituationState, rid: str, waiting: list[str], d_min: float) -> bool:
+    """Another of the ``waiting`` robots, where it stands now, is within ``d_min`` of the
+    remaining route of ``rid`` ahead of it (closer to the route than to ``rid`` now)."""
+    me = state.robots[rid]
+    route = route_of(me)
+    x, y = me.pose.x, me.pose.y
+    for o in waiting:
+        if o == rid:
+            continue
+        p = state.robots[o].pose
+        d = distance_to_polyline(p.x, p.y, route)
+        if d < d_min and d < math.hypot(p.x - x, p.y - y) - 1e-9:
+            return True
+    return False
 
 
 def important_others(
@@ -349,34 +390,6 @@ def important_others(
     return out
 
 
-def _liveness(
-    state: SituationState, rank: dict[str, int], admitted: frozenset[str]
-) -> dict[str, tuple[bool, int, int, float, int, int]]:
-    lv = state.liveness
-    assert lv is not None
-    robots = state.robots
-    holders: dict[str, list[str]] = {}
-    blocking: dict[str, int] = {}
-    for e in lv.edges:
-        holders.setdefault(e.waiter, []).append(e.holder)
-        blocking[e.holder] = blocking.get(e.holder, 0) + 1
-    member: dict[str, tuple[int, int]] = {}
-    for d in lv.deadlocks:
-        waiting = [m for m in d.members if m not in admitted] or list(d.members)
-        lowest = max(rank[m] for m in waiting)
-        for m in d.members:
-            member.setdefault(m, (len(d.members), lowest))
-    out = {}
-    for rid in robots:
-        hs = holders.get(rid)
-        by = robots[min(hs, key=rank.__getitem__)].index if hs else 0
-        size, lowest = member.get(rid, (0, 0))
-        row = (rid in member, by, blocking.get(rid, 0), lv.held_s.get(rid, 0.0), size, lowest)
-        if row != _FREE:
-            out[rid] = row
-    return out
-
-
 ROBOT_FACTS: dict[str, str] = {
     "index": "{R}.index",
     "x_m": "{R}.pose.x",
@@ -395,10 +408,10 @@ ROBOT_FACTS: dict[str, str] = {
     "has_priority": "c.rank[{ID}] == 1",
     "rank": "c.rank[{ID}]",
     "queue_position": "c.queue.get({ID}, 0)",
-    "in_deadlock": "c.live.get({ID}, FREE)[0]",
-    "blocked_by": "c.live.get({ID}, FREE)[1]",
-    "blocking": "c.live.get({ID}, FREE)[2]",
-    "held_s": "c.live.get({ID}, FREE)[3]",
+    "in_deadlock": "{ID} in lv.membership",
+    "blocked_by": "c.blocked_by.get({ID}, 0)",
+    "blocking": "lv.blocking.get({ID}, 0)",
+    "held_s": "lv.held_s.get({ID}, 0.0)",
     "zone.inside": "{ID} in z.inside",
     "zone.approaching": "{ID} in z.approaching",
     "zone.on_route": "{ID} in z.on_route",
@@ -434,8 +447,8 @@ SHARED_FACTS = {
         "for o in st.robots.values() if o is not me)",
     },
     "deadlock": {
-        "members": "c.live.get(rid, FREE)[4]",
-        "lowest_rank": "c.live.get(rid, FREE)[5]",
+        "members": "len(lv.membership[rid].members) if rid in lv.membership else 0",
+        "lowest_rank": "c.lowest.get(rid, 0)",
     },
     "projection": {
         name: "len(p.conflicts_with)" if name == "conflicts" else f"p.{name}"
@@ -445,6 +458,18 @@ SHARED_FACTS = {
 PROJECTION_PATHS = frozenset(f"projection.{name}" for name in SHARED_FACTS["projection"])
 QUEUE_PATHS = frozenset({"self.zone.admitted", "self.queue_position"})
 """The facts that say a robot is held by the zone's queue (see Rule.blames)."""
+QUEUE_FACTS = frozenset(
+    f"{role}.{name}"
+    for role in ("self", "other")
+    for name in ("zone.admitted", "queue_position", "route.goal_in_way")
+)
+"""The facts that need the zone's queue worked out."""
+LIVENESS_FACTS = frozenset(
+    f"{role}.{name}"
+    for role in ("self", "other")
+    for name in ("in_deadlock", "blocked_by", "blocking", "held_s")
+) | {"deadlock.members", "deadlock.lowest_rank"}
+"""The facts that read the wait-for graph."""
 
 
 def _expression(path: str) -> str:
@@ -468,6 +493,7 @@ def fact_builder(paths: frozenset[str] | None = None) -> Callable[..., dict[str,
         "def build(st, rid, oid, c):\n"
         "    me, it, z = st.robots[rid], st.robots[oid], st.zone\n"
         + ("    p = st.conflicts.robots[rid]\n" if PROJECTION_PATHS.intersection(selected) else "")
+        + ("    lv = st.liveness or NONE\n" if LIVENESS_FACTS.intersection(selected) else "")
         + f"    return {{{entries}}}\n"
     )
     namespace = {
@@ -475,7 +501,7 @@ def fact_builder(paths: frozenset[str] | None = None) -> Callable[..., dict[str,
         "hypot": math.hypot,
         "polyline_length": polyline_length,
         "route_of": route_of,
-        "FREE": _FREE,
+        "NONE": _NO_LIVENESS,
     }
     exec(compile(source, "<sa_rules.facts builder>", "exec"), namespace)  # noqa: S102 - our source
     return namespace["build"]

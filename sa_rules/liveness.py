@@ -127,6 +127,9 @@ class Coordinator:
         s = rules.deadlock_s or deadlock_s
         self.deadlock_ticks = round(s / self.dt) if math.isfinite(s) else None
         self.projecting = rules.uses_projection
+        self.reads_queue, self.reads_liveness = rules.reads_queue, rules.reads_liveness
+        self.relations = rules.reads_queue or len(ids) > 2
+        """Whether perception works out who would park in whose way (the queue needs it)."""
         self.latches: dict[str, str | None] = {}
         self.edges: list[WaitEdge] = []
         self.held: dict[str, int] = {}
@@ -140,6 +143,7 @@ class Coordinator:
         self.open: dict[tuple[str, ...], Episode] = {}
         """The cycles found at the last tick, by members."""
         self.detected = self.resolved = 0
+        self._live: tuple[tuple, LivenessState] | None = None
         self.reads_time = bool(rules.reads & TIMED_PATHS)
         self.reads_stall = bool({p for p in rules.reads if "deadlock" in p} or self.reads_time)
 
@@ -177,12 +181,16 @@ class Coordinator:
         """This tick's state (projected when the rules need it or when explaining) and every
         robot's evaluation; the latches move on."""
         site = self.site
-        state = perceive(t_s, observations, site)
-        if self.edges or self.held or self.stalled is not None or self.open:
-            state = _with_liveness(state, self.liveness_state())
+        live = None
+        if explain or self.reads_liveness:
+            fresh = explain or self.reads_time
+            if self.edges or self.stalled is not None or self.open or (self.held and fresh):
+                live = self.liveness_state(fresh)
+        relations = explain or self.relations
+        state = perceive(t_s, observations, site, relations=relations, liveness=live)
         if explain or self.projecting:
             state = project(state, nominal, site, intended)
-        evals = evaluate(self.rules, state, self.latches, explain=explain)
+        evals = evaluate(self.rules, state, self.latches, explain=explain, d_min=site.d_min_m)
         self.latches = {rid: e.latch for rid, e in evals.items()}
         return state, evals
 
@@ -196,23 +204,26 @@ class Coordinator:
         """The wait-for graph of the tick just decided (at ``t_s``), and the cycles in it."""
         edges: list[WaitEdge] = []
         held = self.held
+        robots = state.robots
         for rid, e in evals.items():
-            if state.robots[rid].at_goal:
-                held.pop(rid, None)
-                continue
             v = verdicts[rid]
             holding = e.decision.action in _HOLDING
-            if not (holding or v.intervened):
-                held.pop(rid, None)
+            if not (holding or v.intervened) or robots[rid].at_goal:
+                if held:
+                    held.pop(rid, None)
                 continue
             held[rid] = held.get(rid, 0) + 1
-            cause = e.decision.rule or "(default)"
-            for o in e.held_by if holding else ():
-                edges.append(WaitEdge(rid, o, cause))
+            if holding and e.held_by:
+                cause = e.decision.rule or "(default)"
+                edges.extend(WaitEdge(rid, o, cause) for o in e.held_by)
             if v.intervened and v.reason == "robot" and v.against not in e.held_by:
                 edges.append(WaitEdge(rid, v.against, "safety filter"))
+        if edges == self.edges:  # the same graph: the same cycles, still going on
+            return
         self.edges = edges
         found = cycles(edges, self.ids) if len(edges) > 1 else []
+        if not found and not self.open:
+            return
         still = {}
         for members in found:
             ep = self.open.pop(members, None) or self._open("cycle", members, t_s)
@@ -228,17 +239,37 @@ class Coordinator:
 
     # -- reading the memory -------------------------------------------------------------------
 
-    def liveness_state(self) -> LivenessState:
+    def liveness_state(self, fresh: bool = True) -> LivenessState:
+        """The memory as the next tick's rules read it. Not ``fresh``: the last one made, if
+        the graph and the deadlocks are as they were then (only its held times are old, and
+        a rule set that reads those asks for a fresh one)."""
+        key = (self.edges, tuple(self.open), self.stalled)
+        if not fresh and self._live is not None and self._live[0] == key:
+            return self._live[1]
         deadlocks = [Deadlock(ep.members, ep.kind, ep.t_s) for ep in self.open.values()]
         if self.stalled is not None:
             deadlocks.append(Deadlock(self.stalled.members, "no progress", self.stalled.t_s))
-        return LivenessState.build(
+        holders: dict[str, list[str]] = {}
+        blocking: dict[str, int] = {}
+        for e in self.edges:
+            holders.setdefault(e.waiter, []).append(e.holder)
+            blocking[e.holder] = blocking.get(e.holder, 0) + 1
+        membership: dict[str, Deadlock] = {}
+        for d in deadlocks:
+            for m in d.members:
+                membership.setdefault(m, d)
+        live = LivenessState.build(
             {
                 "edges": self.edges,
                 "held_s": {rid: n * self.dt for rid, n in self.held.items()},
                 "deadlocks": deadlocks,
+                "holders": holders,
+                "blocking": blocking,
+                "membership": membership,
             }
         )
+        self._live = (key, live)
+        return live
 
     def key(self, tick: int) -> tuple:
         """What of the memory the next tick reads (for fast-forward: a tick that leaves it and
@@ -274,9 +305,3 @@ def remaining_routes(observations: list[RobotObservation]) -> dict[tuple[str, bo
     return {
         (o.id, o.on_recovery): polyline_length(route_of(o)) for o in observations if not o.at_goal
     }
-
-
-def _with_liveness(state: SituationState, live: LivenessState) -> SituationState:
-    values = dict(state.__dict__)
-    values["liveness"] = live
-    return SituationState.build(values)

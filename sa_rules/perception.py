@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
-import math
-
 from sa_rules.geometry import distance_to_polyline, distance_to_rect, inside, polyline_hits_rect
-from sa_rules.state import ObstacleState, RobotObservation, Site, SituationState, ZoneState
+from sa_rules.state import (
+    LivenessState,
+    ObstacleState,
+    RobotObservation,
+    Site,
+    SituationState,
+    ZoneState,
+)
 
 
 def route_of(obs: RobotObservation) -> list[tuple[float, float]]:
@@ -17,8 +22,17 @@ PARKING_MARGIN_M = 0.1
 """Beyond d_min: how close to a route a parked robot is in the way (the tracker cuts corners)."""
 
 
-def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> SituationState:
-    """Build S_t: shared-zone occupancy and approach, and obstacles on each remaining route."""
+def perceive(
+    t_s: float,
+    robots: list[RobotObservation],
+    site: Site,
+    *,
+    relations: bool = True,
+    liveness: LivenessState | None = None,
+) -> SituationState:
+    """Build S_t: shared-zone occupancy and approach, obstacles on each remaining route and,
+    with ``relations``, whose way each robot approaching the zone would be in, parked at its
+    goal (the zone's queue reads it; a rule set that does not read the queue goes without)."""
     zone = site.zone
     inside_ids, approaching, on_route, dist = [], [], [], {}
     blocked: dict[str, list[int]] = {}
@@ -44,12 +58,14 @@ def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> Situatio
             ]
         )
     parked: dict[str, list[str]] = {}
-    in_way: dict[str, list[str]] = {}
-    driving = [r for r in robots if not r.at_goal]
-    if len(driving) > 1:
-        d_min = site.d_min_m
-        reach = d_min + PARKING_MARGIN_M
+    if relations and approaching and len(robots) > 1:
+        # who would be in whose way parked at its goal: asked only of the robots approaching
+        # the zone, the ones the queue can hold back for it
+        reach = site.d_min_m + PARKING_MARGIN_M
+        driving = [r for r in robots if not r.at_goal]
         for r in driving:
+            if r.id not in approaching:
+                continue
             gx, gy = r.goal
             goal_in_zone = inside(gx, gy, zone)
             way = [
@@ -63,16 +79,6 @@ def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> Situatio
             ]
             if way:
                 parked[r.id] = way
-            x, y = r.pose.x, r.pose.y
-            ahead = [
-                o.id
-                for o in driving
-                if o is not r
-                and (d := distance_to_polyline(o.pose.x, o.pose.y, routes[r.id])) < d_min
-                and d < math.hypot(o.pose.x - x, o.pose.y - y) - 1e-9
-            ]
-            if ahead:
-                in_way[r.id] = ahead
     return SituationState.build(
         {
             "t_s": t_s,
@@ -87,10 +93,8 @@ def perceive(t_s: float, robots: list[RobotObservation], site: Site) -> Situatio
                     "capacity": site.zone_capacity,
                 }
             ),
-            "obstacles": ObstacleState.build(
-                {"on_route": blocked, "parked_in_way": parked, "robots_in_way": in_way}
-            ),
+            "obstacles": ObstacleState.build({"on_route": blocked, "parked_in_way": parked}),
             "conflicts": None,
-            "liveness": None,
+            "liveness": liveness,
         }
     )

@@ -14,7 +14,7 @@ import math
 from operator import and_
 
 from sa_rules.geometry import distances, enters_box, signed_distance
-from sa_rules.motion import Command, Pose, Track, rollout
+from sa_rules.motion import STOP, Command, Pose, Track, rollout
 from sa_rules.state import ConflictState, RobotProjection, Site, SituationState
 
 
@@ -34,16 +34,20 @@ def project(
     robots = state.robots
     ids = list(robots)
     intended = requested if intended is None else intended
-    paths = {rid: rollout(robots[rid].pose, requested[rid], dt, n) for rid in ids}
-    same = {rid: intended[rid] == requested[rid] for rid in ids}
-    ipaths = {
-        rid: paths[rid] if same[rid] else rollout(robots[rid].pose, intended[rid], dt, n)
-        for rid in ids
-    }
     zone_d = state.zone.distance_m
-    # which robots can reach the zone within the horizon, moving as requested / as intended
-    near = {rid: zone_d[rid] <= abs(requested[rid].v) * n * dt for rid in ids}
-    inear = {rid: zone_d[rid] <= abs(intended[rid].v) * n * dt for rid in ids}
+    paths, ipaths, same, standing, reach, near, inear = {}, {}, {}, {}, {}, {}, {}
+    for rid in ids:
+        pose, cmd, intent = robots[rid].pose, requested[rid], intended[rid]
+        paths[rid] = path = rollout(pose, cmd, dt, n)
+        reach[rid] = r = abs(cmd.v) * n * dt
+        # which robots can reach the zone within the horizon, moving as requested / as intended
+        near[rid] = zone_d[rid] <= r
+        if intent == cmd:
+            same[rid], ipaths[rid], inear[rid] = True, path, near[rid]
+        else:
+            same[rid], ipaths[rid] = False, rollout(pose, intent, dt, n)
+            inear[rid] = zone_d[rid] <= abs(intent.v) * n * dt
+        standing[rid] = intent == STOP
     # per robot and track (requested, intended), when needed: which samples are in the zone
     in_zone: dict[tuple[str, bool], list[bool]] = {}
 
@@ -64,7 +68,6 @@ def project(
 
     conflicts_with: dict[str, list[str]] = {rid: [] for rid in ids}
     in_way: dict[str, list[str]] = {rid: [] for rid in ids}
-    reach = {rid: abs(requested[rid].v) * n * dt for rid in ids}
     zone_conflict = dict.fromkeys(ids, False)
     min_d = dict.fromkeys(ids, math.inf)
     for a, i in enumerate(ids):
@@ -83,10 +86,17 @@ def project(
                 conflicts_with[i].append(j)
             if d_j < d_min and d_j < d0:
                 conflicts_with[j].append(i)
-            # and against where the other stands now (the safety filter's other outcome)
-            if d0 - reach[i] < d_min and _closes(ti, pj, d_min, d0):
+            # and against where the other stands now (the safety filter's other outcome; the
+            # check above when the other intends to stand)
+            if standing[j]:
+                if j in conflicts_with[i]:
+                    in_way[i].append(j)
+            elif d0 - reach[i] < d_min and _closes(ti, pj, d_min, d0):
                 in_way[i].append(j)
-            if d0 - reach[j] < d_min and _closes(tj, pi, d_min, d0):
+            if standing[i]:
+                if i in conflicts_with[j]:
+                    in_way[j].append(i)
+            elif d0 - reach[j] < d_min and _closes(tj, pi, d_min, d0):
                 in_way[j].append(i)
             if d_i < min_d[i]:
                 min_d[i] = d_i

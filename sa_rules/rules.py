@@ -20,7 +20,7 @@ from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, field_validato
 from sa_rules.common import Action
 from sa_rules.conditions import Condition, ConditionError, first_match
 from sa_rules.errors import SaRulesError
-from sa_rules.facts import FIELD_RANGES, FIELD_TYPES, QUEUE_PATHS
+from sa_rules.facts import FIELD_RANGES, FIELD_TYPES, LIVENESS_FACTS, QUEUE_FACTS, QUEUE_PATHS
 from sa_rules.loading import Located, expect_kind, parse_yaml, read_yaml, validate_all
 from sa_rules.text import Description, RuleId, RuleSetName
 
@@ -165,6 +165,17 @@ class RuleSet:
     def latching(self) -> frozenset[str]:
         """The ids of the rules with ``hold_until``."""
         return frozenset(r.id for r in self.rules if r.hold_until is not None)
+
+    @cached_property
+    def reads_queue(self) -> bool:
+        """Whether a decision can depend on the zone's queue (admission, queue position, who
+        lets whom pass): a rule reads one of those facts, or holds robots by the queue."""
+        return bool(self.reads & QUEUE_FACTS) or any(q for _, q in self.blames.values())
+
+    @cached_property
+    def reads_liveness(self) -> bool:
+        """Whether a decision can depend on the wait-for graph (deadlocks, who holds whom)."""
+        return bool(self.reads & LIVENESS_FACTS)
 
     @cached_property
     def blames(self) -> dict[str, tuple[bool, bool]]:

@@ -89,15 +89,9 @@ class ObstacleState(_Model):
     on_route: dict[str, list[int]]
     parked_in_way: dict[str, list[str]] = Field(
         default_factory=dict,
-        description="Per robot still driving: the other robots still driving whose remaining "
-        "route enters the zone while this robot's goal lies inside it, or passes within "
-        "d_min + PARKING_MARGIN_M of its goal (robots with none are left out).",
-    )
-    robots_in_way: dict[str, list[str]] = Field(
-        default_factory=dict,
-        description="Per robot still driving: the other robots still driving that stand, where "
-        "they are now, within d_min of its remaining route ahead of it (robots with none are "
-        "left out).",
+        description="Per robot approaching the zone: the other robots still driving whose "
+        "remaining route enters the zone while this robot's goal lies inside it, or passes "
+        "within d_min + PARKING_MARGIN_M of its goal (robots with none are left out).",
     )
 
 
@@ -154,6 +148,15 @@ class LivenessState(_Model):
         "stopped by the safety filter)."
     )
     deadlocks: list[Deadlock] = Field(description="The deadlocks detected, oldest first.")
+    holders: dict[str, list[str]] = Field(
+        default_factory=dict, description="Per robot held by others: who holds it (from edges)."
+    )
+    blocking: dict[str, int] = Field(
+        default_factory=dict, description="Per robot holding others: how many (from edges)."
+    )
+    membership: dict[str, Deadlock] = Field(
+        default_factory=dict, description="Per robot in a deadlock: the first one it is in."
+    )
 
 
 class SituationState(_Model):

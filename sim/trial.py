@@ -65,16 +65,20 @@ def control(
     site = coordinator.site
     obs = [b.observe() for b in bodies] if observations is None else observations
     nominal = {b.id: b.nominal() for b in bodies}
-    intended = {b.id: b.intent(nominal[b.id]) for b in bodies}
+    intended = (
+        {b.id: b.intent(nominal[b.id]) for b in bodies}
+        if explain or coordinator.projecting
+        else nominal
+    )
     state, evals = coordinator.decide(t_s, obs, nominal, intended, explain=explain)
     waiters: dict[str, list[tuple[float, float]]] = {}
-    for e in coordinator.edges:
+    for e in coordinator.edges:  # who waits for whom: a robot backing off leaves them
         p = state.robots[e.waiter].pose
         waiters.setdefault(e.holder, []).append((p.x, p.y))
     requested = {}
     for b in bodies:
-        a = evals[b.id].decision.action
-        requested[b.id] = b.command_for(a, nominal[b.id], tuple(waiters.get(b.id, ())))
+        away = tuple(waiters[b.id]) if b.id in waiters else ()
+        requested[b.id] = b.command_for(evals[b.id].decision.action, nominal[b.id], away)
     verdicts = {
         b.id: filter_command(
             b.pose,
