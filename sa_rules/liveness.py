@@ -27,6 +27,7 @@ from typing import Any
 
 from sa_rules.common import Action
 from sa_rules.comprehension import Evaluation, evaluate
+from sa_rules.errors import SaRulesError
 from sa_rules.geometry import polyline_length
 from sa_rules.motion import Command
 from sa_rules.perception import perceive, route_of
@@ -122,6 +123,7 @@ class Coordinator:
     """
 
     def __init__(self, rules: RuleSet, site: Site, ids: list[str], deadlock_s: float) -> None:
+        require_fit(rules, ids)
         self.rules, self.site, self.ids = rules, site, ids
         self.dt = site.dt_s
         s = rules.deadlock_s or deadlock_s
@@ -298,6 +300,17 @@ class Coordinator:
     def _close(self, ep: Episode, t_s: float, how: list[str]) -> None:
         ep.resolved_s, ep.resolved_by = t_s, how
         self.resolved += 1
+
+
+def require_fit(rules: RuleSet, ids: list[str]) -> None:
+    """Refuse more robots than the rule set tells apart (its ``max_robots``)."""
+    if rules.max_robots is not None and len(ids) > rules.max_robots:
+        raise SaRulesError(
+            f"the rule set '{rules.name}' tells at most {rules.max_robots} robots apart, "
+            f"but the scenario has {len(ids)} ({', '.join(ids)})",
+            file=rules.source,
+            field="max_robots",
+        )
 
 
 def remaining_routes(observations: list[RobotObservation]) -> dict[tuple[str, bool], float]:

@@ -85,6 +85,12 @@ class RuleSetFile(_Strict):
         "arrived) is a deadlock the rules see (self.in_deadlock); default: the scenario's "
         "deadlock_s.",
     )
+    max_robots: int | None = Field(
+        None,
+        ge=2,
+        description="The most robots the rules tell apart (a rule set written for two, say, "
+        "whose 'other' is the one other robot); a scenario with more is refused.",
+    )
 
 
 @dataclass(frozen=True, slots=True)
@@ -133,6 +139,8 @@ class RuleSet:
     sha256: str
     deadlock_s: float | None = None
     """The rule set's no-progress time (None: the scenario's)."""
+    max_robots: int | None = None
+    """The most robots the rule set tells apart (None: any number)."""
 
     @property
     def ids(self) -> list[str]:
@@ -266,6 +274,7 @@ def compile_all(doc: Located) -> tuple[RuleSet | None, list[SaRulesError]]:
         rules=tuple(rules),
         default_action=spec.default_action,
         deadlock_s=spec.deadlock_s,
+        max_robots=spec.max_robots,
         source=doc.file,
         sha256=doc.sha256,
     ), problems

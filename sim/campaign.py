@@ -7,6 +7,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
+from sa_rules.liveness import require_fit
 from sa_rules.rules import RuleSet, load_rules
 from sim.parallel import run_all
 from sim.scenario import Scenario, load_scenario
@@ -24,7 +25,13 @@ class Job:
 def plan(
     scenarios: list[Scenario], rulesets: list[RuleSet], trials: int, seeds: list[int]
 ) -> list[Job]:
-    """Trial k of a cell uses base seed ``seeds[k % len(seeds)]`` and index ``k // len(seeds)``."""
+    """Trial k of a cell uses base seed ``seeds[k % len(seeds)]`` and index ``k // len(seeds)``.
+
+    A rule set that tells fewer robots apart than a scenario has is refused here, before any
+    trial runs or a log is started."""
+    for s in scenarios:
+        for r in rulesets:
+            require_fit(r, [robot.id for robot in s.spec.robots])
     return [
         Job(s.source, r.source, seeds[k % len(seeds)], k // len(seeds))
         for s in scenarios
