@@ -35,8 +35,14 @@ rules:
     action: wait
     hold_until: self.zone.admitted
   - id: yield-predicted-collision
-    description: Stop in place while the projection predicts closing within d_min of a higher-priority robot, or of where any robot stands now.
-    when: (projection.robot_conflict and other.rank < self.rank) or projection.standing_conflict
+    description: >
+      Stop in place while the projection predicts closing within d_min of a higher-priority
+      robot or of one that is done with the zone (while this one still has to cross it), or of
+      where any robot stands now.
+    when: >
+      (projection.robot_conflict
+       and (other.rank < self.rank or (self.zone.on_route and not other.zone.on_route)))
+      or projection.standing_conflict
     action: yield
   - id: proceed
     description: Nothing stands in the way, so follow the active waypoint sequence.

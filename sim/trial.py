@@ -8,7 +8,9 @@ from typing import Any
 
 import numpy as np
 
+from sa_rules.common import Action
 from sa_rules.comprehension import Evaluation
+from sa_rules.perception import route_of
 from sa_rules.liveness import Coordinator
 from sa_rules.motion import STOP, Command, Pose
 from sa_rules.planning import Plan
@@ -18,6 +20,9 @@ from sa_rules.state import Deadlock, RobotObservation, SituationState, WaitEdge
 from sim.metrics import Metrics
 from sim.scenario import Scenario
 from sim.world import Body, World
+
+
+_WAIT, _BACK_OFF = Action.WAIT, Action.BACK_OFF
 
 
 def trial_rng(seed: int, trial: int) -> np.random.Generator:
@@ -77,8 +82,23 @@ def control(
         waiters.setdefault(e.holder, []).append((p.x, p.y))
     requested = {}
     for b in bodies:
+        e = evals[b.id]
+        action = e.decision.action
         away = tuple(waiters[b.id]) if b.id in waiters else ()
-        requested[b.id] = b.command_for(evals[b.id].decision.action, nominal[b.id], away)
+        # a waiting robot stops short of the routes of those it waits for
+        clear_of = (
+            tuple(route_of(state.robots[o]) for o in e.held_by)
+            if e.held_by and action is _WAIT
+            else ()
+        )
+        cmd = b.command_for(action, nominal[b.id], away, clear_of)
+        if (action is _BACK_OFF or action is _WAIT) and cmd != STOP:
+            # A robot getting out of the way (backing off, or driving to where it waits) goes
+            # only where it is free: not toward another robot, moving as intended or standing.
+            others = [(o.id, o.pose, intended[o.id]) for o in bodies if o is not b]
+            if filter_command(b.pose, cmd, others, site).intervened:
+                cmd = STOP
+        requested[b.id] = cmd
     verdicts = {
         b.id: filter_command(
             b.pose,

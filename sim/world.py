@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sa_rules.common import Action, ArmState
-from sa_rules.geometry import inside, wrap_angle
+from sa_rules.geometry import distance_to_polyline, inside, wrap_angle
 from sa_rules.motion import STOP, Command, Pose, step
 from sa_rules.planning import Plan, blocking, plan_detour
 from sa_rules.state import RobotObservation, Site
@@ -128,16 +128,18 @@ class Body:
         action: Action,
         nominal: Command | None = None,
         away: tuple[tuple[float, float], ...] = (),
+        clear_of: tuple[list[tuple[float, float]], ...] = (),
     ) -> Command:
         """Turn a decision into a requested command (``nominal``: this tick's :meth:`nominal`,
         when the caller has it already; ``away``: where the robots held up by this one stand,
-        which a back-off drives away from)."""
+        which a back-off drives away from; ``clear_of``: the remaining routes of the robots a
+        waiting one waits for, which it stops short of)."""
         if self.at_goal:
             return STOP
         if action is _YIELD:
             return STOP
         if action is _WAIT:
-            return self._waiting()
+            return self._waiting(clear_of)
         if action is _BACK_OFF:
             self.away = away
             return self._backing_off()
@@ -173,8 +175,22 @@ class Body:
             return self._backing_off()
         return nominal
 
-    def _waiting(self) -> Command:
-        """To the waiting point and stop there; after a back-off, stay where it ended."""
+    def _waiting(self, clear_of: tuple[list[tuple[float, float]], ...] = ()) -> Command:
+        """To the waiting point and stop there, or short of it where the next step would come
+        within d_min of the route of a robot it waits for; after a back-off, stay where it
+        ended."""
+        cmd = self._toward_waiting()
+        site = self.site
+        if clear_of and site is not None and cmd.v > 0.0:
+            x, y, _ = step(self.pose, cmd, site.dt_s)
+            d_min = site.d_min_m
+            for route in clear_of:
+                d = distance_to_polyline(x, y, route)
+                if d < d_min and d < distance_to_polyline(self.pose.x, self.pose.y, route):
+                    return STOP
+        return cmd
+
+    def _toward_waiting(self) -> Command:
         here = (self.pose.x, self.pose.y)
         if self.hold is not None:
             hx, hy = self.hold
