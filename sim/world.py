@@ -176,15 +176,18 @@ class Body:
         return nominal
 
     def _waiting(self, clear_of: tuple[list[tuple[float, float]], ...] = ()) -> Command:
-        """To the waiting point and stop there, or short of it where the next step would come
-        within d_min of the route of a robot it waits for; after a back-off, stay where it
-        ended."""
+        """To the waiting point and stop there — short of it, if the point lies within d_min of
+        the route of a robot it waits for, where the next step would come that close; after a
+        back-off, stay where it ended."""
         cmd = self._toward_waiting()
         site = self.site
-        if clear_of and site is not None and cmd.v > 0.0:
-            x, y, _ = step(self.pose, cmd, site.dt_s)
+        target = self.hold or self.spec.waiting_point
+        if clear_of and site is not None and cmd.v > 0.0 and target is not None:
             d_min = site.d_min_m
-            for route in clear_of:
+            x, y, _ = step(self.pose, cmd, site.dt_s)
+            for route in clear_of:  # only a waiting point in their way is given up
+                if distance_to_polyline(*target, route) >= d_min:
+                    continue
                 d = distance_to_polyline(x, y, route)
                 if d < d_min and d < distance_to_polyline(self.pose.x, self.pose.y, route):
                     return STOP
