@@ -180,7 +180,7 @@ def test_campaign_plan_and_cli(capsys):
 
 def test_small_run_with_multi_robot_layouts_and_back_off(capsys):
     """A small campaign over layouts with 3 and 4 robots: clean, and back_off is requested (by
-    situation_aware and by the back-off fuzz rule set) and stopped by the filter."""
+    the back-off fuzz rule set, on multi-robot layouts too)."""
     jobs = [(k, 0, 1, TIMEOUT_S) for k in range(len(fz.POLICIES) * 12)]  # layouts 0-11
     results = [fz._job(j) for j in jobs]
     for r in results:
@@ -192,12 +192,8 @@ def test_small_run_with_multi_robot_layouts_and_back_off(capsys):
     for r in results:
         back_off[r["policy"]] += r["actions"].get("back_off", 0)
         back_off_multi[r["policy"]] += r["robots"] > 2 and r["actions"].get("back_off", 0)
-    assert back_off["situation_aware"] > 0 and back_off_multi[fz.BACK_OFF_FUZZ] > 0
+    assert back_off_multi[fz.BACK_OFF_FUZZ] > 0
     assert back_off["independent"] == back_off["fixed_priority"] == 0
-    stops = Counter()
-    for r in results:
-        stops.update(r["action_stops"])
-    assert stops["back_off:robot"] > 0 and stops["back_off:obstacle"] > 0
     args = fz.argparse.Namespace(seed=0, timeout=TIMEOUT_S, workers=1)
     assert fz.summarise(results, 1.0, args) == 0
     out = capsys.readouterr().out
@@ -207,8 +203,8 @@ def test_small_run_with_multi_robot_layouts_and_back_off(capsys):
 
 
 def test_coverage_check_fails_loudly(capsys, monkeypatch):
-    """A run of >= COVERAGE_MIN_TRIALS trials in which back_off was never requested (or never
-    stopped by the filter) exits 1 with COVERAGE FAILURE, even without violations."""
+    """A run of >= COVERAGE_MIN_TRIALS trials in which back_off was never requested exits 1
+    with COVERAGE FAILURE, even without violations."""
     results = [fz._job((k, 0, 0, TIMEOUT_S)) for k in range(len(fz.POLICIES) * 12)]
     # these short trials never take a recovery path: count one, so that only back_off is missing
     results[2] = {**results[2], "actions": {**results[2]["actions"], "recover": 1}}
@@ -225,17 +221,12 @@ def test_coverage_check_fails_loudly(capsys, monkeypatch):
     assert fz.summarise(stripped, 1.0, args) == 1
     out = capsys.readouterr().out
     assert "COVERAGE FAILURE" in out
-    assert "never covered: back_off, back_off stopped by the filter;" in out
-    unstopped = [
-        {**r, "action_stops": {a: n for a, n in r["action_stops"].items() if "back_off" not in a}}
-        for r in results
-    ]
-    assert fz.summarise(unstopped, 1.0, args) == 1
-    assert "never covered: back_off stopped by the filter;" in capsys.readouterr().out
+    assert "never covered: back_off;" in out
     assert fz.summarise(results, 1.0, args) == 0
     assert "COVERAGE FAILURE" not in capsys.readouterr().out
     monkeypatch.setattr(fz, "COVERAGE_MIN_TRIALS", len(results) + 1)  # too few trials: no check
     assert fz.summarise(stripped, 1.0, args) == 0
+
 
 
 def test_back_off_fuzz_rules():

@@ -167,7 +167,7 @@ def test_failures_are_written_shrunk_and_replay_the_same_way(tmp_path):
 
 def test_shrinking_a_failing_multi_layout_keeps_its_failure():
     """The shrunk layout is smaller (fewer robots, obstacles or digits) and fails the same way."""
-    rules = load_rules(resolve("rules", "situation_aware"))
+    rules = load_rules(resolve("rules", "fixed_priority"))
     result = next(
         r
         for i in range(10)

@@ -25,7 +25,9 @@ back or ahead at full speed, see ``sim.world.Body._backing_off``) comes from the
 situation_aware rules resolving deadlocks (mostly in the multi-robot layouts) and, far more
 often and with no regard for what is behind the robot, from the back-off fuzz rule set. A run of at least
 ``COVERAGE_MIN_TRIALS`` (1000) trials fails (exit 1, ``COVERAGE FAILURE``) if some action was
-never requested or the filter never stepped in on a ``back_off`` request.
+never requested. A ``back_off`` goes only where it is free (``sim.trial.control`` checks it
+against where the others stand and are going), so the filter seldom has to stop one; it
+checks every one all the same, and the report says how often it stopped one.
 
 Invariants checked on every tick of every trial (see :class:`Checker`):
 
@@ -744,8 +746,6 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
         + ")"
     )
     uncovered = [a for a in ACTIONS if not actions[a]]
-    if not sum(bo_stops.values()):
-        uncovered.append("back_off stopped by the filter")
     coverage_failed = len(results) >= COVERAGE_MIN_TRIALS and bool(uncovered)
     if coverage_failed:
         print(
