@@ -379,7 +379,9 @@ def run_numpy(cell: Cell, init: np.ndarray, exact: bool = True, trace: bool = Fa
         # perceive
         D = dist_rect(X, Y, zone, hyp)
         inside = (zx0 <= X) & (X <= zx1) & (zy0 <= Y) & (Y <= zy1)
-        enters = ~AG & seg_hits_rect(X, Y, np.broadcast_to(GX, X.shape), np.broadcast_to(GY, X.shape), zone)
+        enters = ~AG & seg_hits_rect(
+            X, Y, np.broadcast_to(GX, X.shape), np.broadcast_to(GY, X.shape), zone
+        )
         appr = enters & ~inside & (D <= cell.approach)
         # nominal command (STOP at the goal)
         vn, wn = track_np(X, Y, TH, GX, GY, cell.gains, hyp, atan2)
@@ -397,7 +399,9 @@ def run_numpy(cell: Cell, init: np.ndarray, exact: bool = True, trace: bool = Fa
         # evaluate: scores, priority, the rules as boolean arrays (self = column i, other = 1 - i)
         P = a_load + b_urg - gamma * D - delta * cost[:, None]
         tied = np.abs(P[:, 0] - P[:, 1]) <= tie
-        hp = np.stack([np.where(tied, True, P[:, 0] > P[:, 1]), np.where(tied, False, P[:, 1] > P[:, 0])], 1)
+        hp = np.stack(
+            [np.where(tied, True, P[:, 0] > P[:, 1]), np.where(tied, False, P[:, 1] > P[:, 0])], 1
+        )
         o_in, o_ap = inside[:, ::-1], appr[:, ::-1]
         r_wait = (appr & ~hp & (o_in | o_ap)) | (latch & ~(~o_in & ~o_ap))
         r_yield = rc[:, None] & ~hp
@@ -457,15 +461,15 @@ def run_numpy(cell: Cell, init: np.ndarray, exact: bool = True, trace: bool = Fa
         begin = live & iv & ~stopping
         end = live & ~iv & stopping
         if begin.any() or end.any() or stopping.any():
-            for b, i in zip(*np.nonzero(begin)):
+            for b, i in zip(*np.nonzero(begin), strict=False):
                 t_, e = tid[b], n_ev[tid[b], i]
                 ev_i[t_, i, e] = (tick, -1, reason[b, i], 0)
                 ev_f[t_, i, e] = (pred[b, i], (k_at[b, i] + 1) * dt)
                 n_ev[t_, i] += 1
                 cur_ev[b, i] = e
-            for b, i in zip(*np.nonzero(live & iv)):
+            for b, i in zip(*np.nonzero(live & iv), strict=False):
                 ev_i[tid[b], i, cur_ev[b, i], 3] += 1
-            for b, i in zip(*np.nonzero(end)):
+            for b, i in zip(*np.nonzero(end), strict=False):
                 ev_i[tid[b], i, cur_ev[b, i], 1] = tick
         stopping = np.where(live, iv, stopping)
         bi = (both_inside < 0) & inside[:, 0] & inside[:, 1]
@@ -502,8 +506,21 @@ def run_numpy(cell: Cell, init: np.ndarray, exact: bool = True, trace: bool = Fa
             res["admitted"][t_] = admitted[done]
             res["deadlock"][t_] = deadlock[done]
             keep = ~done
-            tid, X, Y, TH, AG, arrival = tid[keep], X[keep], Y[keep], TH[keep], AG[keep], arrival[keep]
-            latch, stopping, cur_ev, min_d, best = latch[keep], stopping[keep], cur_ev[keep], min_d[keep], best[keep]
+            tid, X, Y, TH, AG, arrival = (
+                tid[keep],
+                X[keep],
+                Y[keep],
+                TH[keep],
+                AG[keep],
+                arrival[keep],
+            )
+            latch, stopping, cur_ev, min_d, best = (
+                latch[keep],
+                stopping[keep],
+                cur_ev[keep],
+                min_d[keep],
+                best[keep],
+            )
             ptick, last_rule, stopped = ptick[keep], last_rule[keep], stopped[keep]
             both_inside, admitted, deadlock = both_inside[keep], admitted[keep], deadlock[keep]
     res["rule_ticks"][:] = rule_ticks
@@ -626,7 +643,16 @@ def make_numba():
         zx0, zy0, zx1, zy1 = P[3], P[4], P[5], P[6]
         fx0, fy0, fx1, fy1 = P[7], P[8], P[9], P[10]
         approach = P[11]
-        kv, kw, vmax, wmax, thr, slow, wp_tol, goal_tol = P[12], P[13], P[14], P[15], P[16], P[17], P[18], P[19]
+        kv, kw, vmax, wmax, thr, slow, wp_tol, goal_tol = (
+            P[12],
+            P[13],
+            P[14],
+            P[15],
+            P[16],
+            P[17],
+            P[18],
+            P[19],
+        )
         alpha, beta, gamma, delta, tie = P[20], P[21], P[22], P[23], P[24]
         n_ticks, dead_ticks = int(P[25]), int(P[26])
         B = init.shape[0]
@@ -660,12 +686,16 @@ def make_numba():
                 for i in range(2):  # perceive, nominal command
                     D[i] = drect(X[i], Y[i], zx0, zy0, zx1, zy1)
                     inside[i] = zx0 <= X[i] <= zx1 and zy0 <= Y[i] <= zy1
-                    enters = not AG[i] and seg_hits(X[i], Y[i], goal[i, 0], goal[i, 1], zx0, zy0, zx1, zy1)
+                    enters = not AG[i] and seg_hits(
+                        X[i], Y[i], goal[i, 0], goal[i, 1], zx0, zy0, zx1, zy1
+                    )
                     appr[i] = enters and not inside[i] and D[i] <= approach
                     if AG[i]:
                         vn[i], wn[i] = 0.0, 0.0
                     else:
-                        vn[i], wn[i] = track1(X[i], Y[i], TH[i], goal[i, 0], goal[i, 1], kv, kw, vmax, wmax, thr, slow)
+                        vn[i], wn[i] = track1(
+                            X[i], Y[i], TH[i], goal[i, 0], goal[i, 1], kv, kw, vmax, wmax, thr, slow
+                        )
                     roll(xs, ys, i, X[i], Y[i], TH[i], vn[i], wn[i], dt, H)
                     reach[i] = abs(vn[i]) * H * dt
                 # project
@@ -676,7 +706,9 @@ def make_numba():
                     d = hyp(xs[0, k] - xs[1, k], ys[0, k] - ys[1, k])
                     if d < dmin:
                         dmin = d
-                    if (zx0 <= xs[0, k] <= zx1 and zy0 <= ys[0, k] <= zy1) and (zx0 <= xs[1, k] <= zx1 and zy0 <= ys[1, k] <= zy1):
+                    if (zx0 <= xs[0, k] <= zx1 and zy0 <= ys[0, k] <= zy1) and (
+                        zx0 <= xs[1, k] <= zx1 and zy0 <= ys[1, k] <= zy1
+                    ):
                         zc = True
                 rc = dmin < d_min and dmin < d0
                 zc = zc and D[0] <= reach[0] and D[1] <= reach[1]
@@ -710,7 +742,19 @@ def make_numba():
                         if hyp(X[i] - waitp[i, 0], Y[i] - waitp[i, 1]) <= wp_tol:
                             vr[i], wr[i] = 0.0, 0.0
                         else:
-                            vr[i], wr[i] = track1(X[i], Y[i], TH[i], waitp[i, 0], waitp[i, 1], kv, kw, vmax, wmax, thr, slow)
+                            vr[i], wr[i] = track1(
+                                X[i],
+                                Y[i],
+                                TH[i],
+                                waitp[i, 0],
+                                waitp[i, 1],
+                                kv,
+                                kw,
+                                vmax,
+                                wmax,
+                                thr,
+                                slow,
+                            )
                     else:
                         vr[i], wr[i] = vn[i], wn[i]
                     roll(xs, ys, 2 + i, X[i], Y[i], TH[i], vr[i], wr[i], dt, H)
@@ -752,7 +796,11 @@ def make_numba():
                         stopped_o[b, i] += 1
                         if not stopping[i]:
                             e = n_ev_o[b, i]
-                            ev_i_o[b, i, e, 0], ev_i_o[b, i, e, 1], ev_i_o[b, i, e, 2] = tick, -1, reason[i]
+                            ev_i_o[b, i, e, 0], ev_i_o[b, i, e, 1], ev_i_o[b, i, e, 2] = (
+                                tick,
+                                -1,
+                                reason[i],
+                            )
                             ev_f_o[b, i, e, 0], ev_f_o[b, i, e, 1] = pred[i], (k_at[i] + 1) * dt
                             n_ev_o[b, i] += 1
                             cur_ev[i] = e
@@ -871,8 +919,8 @@ def agreement(cell: Cell, engines: dict, seed: int, N: int) -> list[dict]:
     for name, fn in engines.items():
         res = fn(init, trace=True)
         recs = [build_record(cell, seed, t, res, b, init) for b, t in enumerate(range(N))]
-        same_rec = sum(a == r for a, r in zip(recs, ref))
-        same_disc = sum(discrete(a) == discrete(r) for a, r in zip(recs, ref))
+        same_rec = sum(a == r for a, r in zip(recs, ref, strict=False))
+        same_disc = sum(discrete(a) == discrete(r) for a, r in zip(recs, ref, strict=False))
         same_seq = nbit = 0
         dpose = dmin = 0.0
         bad = []
@@ -901,8 +949,14 @@ def main() -> None:
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 10, 100, 1000])
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--no-numba", action="store_true")
-    ap.add_argument("--wide", type=float, nargs=2, metavar=("POS_M", "HEAD_RAD"), default=None,
-                    help="also check agreement with a widened perturbation (default: off)")
+    ap.add_argument(
+        "--wide",
+        type=float,
+        nargs=2,
+        metavar=("POS_M", "HEAD_RAD"),
+        default=None,
+        help="also check agreement with a widened perturbation (default: off)",
+    )
     ap.add_argument("--wide-trials", type=int, default=300)
     args = ap.parse_args()
     header("spike: batch engine for one cell (s2_intersection × situation_aware), issue 13")
@@ -942,7 +996,9 @@ def main() -> None:
         pos, head = args.wide
         spec = cell.scenario.spec
         wide = Scenario(
-            spec.model_copy(update={"perturbation": Perturbation(position_m=pos, heading_rad=head)}),
+            spec.model_copy(
+                update={"perturbation": Perturbation(position_m=pos, heading_rad=head)}
+            ),
             cell.scenario.source,
             cell.scenario.sha256,
         )
@@ -990,7 +1046,9 @@ def main() -> None:
     for c in engines:
         s, res = timed(lambda c=c: engines[c](init), max_reps=3)
         t_rec, _ = timed(
-            lambda res=res: [build_record(cell, seed, t, res, b, init) for b, t in enumerate(range(Bm))],
+            lambda res=res: [
+                build_record(cell, seed, t, res, b, init) for b, t in enumerate(range(Bm))
+            ],
             max_reps=3,
         )
         print(f" {c}: engine alone {s * 1e3:.0f} ms ({s / robot_ticks * 1e6:.2f} µs/robot-tick), "

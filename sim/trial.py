@@ -10,9 +10,9 @@ import numpy as np
 
 from sa_rules.common import Action
 from sa_rules.comprehension import Evaluation
-from sa_rules.perception import route_of
 from sa_rules.liveness import Coordinator
 from sa_rules.motion import STOP, Command, Pose
+from sa_rules.perception import route_of
 from sa_rules.planning import Plan
 from sa_rules.rules import RuleSet
 from sa_rules.safety import Verdict, filter_command
@@ -20,7 +20,6 @@ from sa_rules.state import Deadlock, RobotObservation, SituationState, WaitEdge
 from sim.metrics import Metrics
 from sim.scenario import Scenario
 from sim.world import Body, World
-
 
 _WAIT, _BACK_OFF = Action.WAIT, Action.BACK_OFF
 
