@@ -228,7 +228,6 @@ def test_coverage_check_fails_loudly(capsys, monkeypatch):
     assert fz.summarise(stripped, 1.0, args) == 0
 
 
-
 def test_back_off_fuzz_rules():
     """The back-off fuzz rule set compiles (not shipped: it is not in rules/) and backs off."""
     rules = fz.policy_rules(fz.BACK_OFF_FUZZ)

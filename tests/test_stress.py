@@ -18,7 +18,13 @@ from sim.shrink import failure_of, shrink
 from sim.stress import LayoutTask, StressTally, category, run_layout
 from sim.trial import run_trial
 
-BASE = {"success": True, "conflict": 0, "stops": 0, "deadlocks_detected": 0, "deadlocks_resolved": 0}
+BASE = {
+    "success": True,
+    "conflict": 0,
+    "stops": 0,
+    "deadlocks_detected": 0,
+    "deadlocks_resolved": 0,
+}
 LEFT = {"deadlocks_detected": 2, "deadlocks_resolved": 1}  # one deadlock left unresolved
 
 
