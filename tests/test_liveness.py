@@ -20,7 +20,6 @@ from sa_rules.perception import perceive
 from sa_rules.projection import project
 from sa_rules.rules import load_rules, parse_rules
 from sa_rules.state import RobotObservation, Site, WaitEdge
-from sim.families import load_family
 from sim.metrics import Metrics
 from sim.scenario import parse_scenario
 from sim.trial import run_trial
@@ -224,10 +223,12 @@ def test_the_issue_s_crossings_succeed(name):
 
 
 def test_a_deadlock_is_detected_and_resolved_by_backing_off():
-    """A four-robot layout of the multi family in which a waiting robot stands in the way of
-    the one the zone admitted: a cycle, the waiting one backs off, and all arrive."""
-    sample = load_family(ROOT / "scenarios" / "families" / "multi.yaml").sample(0, 106)
-    rec = run_trial(sample.scenario, SA)
+    """A four-robot layout of the multi family (seed 0, sample 106) in which a waiting robot
+    stands in the way of the one the zone admitted: a cycle, the waiting one backs off, and all
+    arrive."""
+    from sim.scenario import load_scenario
+
+    rec = run_trial(load_scenario(ROOT / "scenarios" / "examples" / "multi_0_106.yaml"), SA)
     assert rec["success"] and rec["stops"] == 0
     first = rec["deadlocks"][0]
     assert first["kind"] == "cycle" and first["resolved_s"] is not None
