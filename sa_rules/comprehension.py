@@ -57,6 +57,7 @@ def evaluate(
     *,
     explain: bool = False,
     d_min: float = 0.0,
+    parks: dict[str, tuple[str, ...]] | None = None,
 ) -> dict[str, Evaluation]:
     """Score the robots and decide an action for each, from the projected state ``state``.
 
@@ -79,7 +80,7 @@ def evaluate(
         )
         for rid, r in state.robots.items()
     }
-    ctx = context(state, scores, ruleset.tie_margin, explain or ruleset.reads_queue, d_min)
+    ctx = context(state, scores, ruleset.tie_margin, explain or ruleset.reads_queue, d_min, parks)
     all_facts = build_facts(state, ctx, None if explain else ruleset.reads)
     blames = ruleset.blames
     out = {}

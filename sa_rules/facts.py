@@ -300,6 +300,7 @@ def context(
     tie_margin: float,
     queue: bool = True,
     d_min: float = 0.0,
+    site_parks: dict[str, tuple[str, ...]] | None = None,
 ) -> Context:
     """Ranks, the zone's queue, whom ``other.*`` means and the liveness facts, for every robot.
 
@@ -333,6 +334,8 @@ def context(
             len(waiting) > 1
         ):  # first those robots no other one, waiting where it is, is in the way of
             clear = [r for r in waiting if not _stands_in_way(state, r, waiting, d_min)]
+            if not clear and site_parks:  # each in another's way: first one not parking in theirs
+                clear = [r for r in waiting if not set(site_parks.get(r, ())) & set(waiting)][:1]
             waiting = clear + [r for r in waiting if r not in clear]
         claimants = inside + waiting
         places = max(z.capacity, len(inside))

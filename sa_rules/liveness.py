@@ -192,7 +192,14 @@ class Coordinator:
         state = perceive(t_s, observations, site, relations=relations, liveness=live)
         if explain or self.projecting:
             state = project(state, nominal, site, intended)
-        evals = evaluate(self.rules, state, self.latches, explain=explain, d_min=site.d_min_m)
+        evals = evaluate(
+            self.rules,
+            state,
+            self.latches,
+            explain=explain,
+            d_min=site.d_min_m,
+            parks=site.parks_in_way,
+        )
         self.latches = {rid: e.latch for rid, e in evals.items()}
         return state, evals
 

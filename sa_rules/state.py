@@ -7,7 +7,7 @@ Robots are keyed by id; nothing here assumes there are exactly two.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, NamedTuple, Self
 
@@ -188,6 +188,9 @@ class Site:
     """The walls: the safety filter keeps every footprint inside (None: no walls)."""
     zone_capacity: int = 1
     """How many robots the shared zone admits at once."""
+    parks_in_way: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """Per robot: the robots whose whole default route (from their start) its goal lies within
+    d_min + PARKING_MARGIN_M of — whom it would block, parked, even after they backed off."""
 
     @cached_property
     def inflated_obstacles(self) -> tuple[Rect, ...]:

@@ -9,8 +9,9 @@ from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validato
 
 from sa_rules.common import ArmState
 from sa_rules.errors import SaRulesError
-from sa_rules.geometry import Rect, distance_to_rect, inside
+from sa_rules.geometry import Rect, distance_to_polyline, distance_to_rect, inside
 from sa_rules.loading import Located, expect_kind, parse_yaml, read_yaml, validate
+from sa_rules.perception import PARKING_MARGIN_M
 from sa_rules.state import Site
 from sa_rules.text import Description, RobotId, ScenarioName, Title
 
@@ -162,18 +163,36 @@ class Scenario:
         self.site = Site(
             zone=spec.zone.rect,
             approach_m=spec.zone.approach_m,
-            zone_capacity=spec.zone.capacity,
             obstacles=tuple(o.rect for o in spec.obstacles),
             footprint_radius_m=spec.footprint_radius_m,
             d_min_m=spec.d_min_m,
             horizon_s=spec.horizon_s,
             dt_s=spec.dt_s,
             workspace=spec.workspace.rect,
+            zone_capacity=spec.zone.capacity,
+            parks_in_way=_parks_in_way(spec),
         )
 
     @property
     def name(self) -> str:
         return self.spec.name
+
+
+def _parks_in_way(spec: ScenarioFile) -> dict[str, tuple[str, ...]]:
+    """Per robot, the robots whose default route from their start passes within
+    d_min + PARKING_MARGIN_M of its goal."""
+    reach = spec.d_min_m + PARKING_MARGIN_M
+    routes = {r.id: [(r.start.x_m, r.start.y_m), *r.default_path] for r in spec.robots}
+    out = {}
+    for r in spec.robots:
+        way = tuple(
+            o.id
+            for o in spec.robots
+            if o is not r and distance_to_polyline(*r.goal, routes[o.id]) < reach
+        )
+        if way:
+            out[r.id] = way
+    return out
 
 
 def load_scenario(path: str | Path) -> Scenario:
