@@ -118,6 +118,22 @@ def distance_to_polyline(x: float, y: float, points: list[tuple[float, float]]) 
     return best
 
 
+def nearest_on_polyline(
+    x: float, y: float, points: list[tuple[float, float]]
+) -> tuple[float, float]:
+    """The point of the polyline through ``points`` nearest to (x, y) (the first, on a tie)."""
+    best, near = math.hypot(x - points[0][0], y - points[0][1]), points[0]
+    for (ax, ay), (bx, by) in zip(points, points[1:], strict=False):
+        dx, dy = bx - ax, by - ay
+        seg = dx * dx + dy * dy
+        t = 0.0 if seg == 0.0 else clip(((x - ax) * dx + (y - ay) * dy) / seg, 0.0, 1.0)
+        qx, qy = ax + t * dx, ay + t * dy
+        d = math.hypot(x - qx, y - qy)
+        if d < best:
+            best, near = d, (qx, qy)
+    return near
+
+
 def polyline_length(points: list[tuple[float, float]]) -> float:
     return sum(math.dist(a, b) for a, b in zip(points, points[1:], strict=False))
 

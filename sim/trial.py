@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -10,6 +11,7 @@ import numpy as np
 
 from sa_rules.common import Action
 from sa_rules.comprehension import Evaluation
+from sa_rules.geometry import nearest_on_polyline
 from sa_rules.liveness import Coordinator
 from sa_rules.motion import STOP, Command, Pose
 from sa_rules.perception import route_of
@@ -75,10 +77,15 @@ def control(
         else nominal
     )
     state, evals = coordinator.decide(t_s, obs, nominal, intended, explain=explain)
+    # whom each robot holds up: a robot backing off leaves their routes (or, standing on one,
+    # them)
     waiters: dict[str, list[tuple[float, float]]] = {}
-    for e in coordinator.edges:  # who waits for whom: a robot backing off leaves them
-        p = state.robots[e.waiter].pose
-        waiters.setdefault(e.holder, []).append((p.x, p.y))
+    for e in coordinator.edges:
+        w, me = state.robots[e.waiter], state.robots[e.holder].pose
+        px, py = nearest_on_polyline(me.x, me.y, route_of(w))
+        if math.hypot(me.x - px, me.y - py) < 1e-6:
+            px, py = w.pose.x, w.pose.y
+        waiters.setdefault(e.holder, []).append((px, py))
     requested = {}
     for b in bodies:
         e = evals[b.id]

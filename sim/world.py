@@ -218,14 +218,24 @@ class Body:
         return STOP if inside(x, y, site.zone) else cmd
 
     def _backing_off(self) -> Command:
-        """Straight back or ahead at full speed, whichever leads away from ``self.away`` (back
-        when there is no one to leave), never from outside into the shared zone."""
+        """Straight back or ahead at full speed, whichever leads away from ``self.away`` (the
+        points of the held robots' routes nearest to this one; back when there is no one to
+        leave), after turning toward that way if it lies to the side; never from outside into
+        the shared zone, never through a wall."""
         x, y, th = self.pose
         c, s = math.cos(th), math.sin(th)
-        ahead = sum(
-            ((x - ax) * c + (y - ay) * s) / (math.hypot(x - ax, y - ay) or 1.0)
-            for ax, ay in self.away
-        )
+        ux = uy = 0.0  # the way away: the mean of the unit vectors from each point to leave
+        for ax, ay in self.away:
+            d = math.hypot(x - ax, y - ay) or 1.0
+            ux, uy = ux + (x - ax) / d, uy + (y - ay) / d
+        norm = math.hypot(ux, uy)
+        ahead = (ux * c + uy * s) / norm if norm > 0.0 else -1.0
+        if abs(ahead) < 0.5:  # that way is to the side: first turn toward it (or away from it)
+            err = wrap_angle(math.atan2(uy, ux) - th)
+            if abs(err) > math.pi / 2:
+                err = wrap_angle(err + math.pi)
+            g = self.gains
+            return Command(0.0, max(-g.omega_max_radps, min(g.omega_max_radps, g.k_omega * err)))
         v = self.gains.v_max_mps * (1.0 if ahead > 0.0 else -1.0)
         site = self.site
         if site is not None and site.free_space is not None:

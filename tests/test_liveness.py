@@ -272,6 +272,16 @@ def test_back_off_drives_away_from_the_robot_it_holds_up():
     assert b.command_for(Action.BACK_OFF) == Command(-0.25, 0.0)  # nobody: back
 
 
+def test_back_off_off_a_route_beside_it_turns_first():
+    """The route to leave lies beside the robot (straight back or ahead would run along it):
+    it turns toward the way off it, in place, before it drives."""
+    b = body(1.0, 0.5, 0.0)
+    cmd = b.command_for(Action.BACK_OFF, away=((1.0, 0.2),))  # the route's nearest point: south
+    assert cmd.v == 0.0 and cmd.omega > 0.0  # turn left, to face north
+    b.pose = Pose(1.0, 0.5, math.pi / 2)
+    assert b.command_for(Action.BACK_OFF, away=((1.0, 0.2),)) == Command(0.25, 0.0)
+
+
 def test_back_off_stops_at_the_walls_and_outside_the_zone():
     at_wall = body(0.21, 0.5, 0.0)
     assert at_wall.command_for(Action.BACK_OFF, away=((1.0, 0.5),)) == STOP
