@@ -77,20 +77,11 @@ def control(
         else nominal
     )
     state, evals = coordinator.decide(t_s, obs, nominal, intended, explain=explain)
-    # whom each robot holds up: a robot backing off leaves their routes (or, standing on one,
-    # them)
-    waiters: dict[str, list[tuple[float, float]]] = {}
-    for e in coordinator.edges:
-        w, me = state.robots[e.waiter], state.robots[e.holder].pose
-        px, py = nearest_on_polyline(me.x, me.y, route_of(w))
-        if math.hypot(me.x - px, me.y - py) < 1e-6:
-            px, py = w.pose.x, w.pose.y
-        waiters.setdefault(e.holder, []).append((px, py))
     requested = {}
     for b in bodies:
         e = evals[b.id]
         action = e.decision.action
-        away = tuple(waiters[b.id]) if b.id in waiters else ()
+        away = _away(state, coordinator.edges, b.id) if action is _BACK_OFF else ()
         # a waiting robot stops short of the routes of those it waits for
         clear_of = (
             tuple(route_of(state.robots[o]) for o in e.held_by)
@@ -116,6 +107,24 @@ def control(
     }
     coordinator.settle(t_s, state, evals, verdicts)
     return state, nominal, evals, requested, verdicts
+
+
+def _away(
+    state: SituationState, edges: list[WaitEdge], rid: str
+) -> tuple[tuple[float, float], ...]:
+    """What a robot backing off leaves: of each robot it held up last tick, the point of its
+    route nearest to this one (or, standing on that route, the robot itself)."""
+    me = state.robots[rid].pose
+    out = []
+    for e in edges:
+        if e.holder != rid:
+            continue
+        w = state.robots[e.waiter]
+        px, py = nearest_on_polyline(me.x, me.y, route_of(w))
+        if math.hypot(me.x - px, me.y - py) < 1e-6:
+            px, py = w.pose.x, w.pose.y
+        out.append((px, py))
+    return tuple(out)
 
 
 def run_trial(
