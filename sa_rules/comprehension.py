@@ -13,7 +13,7 @@ from sa_rules.common import Action
 from sa_rules.conditions import WhyNot
 from sa_rules.facts import Context, Score, build_facts, context, score
 from sa_rules.rules import Decision, RuleSet
-from sa_rules.state import SituationState
+from sa_rules.state import Site, SituationState
 
 
 @dataclass(frozen=True, slots=True)
@@ -56,14 +56,14 @@ def evaluate(
     latches: dict[str, str | None],
     *,
     explain: bool = False,
-    d_min: float = 0.0,
-    parks: dict[str, tuple[str, ...]] | None = None,
+    site: Site | None = None,
 ) -> dict[str, Evaluation]:
     """Score the robots and decide an action for each, from the projected state ``state``.
 
     ``state`` needs C (:func:`~sa_rules.projection.project`) when the rule set uses it (see
     :attr:`RuleSet.uses_projection`) or when explaining; else C_i counts as 0, which is what
-    its zero weight makes of it anyway.
+    its zero weight makes of it anyway. ``site`` (the map) orders the zone's queue: who
+    stands in whose way, who would park in whose.
     """
     assert state.conflicts is not None or not (explain or ruleset.uses_projection), (
         "project() must run before evaluate()"
@@ -80,7 +80,7 @@ def evaluate(
         )
         for rid, r in state.robots.items()
     }
-    ctx = context(state, scores, ruleset.tie_margin, explain or ruleset.reads_queue, d_min, parks)
+    ctx = context(state, scores, ruleset.tie_margin, explain or ruleset.reads_queue, site)
     all_facts = build_facts(state, ctx, None if explain else ruleset.reads)
     blames = ruleset.blames
     out = {}
@@ -90,7 +90,7 @@ def evaluate(
         latch = decision.rule if decision.rule in ruleset.latching else None
         rank = ctx.rank[rid]
         held_by = (
-            _held_by(ctx, rid, blames.get(decision.rule)) if decision.action in _HOLDING else ()
+            _held_by(ctx, rid, blames.get(decision.rule)) if decision.action in HOLDING else ()
         )
         out[rid] = Evaluation(
             scores[rid], rank == 1, decision, latch, facts, results, rank, ctx.other[rid], held_by
@@ -98,7 +98,8 @@ def evaluate(
     return out
 
 
-_HOLDING = (Action.WAIT, Action.YIELD)
+HOLDING = (Action.WAIT, Action.YIELD)
+"""The decisions that hold a robot back (with a safety stop, what the wait-for graph counts)."""
 
 
 def _held_by(ctx: Context, rid: str, blame: tuple[bool, bool] | None) -> tuple[str, ...]:

@@ -25,7 +25,7 @@ from sa_rules.common import Action, ArmState
 from sa_rules.errors import did_you_mean
 from sa_rules.geometry import distance_to_polyline, polyline_length
 from sa_rules.perception import route_of
-from sa_rules.state import LivenessState, SituationState
+from sa_rules.state import LivenessState, Site, SituationState
 
 
 class RobotZoneFacts(BaseModel):
@@ -299,14 +299,14 @@ def context(
     scores: dict[str, Score],
     tie_margin: float,
     queue: bool = True,
-    d_min: float = 0.0,
-    site_parks: dict[str, tuple[str, ...]] | None = None,
+    site: Site | None = None,
 ) -> Context:
     """Ranks, the zone's queue, whom ``other.*`` means and the liveness facts, for every robot.
 
     Without ``queue`` (a two-robot tick whose rules read nothing of the queue) the queue is
-    left empty: with two robots ``other`` needs none of it. ``d_min``: how close to a route a
-    standing robot is in the way.
+    left empty: with two robots ``other`` needs none of it. ``site`` orders the queue: how
+    close to a route a standing robot is in the way (d_min), who would park in whose way
+    (without it: nobody is in anybody's).
     """
     robots, z = state.robots, state.zone
     rank = ranks(state, scores, tie_margin)
@@ -330,12 +330,13 @@ def context(
             (r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers),
             key=by_rank,
         )
-        if (
-            len(waiting) > 1
-        ):  # first those robots no other one, waiting where it is, is in the way of
-            clear = [r for r in waiting if not _stands_in_way(state, r, waiting, d_min)]
-            if not clear and site_parks:  # each in another's way: first one not parking in theirs
-                clear = [r for r in waiting if not set(site_parks.get(r, ())) & set(waiting)][:1]
+        if len(waiting) > 1 and site is not None:
+            # First those robots no other one, waiting where it is, is in the way of; when each
+            # is in another's way, first one whose goal is not beside the others' routes.
+            clear = [r for r in waiting if not _stands_in_way(state, r, waiting, site.d_min_m)]
+            if not clear:
+                parks = site.parks_in_way
+                clear = [r for r in waiting if not set(parks.get(r, ())) & set(waiting)][:1]
             waiting = clear + [r for r in waiting if r not in clear]
         claimants = inside + waiting
         places = max(z.capacity, len(inside))
@@ -353,8 +354,8 @@ def context(
         for rid, hs in lv.holders.items():
             blocked_by[rid] = robots[hs[0] if len(hs) == 1 else min(hs, key=rank.__getitem__)].index
         for rid, d in lv.membership.items():
-            waiting = [m for m in d.members if m not in admitted] or d.members
-            lowest[rid] = max(rank[m] for m in waiting)
+            gives_way = [m for m in d.members if m not in admitted] or d.members
+            lowest[rid] = max(rank[m] for m in gives_way)
     return Context(scores, rank, claimants, admitted, queue_at, other, defers, blocked_by, lowest)
 
 
@@ -467,11 +468,17 @@ QUEUE_FACTS = frozenset(
     for name in ("zone.admitted", "queue_position", "route.goal_in_way")
 )
 """The facts that need the zone's queue worked out."""
-LIVENESS_FACTS = frozenset(
-    f"{role}.{name}"
-    for role in ("self", "other")
-    for name in ("in_deadlock", "blocked_by", "blocking", "held_s")
-) | {"deadlock.members", "deadlock.lowest_rank"}
+DEADLOCK_FACTS = frozenset(
+    {"self.in_deadlock", "other.in_deadlock", "deadlock.members", "deadlock.lowest_rank"}
+)
+"""The facts that read the deadlocks (a stall is one too, detected only after a while)."""
+HELD_FACTS = frozenset({"self.held_s", "other.held_s"})
+"""The facts that change while everything stands still."""
+LIVENESS_FACTS = (
+    DEADLOCK_FACTS
+    | HELD_FACTS
+    | {f"{role}.{name}" for role in ("self", "other") for name in ("blocked_by", "blocking")}
+)
 """The facts that read the wait-for graph."""
 
 

@@ -25,9 +25,9 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from sa_rules.common import Action
-from sa_rules.comprehension import Evaluation, evaluate
+from sa_rules.comprehension import HOLDING, Evaluation, evaluate
 from sa_rules.errors import SaRulesError
+from sa_rules.facts import DEADLOCK_FACTS, HELD_FACTS
 from sa_rules.geometry import polyline_length
 from sa_rules.motion import Command
 from sa_rules.perception import perceive, route_of
@@ -47,9 +47,6 @@ PROGRESS_M = 0.05
 """A robot makes progress when its remaining route becomes this much shorter than ever."""
 MAX_LOGGED = 20
 """Deadlocks kept in a trial record (all are counted)."""
-_HOLDING = (Action.WAIT, Action.YIELD)
-TIMED_PATHS = frozenset({"self.held_s", "other.held_s"})
-"""Facts that change while everything stands still."""
 
 
 def cycles(edges: list[WaitEdge], order: list[str]) -> list[tuple[str, ...]]:
@@ -146,8 +143,10 @@ class Coordinator:
         """The cycles found at the last tick, by members."""
         self.detected = self.resolved = 0
         self._live: tuple[tuple, LivenessState] | None = None
-        self.reads_time = bool(rules.reads & TIMED_PATHS)
-        self.reads_stall = bool({p for p in rules.reads if "deadlock" in p} or self.reads_time)
+        self.reads_time = bool(rules.reads & HELD_FACTS)
+        """Whether the rules read a fact that changes while everything stands still."""
+        self.reads_stall = bool(rules.reads & DEADLOCK_FACTS)
+        """Whether they read deadlocks (which a stall not yet detected will change)."""
 
     # -- each tick ----------------------------------------------------------------------------
 
@@ -192,14 +191,7 @@ class Coordinator:
         state = perceive(t_s, observations, site, relations=relations, liveness=live)
         if explain or self.projecting:
             state = project(state, nominal, site, intended)
-        evals = evaluate(
-            self.rules,
-            state,
-            self.latches,
-            explain=explain,
-            d_min=site.d_min_m,
-            parks=site.parks_in_way,
-        )
+        evals = evaluate(self.rules, state, self.latches, explain=explain, site=site)
         self.latches = {rid: e.latch for rid, e in evals.items()}
         return state, evals
 
@@ -216,7 +208,7 @@ class Coordinator:
         robots = state.robots
         for rid, e in evals.items():
             v = verdicts[rid]
-            holding = e.decision.action in _HOLDING
+            holding = e.decision.action in HOLDING
             if not (holding or v.intervened) or robots[rid].at_goal:
                 if held:
                     held.pop(rid, None)

@@ -92,7 +92,7 @@ def test_the_zone_admits_one_robot_the_next_by_rank():
     robots = [obs("a", 1, 0.7, 2.0), obs("b", 2, 3.3, 2.0, math.pi), obs("c", 3, 2.0, 0.7, 1.57)]
     st = perceive(0.0, robots, SITE)
     assert sorted(st.zone.approaching) == ["a", "b", "c"]
-    ctx = context(st, scores(a=1.0, b=3.0, c=2.0), 0.25, d_min=0.5)
+    ctx = context(st, scores(a=1.0, b=3.0, c=2.0), 0.25, site=SITE)
     assert ctx.admitted == {"b"}
     assert ctx.queue == {"c": 1, "a": 2}
 
@@ -100,16 +100,16 @@ def test_the_zone_admits_one_robot_the_next_by_rank():
 def test_a_robot_inside_holds_the_zone_and_capacity_admits_more():
     robots = [obs("a", 1, 2.0, 2.0), obs("b", 2, 3.3, 2.0, math.pi), obs("c", 3, 2.0, 0.7, 1.57)]
     st = perceive(0.0, robots, SITE)
-    ctx = context(st, scores(a=0.0, b=3.0, c=2.0), 0.25, d_min=0.5)
+    ctx = context(st, scores(a=0.0, b=3.0, c=2.0), 0.25, site=SITE)
     assert ctx.admitted == {"a"} and ctx.queue == {"b": 1, "c": 2}
     wide = perceive(0.0, robots, dataclasses.replace(SITE, zone_capacity=2))
-    ctx = context(wide, scores(a=0.0, b=3.0, c=2.0), 0.25, d_min=0.5)
+    ctx = context(wide, scores(a=0.0, b=3.0, c=2.0), 0.25, site=SITE)
     assert ctx.admitted == {"a", "b"} and ctx.queue == {"c": 1}
 
 
 def test_a_robot_backing_off_gives_up_its_claim():
     robots = [obs("a", 1, 0.7, 2.0, action=Action.BACK_OFF), obs("b", 2, 3.3, 2.0, math.pi)]
-    ctx = context(perceive(0.0, robots, SITE), scores(a=5.0, b=0.0), 0.25, d_min=0.5)
+    ctx = context(perceive(0.0, robots, SITE), scores(a=5.0, b=0.0), 0.25, site=SITE)
     assert ctx.admitted == {"b"} and "a" not in ctx.claimants
 
 
@@ -124,7 +124,7 @@ def test_other_is_the_highest_ranked_robot_in_conflict_else_the_queue_head_else_
     nominal = {"a": Command(0.25, 0.0), "b": Command(0.25, 0.0), "c": Command(0.25, 0.0)}
     nominal["d"] = Command(0.25, 0.0)
     st = project(st, nominal, SITE)
-    ctx = context(st, scores(a=1.0, b=0.0, c=3.0, d=0.0), 0.25, d_min=0.5)
+    ctx = context(st, scores(a=1.0, b=0.0, c=3.0, d=0.0), 0.25, site=SITE)
     assert ctx.other["a"] == "b"  # in conflict
     assert ctx.claimants == ["c", "a"]  # c ranks first
     assert ctx.other["c"] == "a"  # at the head of the queue: the next in line
