@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sa_rules.common import Action, ArmState
-from sa_rules.geometry import distance_to_polyline, inside, wrap_angle
+from sa_rules.geometry import clip, distance_to_polyline, inside, wrap_angle
 from sa_rules.motion import STOP, Command, Pose, step
 from sa_rules.planning import Plan, blocking, plan_detour
 from sa_rules.state import RobotObservation, Site
@@ -42,7 +42,8 @@ class Body:
     """Where the robot last backed off to: it waits there instead of at its waiting point,
     until it enters the zone."""
     away: tuple[tuple[float, float], ...] = ()
-    """Where the robots it backs off from stood, when it last backed off."""
+    """What it backs off from, as it last decided to: of each robot it holds up, the point of
+    that robot's route nearest to it."""
 
     def __post_init__(self) -> None:
         self.id: str = self.spec.id
@@ -131,8 +132,8 @@ class Body:
         clear_of: tuple[list[tuple[float, float]], ...] = (),
     ) -> Command:
         """Turn a decision into a requested command (``nominal``: this tick's :meth:`nominal`,
-        when the caller has it already; ``away``: where the robots held up by this one stand,
-        which a back-off drives away from; ``clear_of``: the remaining routes of the robots a
+        when the caller has it already; ``away``: the points a back-off drives away from (see
+        :attr:`away`); ``clear_of``: the remaining routes of the robots a
         waiting one waits for, which it stops short of)."""
         if self.at_goal:
             return STOP
@@ -234,15 +235,15 @@ class Body:
             err = wrap_angle(math.atan2(uy, ux) - th)
             if abs(err) > math.pi / 2:
                 err = wrap_angle(err + math.pi)
-            g = self.gains
-            return Command(0.0, max(-g.omega_max_radps, min(g.omega_max_radps, g.k_omega * err)))
-        v = self.gains.v_max_mps * (1.0 if ahead > 0.0 else -1.0)
+            w_max = self.gains.omega_max_radps
+            return Command(0.0, clip(self.gains.k_omega * err, -w_max, w_max))
+        cmd = Command(self.gains.v_max_mps * (1.0 if ahead > 0.0 else -1.0), 0.0)
         site = self.site
         if site is not None and site.free_space is not None:
-            nx, ny = x + v * c * site.dt_s, y + v * s * site.dt_s
+            nx, ny, _ = step(self.pose, cmd, site.dt_s)
             if not inside(nx, ny, site.free_space):  # the wall: as far as it goes
                 return STOP
-        return self._outside_zone(Command(v, 0.0))
+        return self._outside_zone(cmd)
 
     def _planned_path(self) -> list[tuple[float, float]] | None:
         """The planned detour's waypoints, planned again from here if the robot has moved
