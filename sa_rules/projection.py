@@ -147,8 +147,6 @@ def project(
 
 def _closes(track: Track, other: Pose, d_min: float, d0: float) -> bool:
     """``track`` comes within ``d_min`` of a robot standing at ``other``, closer than now."""
-    ox, oy = other.x, other.y
-    return any(
-        d < d_min and d < d0
-        for d in map(math.hypot, [x - ox for x in track.xs], [y - oy for y in track.ys])
-    )
+    n = len(track.xs)
+    d = min(distances(track.xs, track.ys, (other.x,) * n, (other.y,) * n))
+    return d < d_min and d < d0
