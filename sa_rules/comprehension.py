@@ -48,6 +48,8 @@ class Evaluation(NamedTuple):
     """The robots the deciding rule holds this one back for (a wait or yield), for the
     wait-for graph: ``other`` for a rule that reads ``other.*``, the robots ahead in the zone's
     queue for one that reads the admission (see :attr:`Rule.blames`)."""
+    lets_pass: tuple[str, ...] = ()
+    """The robots it lets pass first, parked at its goal it would be in their way."""
 
 
 def evaluate(
@@ -93,8 +95,9 @@ def evaluate(
             _held_by(ctx, rid, blames.get(decision.rule)) if decision.action in HOLDING else ()
         )
         out[rid] = Evaluation(
-            scores[rid], rank == 1, decision, latch, facts, results, rank, ctx.other[rid], held_by
-        )
+            scores[rid], rank == 1, decision, latch, facts, results, rank, ctx.other[rid],
+            held_by, tuple(ctx.defers.get(rid, ())),
+        )  # fmt: skip
     return out
 
 

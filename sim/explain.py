@@ -90,9 +90,7 @@ def tick_entries(t: Tick, rules: RuleSet | None = None) -> list[dict[str, Any]]:
                         "occupied": f["zone.occupied"],
                         "admitted": f["self.zone.admitted"],
                         "queue_position": f["self.queue_position"],
-                        "lets_pass": t.state.obstacles.parked_in_way.get(rid, [])
-                        if f["self.route.goal_in_way"]
-                        else [],
+                        "lets_pass": list(e.lets_pass),
                     },
                     "route": {
                         "blocked": f["self.route.blocked"],
