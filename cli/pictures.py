@@ -27,6 +27,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Circle, Patch, Rectangle  # noqa: E402
 
+from sa_rules.common import Action  # noqa: E402
 from sa_rules.errors import SaRulesError  # noqa: E402
 from sa_rules.geometry import Rect, inside  # noqa: E402
 from sa_rules.motion import Pose  # noqa: E402
@@ -49,8 +50,10 @@ DECISION_COLORS = {
     "yield": "#ff7f0e",
     "wait": "#17becf",
     "recover": "#1f77b4",
+    "back_off": "#d62728",
     AT_GOAL: "#b0b0b0",
 }
+assert set(DECISION_COLORS) == {*Action, AT_GOAL}, "every action needs a colour"
 ROBOT_COLORS = ("#222222", "#9467bd", "#8c564b", "#e377c2")
 ROBOT_LINESTYLES = ("-", "--", "-.", ":")
 METHOD_COLORS = ("#8c8c8c", "#e6a23c", "#2a9d8f", "#6a4c93", "#c44e52")

@@ -20,6 +20,8 @@ from sim.trial import run_trial
 ROOT = Path(__file__).parents[1]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
+EXAMPLES = ROOT / "scenarios" / "examples"
+
 
 def invoke(*args: str):
     return CliRunner().invoke(main, list(args))
@@ -54,6 +56,17 @@ def test_plot_writes_the_trial_picture(tmp_path):
     assert res.exit_code == 0, res.output
     assert_picture(out, pixels(pictures.TRIAL_SIZE_IN, pictures.DPI))
     assert [p.name for p in tmp_path.iterdir()] == ["trial.png"]  # no temporary file left
+
+
+def test_a_trial_that_backs_off_is_drawn(tmp_path):
+    """Every action has a colour: a four-robot layout whose deadlock is broken by backing off."""
+    out = tmp_path / "trial.png"
+    res = invoke(
+        "plot", str(EXAMPLES / "multi_0_106.yaml"), "--rules", "situation_aware",
+        "--out", str(out),
+    )  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert_picture(out, pixels(pictures.TRIAL_SIZE_IN, pictures.DPI))
 
 
 def test_drawn_trajectory_is_the_recorded_one(s1):
