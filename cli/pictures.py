@@ -50,7 +50,7 @@ DECISION_COLORS = {
     "yield": "#ff7f0e",
     "wait": "#17becf",
     "recover": "#1f77b4",
-    "back_off": "#d62728",
+    "back_off": "#bcbd22",
     AT_GOAL: "#b0b0b0",
 }
 assert set(DECISION_COLORS) == {*Action, AT_GOAL}, "every action needs a colour"

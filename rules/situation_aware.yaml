@@ -37,11 +37,13 @@ rules:
   - id: yield-predicted-collision
     description: >
       Stop in place while the projection predicts closing within d_min of a higher-priority
-      robot or of one that is done with the zone (while this one still has to cross it), or of
-      where any robot stands now.
+      robot, of one that is done with the zone (while this one still has to cross it) or of one
+      the zone has admitted (while this one it has not: the robot holding the zone inherits the
+      priority of those waiting for it), or of where any robot stands now.
     when: >
       (projection.robot_conflict
-       and (other.rank < self.rank or (self.zone.on_route and not other.zone.on_route)))
+       and (other.rank < self.rank or (self.zone.on_route and not other.zone.on_route)
+            or (other.zone.admitted and not self.zone.admitted)))
       or projection.standing_conflict
     action: yield
   - id: proceed

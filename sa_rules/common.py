@@ -17,8 +17,8 @@ class Action(StrEnum):
     RECOVER = "recover"
     """Switch to the scenario's recovery path and follow it."""
     BACK_OFF = "back_off"
-    """Drive straight back or ahead, away from the robots held up by this one, and give up any
-    claim on the shared zone (a way out of a deadlock)."""
+    """Drive back or ahead, away from the robots held up by this one (to the side where that way
+    is not free), and give up any claim on the shared zone (a way out of a deadlock)."""
 
 
 class ArmState(StrEnum):

@@ -88,13 +88,18 @@ def control(
             if e.held_by and action is _WAIT
             else ()
         )
-        cmd = b.command_for(action, nominal[b.id], away, clear_of)
-        if (action is _BACK_OFF or action is _WAIT) and cmd != STOP:
+        free = None
+        if action is _BACK_OFF or action is _WAIT:
             # A robot getting out of the way (backing off, or driving to where it waits) goes
             # only where it is free: not toward another robot, moving as intended or standing.
             others = [(o.id, o.pose, intended[o.id]) for o in bodies if o is not b]
-            if filter_command(b.pose, cmd, others, site).intervened:
-                cmd = STOP
+
+            def free(pose: Pose, cmd: Command, others=others) -> bool:
+                return not filter_command(pose, cmd, others, site).intervened
+
+        cmd = b.command_for(action, nominal[b.id], away, clear_of, free)
+        if free is not None and cmd != STOP and not free(b.pose, cmd):
+            cmd = STOP
         requested[b.id] = cmd
     verdicts = {
         b.id: filter_command(

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,6 +19,9 @@ from sim.scenario import Controller, RobotSpec, Scenario
 # Enum members looked up once (a class attribute lookup on an Enum is slow in the hot path).
 _WAIT, _YIELD, _RECOVER, _BACK_OFF = Action.WAIT, Action.YIELD, Action.RECOVER, Action.BACK_OFF
 _ARM_WAITING = ArmState.WAITING
+_BACK_OFF_TURNS = (0.0, math.pi / 6, -math.pi / 6, math.pi / 3, -math.pi / 3)
+_BACK_OFF_ALIGNED = math.pi / 6
+"""A backing-off robot drives when its heading is within this of the way it backs off."""
 
 
 @dataclass
@@ -44,6 +48,8 @@ class Body:
     away: tuple[tuple[float, float], ...] = ()
     """What it backs off from, as it last decided to: of each robot it holds up, the point of
     that robot's route nearest to it."""
+    back_turn: float = 0.0
+    """How far from the way straight away it last backed off (see :meth:`_backing_off`)."""
 
     def __post_init__(self) -> None:
         self.id: str = self.spec.id
@@ -130,11 +136,13 @@ class Body:
         nominal: Command | None = None,
         away: tuple[tuple[float, float], ...] = (),
         clear_of: tuple[list[tuple[float, float]], ...] = (),
+        free: Callable[[Pose, Command], bool] | None = None,
     ) -> Command:
         """Turn a decision into a requested command (``nominal``: this tick's :meth:`nominal`,
         when the caller has it already; ``away``: the points a back-off drives away from (see
-        :attr:`away`); ``clear_of``: the remaining routes of the robots a
-        waiting one waits for, which it stops short of)."""
+        :attr:`away`); ``clear_of``: the remaining routes of the robots a waiting one waits
+        for, which it stops short of; ``free``: whether a move from a pose is clear of the
+        other robots, which a back-off looks for a way by)."""
         if self.at_goal:
             return STOP
         if action is _YIELD:
@@ -143,7 +151,7 @@ class Body:
             return self._waiting(clear_of)
         if action is _BACK_OFF:
             self.away = away
-            return self._backing_off()
+            return self._backing_off(free or _anywhere)
         if action is _RECOVER and not self.on_recovery:
             path = self.spec.recovery or self._planned_path()
             if path is not None:
@@ -218,32 +226,60 @@ class Body:
         x, y, _ = step(self.pose, cmd, site.dt_s)
         return STOP if inside(x, y, site.zone) else cmd
 
-    def _backing_off(self) -> Command:
-        """Straight back or ahead at full speed, whichever leads away from ``self.away`` (the
-        points of the held robots' routes nearest to this one; back when there is no one to
-        leave), after turning toward that way if it lies to the side; never from outside into
-        the shared zone, never through a wall."""
+    def _backing_off(self, free: Callable[[Pose, Command], bool] | None = None) -> Command:
+        """Back or ahead at full speed, whichever leads away from ``self.away`` (the points of
+        the held robots' routes nearest to this one; straight back when there is no one to
+        leave), turning toward that way first if it lies more than 30° to the side; never from
+        outside into the shared zone, never through a wall. When the way straight away is not
+        free (``free``: the caller's check against the other robots), the first free one of the
+        ways 30° and 60° to either side of it; none free: stop. Without ``free`` (the others'
+        projection of this robot), the way it last took."""
         x, y, th = self.pose
-        c, s = math.cos(th), math.sin(th)
         ux = uy = 0.0  # the way away: the mean of the unit vectors from each point to leave
         for ax, ay in self.away:
             d = math.hypot(x - ax, y - ay) or 1.0
             ux, uy = ux + (x - ax) / d, uy + (y - ay) / d
-        norm = math.hypot(ux, uy)
-        ahead = (ux * c + uy * s) / norm if norm > 0.0 else -1.0
-        if abs(ahead) < 0.5:  # that way is to the side: first turn toward it (or away from it)
-            err = wrap_angle(math.atan2(uy, ux) - th)
-            if abs(err) > math.pi / 2:
-                err = wrap_angle(err + math.pi)
-            w_max = self.gains.omega_max_radps
-            return Command(0.0, clip(self.gains.k_omega * err, -w_max, w_max))
-        cmd = Command(self.gains.v_max_mps * (1.0 if ahead > 0.0 else -1.0), 0.0)
+        away = math.atan2(uy, ux) if ux or uy else th + math.pi
+        if free is None:
+            return self._back_along(away + self.back_turn) or STOP
+        for turn in _BACK_OFF_TURNS if self.away else (0.0,):
+            cmd = self._back_along(away + turn, free)
+            if cmd is not None:
+                self.back_turn = turn
+                return cmd
+        return STOP
+
+    def _back_along(
+        self, way: float, free: Callable[[Pose, Command], bool] | None = None
+    ) -> Command | None:
+        """The command that backs off along heading ``way`` (driving ahead or in reverse,
+        whichever needs the smaller turn), or None if a straight move that way would leave the
+        free space, enter the zone from outside, or fail ``free``."""
+        x, y, th = self.pose
+        err = wrap_angle(way - th)
+        v = self.gains.v_max_mps
+        if abs(err) > math.pi / 2:  # reverse: the robot's back points that way
+            err, v = wrap_angle(err + math.pi), -v
+        probe, move = Pose(x, y, th + err), Command(v, 0.0)
+        if not self._stays_out(probe, move) or (free is not None and not free(probe, move)):
+            return None
+        w_max = self.gains.omega_max_radps
+        turn = Command(0.0, clip(self.gains.k_omega * err, -w_max, w_max))
+        if abs(err) > _BACK_OFF_ALIGNED:
+            return turn
+        cmd = Command(v, turn.omega)  # steering onto that way as it goes
+        return cmd if self._stays_out(self.pose, cmd) else turn
+
+    def _stays_out(self, pose: Pose, cmd: Command) -> bool:
+        """The next step of ``cmd`` from ``pose`` stays inside the walls and does not take the
+        robot from outside into the shared zone."""
         site = self.site
-        if site is not None and site.free_space is not None:
-            nx, ny, _ = step(self.pose, cmd, site.dt_s)
-            if not inside(nx, ny, site.free_space):  # the wall: as far as it goes
-                return STOP
-        return self._outside_zone(cmd)
+        if site is None:
+            return True
+        nx, ny, _ = step(pose, cmd, site.dt_s)
+        if site.free_space is not None and not inside(nx, ny, site.free_space):
+            return False
+        return not inside(nx, ny, site.zone) or inside(pose.x, pose.y, site.zone)
 
     def _planned_path(self) -> list[tuple[float, float]] | None:
         """The planned detour's waypoints, planned again from here if the robot has moved
@@ -258,6 +294,10 @@ class Body:
                 self.site, [here, *self.path[self.wp :]], tracking_margin_m(self.gains)
             )
         return list(plan.path) if plan.path is not None else None
+
+
+def _anywhere(pose: Pose, cmd: Command) -> bool:
+    return True
 
 
 class World:

@@ -9,11 +9,13 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from cli.main import main
 from sa_rules.common import Action, ArmState
 from sa_rules.facts import Score, context, ranks
-from sa_rules.geometry import Rect
+from sa_rules.geometry import Rect, inside
 from sa_rules.liveness import Coordinator, cycles
 from sa_rules.motion import STOP, Command, Pose
 from sa_rules.perception import perceive
@@ -282,11 +284,53 @@ def test_back_off_off_a_route_beside_it_turns_first():
     assert b.command_for(Action.BACK_OFF, away=((1.0, 0.2),)) == Command(0.25, 0.0)
 
 
-def test_back_off_stops_at_the_walls_and_outside_the_zone():
-    at_wall = body(0.21, 0.5, 0.0)
-    assert at_wall.command_for(Action.BACK_OFF, away=((1.0, 0.5),)) == STOP
-    by_zone = body(1.48, 2.0, 0.0)  # the zone starts at x = 1.5, ahead
-    assert by_zone.command_for(Action.BACK_OFF, away=((1.0, 2.0),)) == STOP
+def test_back_off_stops_where_every_way_runs_into_a_wall():
+    """In a corner, with the point to leave in front, every way back runs into a wall."""
+    corner = body(0.21, 0.21, math.pi / 4)
+    assert corner.command_for(Action.BACK_OFF, away=((1.0, 1.0),)) == STOP
+
+
+def test_back_off_blocked_straight_away_takes_a_free_way_to_the_side():
+    """When the way straight away is not free (another robot stands there), the robot takes
+    the first free one of the ways 30° and 60° to either side, turning toward it first."""
+    b = body(1.0, 0.5, 0.0)
+    behind = math.pi  # the point to leave is ahead, so the way straight away is back
+
+    def free_beyond(width: float):
+        def free(pose: Pose, cmd: Command) -> bool:  # a robot stands within ``width`` of it
+            heading = pose.theta + (math.pi if cmd.v < 0 else 0.0)
+            return abs(math.remainder(heading - behind, 2 * math.pi)) > width
+
+        return free
+
+    cmd = b.command_for(Action.BACK_OFF, away=((1.6, 0.5),), free=free_beyond(0.1))
+    assert b.back_turn == pytest.approx(math.pi / 6)  # 30° to the left of straight back
+    assert cmd.v == -0.25 and cmd.omega > 0.0  # within 30°: it backs off, steering onto it
+    b.action = Action.BACK_OFF
+    assert b.intent(STOP) == cmd  # the others see it go the way it took
+    cmd = b.command_for(Action.BACK_OFF, away=((1.6, 0.5),), free=free_beyond(0.6))
+    assert b.back_turn == pytest.approx(math.pi / 3)
+    assert cmd.v == 0.0 and cmd.omega > 0.0  # 60° to the side: it turns in place first
+    assert b.command_for(Action.BACK_OFF, away=((1.6, 0.5),), free=lambda p, c: False) == STOP
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    x=st.floats(0.2, 3.8), y=st.floats(0.2, 3.8), theta=st.floats(-math.pi, math.pi),
+    ax=st.floats(0.0, 4.0), ay=st.floats(0.0, 4.0),
+)  # fmt: skip
+def test_back_off_never_leaves_the_walls_or_drives_into_the_zone(x, y, theta, ax, ay):
+    """Backing off for 3 s from any pose outside the zone, away from any point: the centre
+    stays inside the free space and out of the shared zone."""
+    from sa_rules.motion import step
+
+    assume(not inside(x, y, SITE.zone))
+    b = body(x, y, theta)
+    for _ in range(30):
+        cmd = b.command_for(Action.BACK_OFF, away=((ax, ay),))
+        b.pose = Pose(*step(b.pose, cmd, SITE.dt_s))
+        assert inside(b.pose.x, b.pose.y, SITE.free_space)
+        assert not inside(b.pose.x, b.pose.y, SITE.zone)
 
 
 def test_a_waiting_robot_does_not_drive_into_the_zone():

@@ -20,8 +20,8 @@ exactly as before N robots were added. The adversary drives at the *nearest* oth
 
 Coverage: every tick of a rule-set policy counts the action each robot's rules requested
 (``proceed``, ``yield``, ``wait``, ``recover``, ``back_off``) and, per action, the ticks on which
-the filter replaced the resulting command by zero; the report prints both. ``back_off`` (straight
-back or ahead at full speed, see ``sim.world.Body._backing_off``) comes from the shipped
+the filter replaced the resulting command by zero; the report prints both. ``back_off`` (back
+or ahead at full speed, see ``sim.world.Body._backing_off``) comes from the shipped
 situation_aware rules resolving deadlocks (mostly in the multi-robot layouts) and, far more
 often and with no regard for what is behind the robot, from the back-off fuzz rule set. A run of at least
 ``COVERAGE_MIN_TRIALS`` (1000) trials fails (exit 1, ``COVERAGE FAILURE``) if some action was
@@ -92,7 +92,7 @@ BACK_OFF_FUZZ_RULES = """\
 name: back_off_fuzz
 description: >
   Fuzzing only (tools/fuzz_safety.py): drive the new back_off action far more often than the
-  shipped rules do. A robot backs off, straight back or ahead at full speed, whenever another
+  shipped rules do. A robot backs off, back or ahead at full speed, whenever another
   robot is within 1 m or it has been held for half a second, until it is 1.5 m clear or has
   stopped (at a wall, or stopped by the filter); else it proceeds.
 rules:

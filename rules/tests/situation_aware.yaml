@@ -30,6 +30,9 @@ cases:
   - name: the higher-ranked robot goes on
     given: {projection.robot_conflict: true, self.rank: 1, other.rank: 2}
     expect: {action: proceed, rule: proceed}
+  - name: a robot the zone has not admitted yields to one it has, whatever their ranks
+    given: {projection.robot_conflict: true, self.rank: 1, other.rank: 2, other.zone.admitted: true}
+    expect: {action: yield, rule: yield-predicted-collision}
   - name: any robot yields to one standing in its way
     given: {projection.standing_conflict: true, self.rank: 1, other.rank: 2}
     expect: {action: yield, rule: yield-predicted-collision}
