@@ -48,8 +48,9 @@ class Body:
     away: tuple[tuple[float, float], ...] = ()
     """What it backs off from, as it last decided to: of each robot it holds up, the point of
     that robot's route nearest to it."""
-    back_turn: float = 0.0
-    """How far from the way straight away it last backed off (see :meth:`_backing_off`)."""
+    back_turn: float | None = 0.0
+    """How far from the way straight away it last backed off (see :meth:`_backing_off`; None:
+    it found no free way and stood)."""
 
     def __post_init__(self) -> None:
         self.id: str = self.spec.id
@@ -233,7 +234,7 @@ class Body:
         outside into the shared zone, never through a wall. When the way straight away is not
         free (``free``: the caller's check against the other robots), the first free one of the
         ways 30° and 60° to either side of it; none free: stop. Without ``free`` (the others'
-        projection of this robot), the way it last took."""
+        projection of this robot), what it did last: the way it took, or standing."""
         x, y, th = self.pose
         ux = uy = 0.0  # the way away: the mean of the unit vectors from each point to leave
         for ax, ay in self.away:
@@ -241,7 +242,9 @@ class Body:
             ux, uy = ux + (x - ax) / d, uy + (y - ay) / d
         away = math.atan2(uy, ux) if ux or uy else th + math.pi
         if free is None:
-            return self._back_along(away + self.back_turn) or STOP
+            turn = self.back_turn
+            return STOP if turn is None else self._back_along(away + turn) or STOP
+        self.back_turn = None
         for turn in _BACK_OFF_TURNS if self.away else (0.0,):
             cmd = self._back_along(away + turn, free)
             if cmd is not None:
