@@ -1,0 +1,45 @@
+"""The batch engine: a compiled per-trial loop whose records are the scalar engine's.
+
+``run_trials(scenario, rules, seed, trials)`` returns exactly
+``[sim.trial.run_trial(scenario, rules, seed, t) for t in trials]``, computed by numba-compiled
+code (:mod:`sim.batch.loop`); ``supports(scenario, rules)`` says whether it can, so that a
+caller falls back to the scalar engine per cell. numba is an optional extra, imported only when
+a cell is run or checked, never at ``import sim``.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from typing import Any
+
+from sa_rules.rules import RuleSet
+from sim.scenario import Scenario
+
+
+def supports(scenario: Scenario, rules: RuleSet) -> str | None:
+    """None if :func:`run_trials` can run the cell; else the reason, in one line."""
+    if importlib.util.find_spec("numba") is None:
+        return "the batch engine needs numba: pip install 'sa-rules[fast]'"
+    from sim.batch.layout import supports as layout_supports
+
+    reason = layout_supports(scenario, rules)
+    if reason is not None:
+        return reason
+    from sim.batch.engine import hypot_matches
+
+    if not hypot_matches():
+        return "this Python's math.hypot differs from the batch engine's port of it"
+    return None
+
+
+def run_trials(
+    scenario: Scenario, rules: RuleSet, seed: int, trials: list[int] | range
+) -> list[dict[str, Any]]:
+    """The records of ``trials`` (trial indices) of the cell with base ``seed``, equal to
+    the scalar engine's; raises ValueError for a cell :func:`supports` refuses."""
+    reason = supports(scenario, rules)
+    if reason is not None:
+        raise ValueError(reason)
+    from sim.batch.engine import run_trials as run
+
+    return run(scenario, rules, seed, trials)

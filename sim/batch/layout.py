@@ -1,0 +1,314 @@
+"""What the compiled loop reads and writes, laid out in flat arrays, and the trial record made
+from them (no numba here: :func:`supports` and the records need none).
+
+The loop keeps per-robot facts in two tables, one row per robot: ``R`` (the ``self.*`` /
+``other.*`` facts of :data:`sa_rules.facts.ROBOT_FACTS`, one column each) and ``S`` (the facts
+shared by the robot's point of view: ``others.*``, ``zone.*``, ``projection.*``,
+``deadlock.*`` and ``other.distance_m``). A rule set's facts are one slot per path it reads,
+each a (table, column) pair (:func:`fact_slots`).
+"""
+
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+from typing import Any
+
+import numpy as np
+
+from sa_rules.common import Action, ArmState
+from sa_rules.facts import FIELDS, ROBOT_FACTS
+from sa_rules.liveness import MAX_LOGGED, PROGRESS_M
+from sa_rules.perception import PARKING_MARGIN_M
+from sa_rules.rules import RuleSet
+from sim.scenario import Scenario
+from sim.trial import trial_rng
+from sim.world import World
+
+ACTIONS, ARMS = list(Action), list(ArmState)
+A_PROCEED, A_YIELD, A_WAIT, A_RECOVER, A_BACK_OFF = (ACTIONS.index(a) for a in Action)
+ARM_WAITING = ARMS.index(ArmState.WAITING)
+OK, BAIL = 0, 1
+"""The loop's status: the record is complete, or the trial needs the scalar engine."""
+EP_CYCLE, EP_NO_PROGRESS = 0, 1
+HOW_PROGRESS, HOW_MEMBERS, HOW_GRAPH_CHANGED = 0, 1, 2
+SAFETY_CAUSE = -2
+"""A wait-for edge's cause when the safety filter made it (else the rule's index)."""
+MAX_EVENTS = 256
+"""Safety-stop events kept per robot; a trial with more is left to the scalar engine."""
+assert PROGRESS_M == 0.05, "the loop's progress test is written for PROGRESS_M = 0.05"
+
+R = IntEnum("R", [name.upper().replace(".", "_") for name in ROBOT_FACTS] + ["COUNT"], start=0)
+"""Columns of the robot table: ROBOT_FACTS in order."""
+_SHARED = [p for p in FIELDS if p.split(".")[0] in ("others", "zone", "projection", "deadlock")]
+S = IntEnum(
+    "S", [p.upper().replace(".", "_") for p in _SHARED] + ["OTHER_DISTANCE_M", "COUNT"], start=0
+)
+"""Columns of the shared table: the shared facts in FIELDS order, then other.distance_m."""
+
+
+class SP(IntEnum):
+    """Columns of the robots' static spec array."""
+
+    LOAD = 0
+    URGENCY = 1
+    ARM = 2
+    GOAL_X = 3
+    GOAL_Y = 4
+    HAS_WAITING = 5
+    WAITING_X = 6
+    WAITING_Y = 7
+    DRAWN_RECOVERY = 8
+    MAY_PLAN = 9
+    PARKS_IN_WAY = 10
+    COUNT = 11
+
+
+# Mask-valued and memory indices the loop shares with its helpers.
+M_PROGRESS_TICK, M_STALLED, M_STALL_MEMBERS, M_OPEN_EP, M_OPEN_MEMBERS = 0, 1, 2, 3, 4
+M_DETECTED, M_RESOLVED, M_FIRST = 5, 6, 7
+M_COUNT = 8
+
+
+def supports(scenario: Scenario, rules: RuleSet) -> str | None:
+    """None if the compiled loop computes every trial of the cell the scalar engine's way (a
+    trial it cannot finish falls back by itself); else why not, in one line."""
+    n = len(scenario.spec.robots)
+    if n != 2:
+        return f"the batch engine finds wait-for cycles of two robots only yet (this cell has {n})"
+    if len(rules.rules) > 60:
+        return "the batch engine compiles rule sets of at most 60 rules"
+    if scenario.spec.zone.capacity != 1 and n > 2:
+        return "the batch engine orders the zone's queue for one place only yet"
+    return None
+
+
+def fact_slots(rules: RuleSet) -> tuple[list[str], np.ndarray]:
+    """The fact paths the rule set reads, in FIELDS order, and each one's (table, column):
+    table 0 the deciding robot's row of R, 1 its ``other``'s row, 2 its row of S."""
+    paths = [p for p in FIELDS if p in rules.reads]
+    slots = np.zeros((len(paths), 2), np.int64)
+    for k, p in enumerate(paths):
+        ns, _, name = p.partition(".")
+        if p == "other.distance_m":
+            slots[k] = 2, S.OTHER_DISTANCE_M
+        elif ns in ("self", "other"):
+            slots[k] = (0 if ns == "self" else 1), R[name.upper().replace(".", "_")]
+        else:
+            slots[k] = 2, S[p.upper().replace(".", "_")]
+    return paths, slots
+
+
+class Cell:
+    """One (scenario, rule set)'s static arrays, built once for all its trials."""
+
+    def __init__(self, scenario: Scenario, rules: RuleSet) -> None:
+        spec, site = scenario.spec, scenario.site
+        self.scenario, self.rules = scenario, rules
+        self.ids = [r.id for r in spec.robots]
+        n = len(self.ids)
+        g = spec.controller
+        self.gains = np.array(
+            [
+                g.k_v, g.k_omega, g.v_max_mps, g.omega_max_radps, g.heading_slowdown_rad,
+                g.slowdown_factor, g.waypoint_tolerance_m, g.goal_tolerance_m,
+            ]
+        )  # fmt: skip
+        longest = max(max(len(r.default_path), len(r.recovery or ())) for r in spec.robots)
+        self.paths = np.zeros((n, 2, longest, 2))
+        self.plen = np.zeros((n, 2), np.int64)
+        self.spec = np.zeros((n, SP.COUNT))
+        index = {rid: i for i, rid in enumerate(self.ids)}
+        for i, r in enumerate(spec.robots):
+            for k, path in enumerate((r.default_path, r.recovery or [])):
+                self.plen[i, k] = len(path)
+                if path:
+                    self.paths[i, k, : len(path)] = path
+            row = self.spec[i]
+            row[SP.LOAD], row[SP.URGENCY], row[SP.ARM] = r.load, r.urgency, ARMS.index(r.arm)
+            row[SP.GOAL_X], row[SP.GOAL_Y] = r.goal
+            if r.waiting_point is not None:
+                row[SP.HAS_WAITING] = 1.0
+                row[SP.WAITING_X], row[SP.WAITING_Y] = r.waiting_point
+            row[SP.DRAWN_RECOVERY] = r.recovery is not None
+            row[SP.MAY_PLAN] = bool(site.obstacles) and r.recovery is None
+            row[SP.PARKS_IN_WAY] = sum(1 << index[o] for o in site.parks_in_way.get(r.id, ()))
+        self.zone = np.array(site.zone, float)
+        self.boxes = np.array(site.inflated_obstacles, float).reshape(-1, 4)
+        free = site.free_space
+        s = rules.deadlock_s or spec.deadlock_s
+        w = rules.weights
+        self.site = np.array(
+            [
+                site.dt_s, site.horizon_steps, site.d_min_m,
+                *(free if free is not None else (0.0, 0.0, 0.0, 0.0)), free is not None,
+                site.approach_m, site.zone_capacity, site.d_min_m + PARKING_MARGIN_M,
+                round(s / site.dt_s) if math.isfinite(s) else -1,
+                rules.uses_projection, rules.reads_queue or n > 2,
+                w.alpha, w.beta, w.gamma, w.delta, rules.tie_margin,
+                ACTIONS.index(rules.default_action),
+            ],
+            float,
+        )  # fmt: skip
+        # per rule: action, latching, held by other, held by the queue ahead
+        self.table = np.array(
+            [[ACTIONS.index(r.action), r.hold_until is not None, *r.blames] for r in rules.rules],
+            np.int64,
+        )
+        self.fact_paths, self.slots = fact_slots(rules)
+        self.n_ticks = round(spec.timeout_s / spec.dt_s)
+
+    def start(self, seed: int, trial: int) -> tuple[np.ndarray, ...]:
+        """The trial's initial poses and active waypoints, drawn as sim.world.World draws them."""
+        world = World(self.scenario, trial_rng(seed, trial))
+        x = np.array([b.pose.x for b in world.bodies])
+        y = np.array([b.pose.y for b in world.bodies])
+        th = np.array([b.pose.theta for b in world.bodies])
+        wp = np.array([b.wp for b in world.bodies], np.int64)
+        return x, y, th, wp
+
+    def outputs(self) -> dict[str, np.ndarray]:
+        """Fresh output arrays for one trial, as the loop fills them."""
+        n, n_rules = len(self.ids), len(self.rules.rules)
+        robot = np.zeros((n, 6), np.int64)  # arrived tick, on recovery, last action, last rule,
+        robot[:, 3] = -1  # stopped ticks, stop events
+        trial = np.full(8, -1, np.int64)  # ticks, both-inside tick and mask, admitted tick and
+        trial[[2, 4]] = 0  # mask, deadlocks detected, resolved, first deadlock tick
+        return {
+            "o_robot": robot,
+            "o_pose": np.zeros((n, 3)),
+            "o_actions": np.zeros((n, len(ACTIONS)), np.int64),
+            "o_rules": np.zeros((n, n_rules + 1), np.int64),
+            # per event: tick, until tick (-1: to the end), reason, against, ticks, sample
+            "o_events": np.zeros((n, MAX_EVENTS, 6), np.int64),
+            "o_predicted": np.zeros((n, MAX_EVENTS)),
+            "o_trial": trial,
+            "o_min": np.zeros(1),
+            # per episode: kind, members, tick, resolved tick, how, who, actions (n), rules (n)
+            "o_episodes": np.full((MAX_LOGGED, 6 + 2 * n), -1, np.int64),
+        }
+
+    def record(
+        self, seed: int, trial: int, start: tuple[np.ndarray, ...], out: dict[str, np.ndarray]
+    ) -> dict[str, Any]:
+        """sim.trial._record, from the loop's arrays."""
+        spec, rules, ids = self.scenario.spec, self.rules, self.ids
+        dt = spec.dt_s
+        ro, tr = out["o_robot"], out["o_trial"]
+        x0, y0, th0, _ = start
+        arrived = [None if ro[i, 0] < 0 else ro[i, 0] * dt for i in range(len(ids))]
+        success = all(a is not None for a in arrived)
+        time_s = max(arrived) if success else spec.timeout_s
+        rule_names = [*rules.ids, "(default)"]
+        robots = {}
+        for i, rid in enumerate(ids):
+            events, issued = [], 0
+            for e in out["o_events"][i, : ro[i, 5]]:
+                tick, until, reason, against, ticks, k = (int(v) for v in e)
+                events.append(
+                    {
+                        "t_s": round(tick * dt, 6),
+                        "until_s": None if until < 0 else round(until * dt, 6),
+                        "reason": _render(reason, against, out["o_predicted"][i, len(events)],
+                                          (k + 1) * dt, ids),
+                    }
+                )  # fmt: skip
+                issued += max(1, math.ceil(round(ticks * dt / spec.stop_hold_s, 9)))
+            action_ticks = {
+                ACTIONS[a].value: int(c) for a, c in enumerate(out["o_actions"][i]) if c
+            }
+            rule_ticks = {rule_names[k]: int(c) for k, c in enumerate(out["o_rules"][i]) if c}
+            pose = out["o_pose"][i]
+            robots[rid] = {
+                "arrived": arrived[i] is not None,
+                "arrival_s": None if arrived[i] is None else round(arrived[i], 6),
+                "path": "recovery" if ro[i, 1] else "default",
+                "final_pose": [round(float(v), 6) for v in pose],
+                "initial_pose": [round(float(x0[i]), 6), round(float(y0[i]), 6),
+                                 round(float(th0[i]), 6)],
+                "last_action": ACTIONS[ro[i, 2]].value,
+                "last_rule": None if ro[i, 3] < 0 else rules.ids[ro[i, 3]],
+                "stops": len(events),
+                "stopped_s": round(int(ro[i, 4]) * dt, 6),
+                "stop_events": events,
+                "stops_issued": issued,
+                "action_s": {a: round(c * dt, 6) for a, c in sorted(action_ticks.items())},
+                "rule_ticks": dict(sorted(rule_ticks.items())),
+            }  # fmt: skip
+        both, admitted = _t(tr[1], dt), _t(tr[3], dt)
+        reason = None
+        if both is not None and (admitted is None or tr[1] <= tr[3]):
+            reason = f"both inside the zone: {', '.join(_names(tr[2], ids))}"
+        elif admitted is not None:
+            reason = f"admitted to the zone without a yield: {', '.join(_names(tr[4], ids))}"
+        conflict_at = min(t for t in (both, admitted) if t is not None) if reason else None
+        return {
+            "scenario": self.scenario.name,
+            "method": rules.name,
+            "seed": seed,
+            "trial": trial,
+            "success": success,
+            "time_s": round(time_s, 6),
+            "min_distance_m": round(float(out["o_min"][0]), 6),
+            "stops": sum(r["stops"] for r in robots.values()),
+            "stopped_s": round(sum(r["stopped_s"] for r in robots.values()), 6),
+            "stops_issued": sum(r["stops_issued"] for r in robots.values()),
+            "conflict": int(conflict_at is not None),
+            "conflict_at_s": None if conflict_at is None else round(conflict_at, 6),
+            "conflict_reason": reason,
+            "both_inside_at_s": None if both is None else round(both, 6),
+            "admitted_at_s": None if admitted is None else round(admitted, 6),
+            "deadlock_at_s": None if tr[7] < 0 else round(int(tr[7]) * dt, 6),
+            "deadlocks_detected": int(tr[5]),
+            "deadlocks_resolved": int(tr[6]),
+            "deadlocks": [
+                self._episode(ep, dt) for ep in out["o_episodes"][: min(int(tr[5]), MAX_LOGGED)]
+            ],
+            "ticks": int(tr[0]),
+            "robots": robots,
+        }
+
+    def _episode(self, ep: np.ndarray, dt: float) -> dict[str, Any]:
+        """sa_rules.liveness.Episode.record."""
+        ids, n = self.ids, len(self.ids)
+        kind, members, tick, until, how, who = (int(v) for v in ep[:6])
+        if until < 0:
+            resolved_by: list[str] = []
+        elif how == HOW_PROGRESS:
+            resolved_by = [f"{ids[who]}: progress"]
+        elif how == HOW_MEMBERS:
+            names = [*self.rules.ids]
+            resolved_by = [
+                f"{ids[m]}: {ACTIONS[ep[6 + m]].value} "
+                f"({names[ep[6 + n + m]] if ep[6 + n + m] >= 0 else 'default'})"
+                for m in range(n)
+                if who >> m & 1
+            ]
+        else:
+            resolved_by = ["graph changed"]
+        return {
+            "t_s": round(tick * dt, 6),
+            "kind": "cycle" if kind == EP_CYCLE else "no progress",
+            "members": _names(members, ids),
+            "resolved_s": None if until < 0 else round(until * dt, 6),
+            "resolved_by": resolved_by,
+        }
+
+
+def _names(mask: int, ids: list[str]) -> list[str]:
+    return [rid for i, rid in enumerate(ids) if int(mask) >> i & 1]
+
+
+def _t(tick: int, dt: float) -> float | None:
+    return None if tick < 0 else int(tick) * dt
+
+
+def _render(reason: int, against: int, predicted: float, in_s: float, ids: list[str]) -> str:
+    """safety.Verdict.render."""
+    who = (
+        ids[against]
+        if reason == 0
+        else (f"obstacle[{against}]" if reason == 1 else "workspace wall")
+    )
+    what = "distance" if reason == 0 else "clearance"
+    return f"replaced by stop: {who} {what} {float(predicted):.2f} m in {in_s:.1f} s"

@@ -1,0 +1,520 @@
+"""The batch engine's per-trial loop: ``sim.trial.run_trial`` with its stages inlined.
+
+This file is a template, never imported as it is: :mod:`sim.batch.kernels` writes it out
+once per rule set with the line ``decide = None`` replaced by the rule set's compiled kernel
+(``decide(facts, latched) -> rule index, or -1 for the default action``) and compiles it with
+``cache=True``. Every block below names the scalar function it mirrors; the order of the
+stages and of the arithmetic is theirs. What the loop does not compute yet (a back-off, the
+planning of a detour, more stop events than it keeps) ends the trial early with status
+``BAIL``: the caller then runs that trial on the scalar engine.
+
+The loop computes every tick; the scalar engine fast-forwards a fixed point, which by its
+contract leaves the record as computing every tick does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from sim.batch.core import (
+    advance,
+    distance_to_polyline,
+    distance_to_rect,
+    filter_command,
+    hypot,
+    inside,
+    polyline_hits_rect,
+    polyline_length,
+    track,
+    wrap_angle,
+)
+from sim.batch.layout import (
+    A_BACK_OFF,
+    A_PROCEED,
+    A_RECOVER,
+    A_WAIT,
+    A_YIELD,
+    ARM_WAITING,
+    BAIL,
+    EP_CYCLE,
+    EP_NO_PROGRESS,
+    HOW_GRAPH_CHANGED,
+    HOW_MEMBERS,
+    HOW_PROGRESS,
+    M_COUNT,
+    M_DETECTED,
+    M_FIRST,
+    M_OPEN_EP,
+    M_OPEN_MEMBERS,
+    M_RESOLVED,
+    M_STALL_MEMBERS,
+    M_STALLED,
+    MAX_EVENTS,
+    OK,
+    SAFETY_CAUSE,
+    SP,
+    R,
+    S,
+)
+from sim.batch.stages import (
+    clear_first,
+    close_episode,
+    cycle_of_two,
+    open_episode,
+    others,
+    progress,
+    project,
+    ranks,
+    toward_waiting,
+)
+
+decide = None  # the rule set's kernel, written in by sim.batch.kernels
+
+
+@njit(cache=True)
+def run(x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots, n_ticks,
+        o_robot, o_pose, o_actions, o_rules, o_events, o_predicted, o_trial, o_min,
+        o_episodes):  # fmt: skip
+    """One trial from its initial poses (``x``, ``y``, ``th``, active waypoints ``wp``); fills
+    the ``o_*`` arrays (see :meth:`sim.batch.layout.Cell.outputs`); returns OK or BAIL."""
+    n, n_rules, n_boxes = len(x), rules.shape[0], boxes.shape[0]
+    dt, n_h, d_min = site[0], int(site[1]), site[2]
+    approach, capacity, reach_parked = site[8], int(site[9]), site[10]
+    deadlock_ticks, projecting, queueing = int(site[11]), site[12] != 0.0, site[13] != 0.0
+    weights, tie_margin, default_action = site[14:18], site[18], int(site[19])
+    max_len = paths.shape[2] + 1
+    # the dynamic state: Body (command, action, path, arrival), Coordinator, Metrics
+    cv, cw = np.zeros(n), np.zeros(n)
+    action = np.full(n, A_PROCEED)
+    on_rec = np.zeros(n, np.bool_)
+    arrived = np.full(n, -1)
+    latch = np.full(n, -1)
+    edges = np.zeros((n * n + n, 3), np.int64)  # waiter, holder, cause
+    n_edges = 0
+    held = np.zeros(n, np.int64)
+    best, best_set = np.zeros((n, 2)), np.zeros((n, 2), np.bool_)
+    mem = np.zeros(M_COUNT, np.int64)
+    mem[M_STALLED] = mem[M_OPEN_EP] = mem[M_FIRST] = -1
+    stopping = np.zeros(n, np.bool_)
+    min_distance = np.inf
+    # one tick's scratch
+    rx, ry, rn = np.zeros((n, max_len)), np.zeros((n, max_len)), np.zeros(n, np.int64)
+    nv, nw, iv, iw, qv, qw = (
+        np.zeros(n),
+        np.zeros(n),
+        np.zeros(n),
+        np.zeros(n),
+        np.zeros(n),
+        np.zeros(n),
+    )
+    tx, ty, scratch = np.zeros((2 * n, n_h)), np.zeros((2 * n, n_h)), np.zeros((4, n_h))
+    t_rob, t_sh = np.zeros((n, R.COUNT)), np.zeros((n, S.COUNT))
+    facts = np.zeros(slots.shape[0])
+    rank, order, claim = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64)
+    held_by, n_held_by = np.zeros((n, n), np.int64), np.zeros(n, np.int64)
+    new_edges = np.zeros((n * n + n, 3), np.int64)
+    v_int = np.zeros(n, np.bool_)
+    v_reason, v_against, v_k = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64)
+    v_pred = np.zeros(n)
+    decision, act = np.zeros(n, np.int64), np.zeros(n, np.int64)
+
+    # run_trial before the first tick: Metrics.distance, Coordinator.progress(0, ...)
+    for i in range(n):
+        for j in range(i):
+            d = hypot(x[i] - x[j], y[i] - y[j])
+            if d < min_distance:
+                min_distance = d
+    progress(0, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem, o_episodes,
+             deadlock_ticks, EP_NO_PROGRESS, HOW_PROGRESS)  # fmt: skip
+
+    tick = 0
+    while tick < n_ticks and not np.all(arrived >= 0):
+        at_goal = arrived >= 0
+        # -- observe: Body.observe, perception.route_of, Body.has_recovery, Body.nominal
+        for i in range(n):
+            k = 1 if on_rec[i] else 0
+            m = plen[i, k] - wp[i]
+            rx[i, 0], ry[i, 0], rn[i] = x[i], y[i], m + 1
+            rx[i, 1 : m + 1] = paths[i, k, wp[i] : plen[i, k], 0]
+            ry[i, 1 : m + 1] = paths[i, k, wp[i] : plen[i, k], 1]
+            if spec[i, SP.MAY_PLAN] != 0.0 and not at_goal[i] and not on_rec[i]:
+                for b in range(n_boxes):  # Body.plan would plan a detour
+                    if polyline_hits_rect(rx[i], ry[i], rn[i], boxes[b]):
+                        return BAIL
+            if at_goal[i]:
+                nv[i], nw[i] = 0.0, 0.0
+            else:
+                px, py = paths[i, k, wp[i], 0], paths[i, k, wp[i], 1]
+                nv[i], nw[i] = track(x[i], y[i], th[i], px, py, gains)
+        # -- the intentions the others' projection sees: Body.intent
+        for i in range(n):
+            a = action[i]
+            if not projecting:
+                iv[i], iw[i] = nv[i], nw[i]
+            elif at_goal[i] or a == A_YIELD:
+                iv[i], iw[i] = 0.0, 0.0
+            elif a == A_WAIT:
+                iv[i], iw[i] = toward_waiting(i, x, y, th, spec, gains, zone, dt)
+            else:
+                iv[i], iw[i] = nv[i], nw[i]
+        # -- perceive: perception.perceive
+        n_inside = n_approaching = 0
+        for i in range(n):
+            d = distance_to_rect(x[i], y[i], zone)
+            is_in = inside(x[i], y[i], zone)
+            enters = not at_goal[i] and polyline_hits_rect(rx[i], ry[i], rn[i], zone)
+            approaching = enters and not is_in and d <= approach
+            t_rob[i, R.ZONE_DISTANCE_M] = d
+            t_rob[i, R.ZONE_INSIDE] = is_in
+            t_rob[i, R.ZONE_ON_ROUTE] = enters
+            t_rob[i, R.ZONE_APPROACHING] = approaching
+            n_inside += is_in
+            n_approaching += approaching
+            blocked = 0
+            if not at_goal[i]:
+                for b in range(n_boxes):
+                    blocked += polyline_hits_rect(rx[i], ry[i], rn[i], boxes[b])
+            t_rob[i, R.ROUTE_OBSTACLES] = blocked
+            t_rob[i, R.ROUTE_BLOCKED] = blocked > 0
+        parked = np.zeros(n, np.int64)  # obstacles.parked_in_way, as masks
+        if queueing and n_approaching > 0 and n > 1:
+            for i in range(n):
+                if at_goal[i] or t_rob[i, R.ZONE_APPROACHING] == 0.0:
+                    continue
+                gx, gy = spec[i, SP.GOAL_X], spec[i, SP.GOAL_Y]
+                goal_in_zone = inside(gx, gy, zone)
+                for j in range(n):
+                    if j == i or at_goal[j]:
+                        continue
+                    if (goal_in_zone and t_rob[j, R.ZONE_ON_ROUTE] != 0.0) or (
+                        distance_to_polyline(gx, gy, rx[j], ry[j], rn[j]) < reach_parked
+                    ):
+                        parked[i] |= 1 << j
+        # -- project: projection.project (requested: the nominal commands)
+        p_conf, p_way = np.zeros(n, np.int64), np.zeros(n, np.int64)
+        p_min = np.full(n, np.inf)
+        p_zone, p_obst = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
+        if projecting:
+            project(n, x, y, th, nv, nw, iv, iw, t_rob[:, R.ZONE_DISTANCE_M], site, zone, boxes,
+                    tx, ty, p_conf, p_way, p_min, p_zone, p_obst)  # fmt: skip
+        # -- score and rank: comprehension.evaluate, facts.score, facts.ranks
+        for i in range(n):
+            cost = float((p_conf[i] != 0) + p_zone[i] + p_obst[i]) if projecting else 0.0
+            a_ = weights[0] * spec[i, SP.LOAD]
+            b_ = weights[1] * spec[i, SP.URGENCY]
+            g_ = weights[2] * t_rob[i, R.ZONE_DISTANCE_M]
+            d_ = weights[3] * cost
+            t_rob[i, R.SCORE] = a_ + b_ - g_ - d_
+            t_sh[i, S.PROJECTION_COST] = cost
+        ranks(n, t_rob[:, R.SCORE], tie_margin, rank, order)
+        # -- the zone's queue: facts.context
+        defers = np.zeros(n, np.int64)
+        admitted = np.zeros(n, np.bool_)
+        queue_at = np.zeros(n, np.int64)
+        n_claim = 0
+        if queueing:
+            for i in range(n):
+                for j in range(n):
+                    if parked[i] >> j & 1 and not (parked[j] >> i & 1 and rank[i] < rank[j]):
+                        defers[i] |= 1 << j
+            for k in range(n):  # inside, by rank
+                if t_rob[order[k], R.ZONE_INSIDE] != 0.0:
+                    claim[n_claim] = order[k]
+                    n_claim += 1
+            n_in = n_claim
+            for k in range(n):  # then waiting, by rank
+                i = order[k]
+                if (
+                    t_rob[i, R.ZONE_APPROACHING] != 0.0
+                    and action[i] != A_BACK_OFF
+                    and not defers[i]
+                ):
+                    claim[n_claim] = i
+                    n_claim += 1
+            if n_claim - n_in > 1:
+                clear_first(n_in, n_claim, claim, x, y, rx, ry, rn, d_min, spec)
+            places = max(capacity, n_in)
+            for k in range(n_claim):
+                if k < places:
+                    admitted[claim[k]] = True
+                else:
+                    queue_at[claim[k]] = k - places + 1
+        other = others(n, x, y, rank, claim, n_claim, p_conf | p_way, projecting)
+        # -- the liveness facts: Coordinator.liveness_state, facts.context
+        for i in range(n):
+            blocking, holder = 0, -1
+            for e in range(n_edges):
+                if edges[e, 1] == i:
+                    blocking += 1
+                if edges[e, 0] == i and (holder < 0 or rank[edges[e, 1]] < rank[holder]):
+                    holder = edges[e, 1]
+            t_rob[i, R.BLOCKING] = blocking
+            t_rob[i, R.BLOCKED_BY] = 0 if holder < 0 else holder + 1
+            t_rob[i, R.HELD_S] = held[i] * dt
+            # the first deadlock it is in: the cycle, then the stall
+            mask = 0
+            if mem[M_OPEN_EP] >= 0 and mem[M_OPEN_MEMBERS] >> i & 1:
+                mask = mem[M_OPEN_MEMBERS]
+            elif mem[M_STALLED] >= 0 and mem[M_STALL_MEMBERS] >> i & 1:
+                mask = mem[M_STALL_MEMBERS]
+            t_rob[i, R.IN_DEADLOCK] = mask != 0
+            members, lowest, gives = 0, 0, 0
+            for j in range(n):
+                if mask >> j & 1 and not admitted[j]:
+                    gives |= 1 << j
+            gives = gives if gives else mask
+            for j in range(n):
+                members += mask >> j & 1
+                if gives >> j & 1 and rank[j] > lowest:
+                    lowest = rank[j]
+            t_sh[i, S.DEADLOCK_MEMBERS], t_sh[i, S.DEADLOCK_LOWEST_RANK] = members, lowest
+        # -- the facts: facts.ROBOT_FACTS, facts.SHARED_FACTS
+        for i in range(n):
+            k = 1 if on_rec[i] else 0
+            t_rob[i, R.INDEX] = i + 1
+            t_rob[i, R.X_M], t_rob[i, R.Y_M], t_rob[i, R.HEADING_RAD] = x[i], y[i], th[i]
+            t_rob[i, R.V_MPS], t_rob[i, R.OMEGA_RADPS] = cv[i], cw[i]
+            t_rob[i, R.DISTANCE_M] = 0.0
+            t_rob[i, R.LOADED] = spec[i, SP.LOAD] == 1.0
+            t_rob[i, R.LOAD] = spec[i, SP.LOAD]
+            t_rob[i, R.ARM] = ARM_WAITING if action[i] == A_WAIT else spec[i, SP.ARM]
+            t_rob[i, R.URGENCY] = spec[i, SP.URGENCY]
+            t_rob[i, R.AT_GOAL] = at_goal[i]
+            t_rob[i, R.ACTION] = action[i]
+            t_rob[i, R.HAS_PRIORITY] = rank[i] == 1
+            t_rob[i, R.RANK] = rank[i]
+            t_rob[i, R.QUEUE_POSITION] = queue_at[i]
+            t_rob[i, R.ZONE_ADMITTED] = admitted[i]
+            t_rob[i, R.ROUTE_HAS_RECOVERY] = spec[i, SP.DRAWN_RECOVERY] != 0.0 or on_rec[i]
+            t_rob[i, R.ROUTE_ON_RECOVERY] = on_rec[i]
+            t_rob[i, R.ROUTE_GOAL_IN_WAY] = _count(defers[i], n)
+            t_rob[i, R.ROUTE_REMAINING_M] = polyline_length(rx[i], ry[i], rn[i])
+            t_rob[i, R.ROUTE_WAYPOINTS_LEFT] = plen[i, k] - wp[i]
+        for i in range(n):
+            nearest = np.inf
+            for j in range(n):
+                if j != i:
+                    d = hypot(x[j] - x[i], y[j] - y[i])
+                    if d < nearest:
+                        nearest = d
+            t_sh[i, S.OTHERS_COUNT] = n - 1
+            t_sh[i, S.OTHERS_ANY_INSIDE] = n_inside > t_rob[i, R.ZONE_INSIDE]
+            t_sh[i, S.OTHERS_APPROACHING] = n_approaching - t_rob[i, R.ZONE_APPROACHING]
+            t_sh[i, S.OTHERS_NEAREST_M] = nearest
+            t_sh[i, S.ZONE_OCCUPIED] = n_inside > 0
+            t_sh[i, S.ZONE_OCCUPANTS] = n_inside
+            t_sh[i, S.ZONE_CAPACITY] = capacity
+            t_sh[i, S.PROJECTION_ROBOT_CONFLICT] = p_conf[i] != 0
+            t_sh[i, S.PROJECTION_CONFLICTS] = _count(p_conf[i] | p_way[i], n)
+            t_sh[i, S.PROJECTION_STANDING_CONFLICT] = p_way[i] != 0
+            t_sh[i, S.PROJECTION_OBSTACLE_CONFLICT] = p_obst[i]
+            t_sh[i, S.PROJECTION_ZONE_CONFLICT] = p_zone[i]
+            t_sh[i, S.PROJECTION_MIN_DISTANCE_M] = p_min[i]
+            o = other[i]
+            t_sh[i, S.OTHER_DISTANCE_M] = hypot(x[o] - x[i], y[o] - y[i])
+        # -- decide: comprehension.evaluate, RuleSet.first_match, comprehension._held_by
+        for i in range(n):
+            o = other[i]
+            for s in range(slots.shape[0]):
+                role, col = slots[s, 0], slots[s, 1]
+                if role == 0:
+                    facts[s] = t_rob[i, col]
+                elif role == 1:
+                    facts[s] = t_rob[o, col]
+                else:
+                    facts[s] = t_sh[i, col]
+            rule = decide(facts, latch[i])
+            decision[i] = rule
+            act[i] = rules[rule, 0] if rule >= 0 else default_action
+            latch[i] = rule if rule >= 0 and rules[rule, 1] != 0 else -1
+            if act[i] == A_BACK_OFF:
+                return BAIL
+            n_held_by[i] = 0
+            if rule >= 0 and (act[i] == A_WAIT or act[i] == A_YIELD):
+                if rules[rule, 2] != 0:
+                    held_by[i, 0], n_held_by[i] = o, 1
+                if rules[rule, 3] != 0:
+                    # the claimants ahead of it; out of the queue, those it lets pass first
+                    ahead = -1
+                    for k in range(n_claim):
+                        if claim[k] == i:
+                            ahead = k
+                    for k in range(ahead if ahead >= 0 else n):
+                        j = claim[k] if ahead >= 0 else k
+                        if ahead < 0 and not defers[i] >> j & 1:
+                            continue
+                        if not _contains(held_by[i], n_held_by[i], j):
+                            held_by[i, n_held_by[i]] = j
+                            n_held_by[i] += 1
+        # -- the requested commands: sim.trial.control, Body.command_for, Body._waiting
+        for i in range(n):
+            a = act[i]
+            if at_goal[i] or a == A_YIELD:
+                v, w = 0.0, 0.0
+            elif a == A_WAIT:
+                v, w = toward_waiting(i, x, y, th, spec, gains, zone, dt)
+                if n_held_by[i] and v > 0.0 and spec[i, SP.HAS_WAITING] != 0.0:
+                    wx, wy = spec[i, SP.WAITING_X], spec[i, SP.WAITING_Y]
+                    sx = x[i] + v * math.cos(th[i]) * dt
+                    sy = y[i] + v * math.sin(th[i]) * dt
+                    for h in range(n_held_by[i]):  # a waiting point in their way is given up
+                        j = held_by[i, h]
+                        if distance_to_polyline(wx, wy, rx[j], ry[j], rn[j]) >= d_min:
+                            continue
+                        d = distance_to_polyline(sx, sy, rx[j], ry[j], rn[j])
+                        if d < d_min and d < distance_to_polyline(x[i], y[i], rx[j], ry[j], rn[j]):
+                            v, w = 0.0, 0.0
+                            break
+                # it drives to where it waits only where that is free of the others' intentions
+                if (
+                    not (v == 0.0 and w == 0.0)
+                    and filter_command(
+                        i, x[i], y[i], th[i], v, w, x, y, th, iv, iw, site, boxes, scratch
+                    )[0]
+                ):
+                    v, w = 0.0, 0.0
+            elif a == A_RECOVER and not on_rec[i] and spec[i, SP.DRAWN_RECOVERY] != 0.0:
+                on_rec[i], wp[i] = True, 0
+                v, w = track(x[i], y[i], th[i], paths[i, 1, 0, 0], paths[i, 1, 0, 1], gains)
+            else:
+                v, w = nv[i], nw[i]
+            qv[i], qw[i] = v, w
+        # -- the safety filter: safety.filter_command against the others' requests
+        for i in range(n):
+            v_int[i], v_reason[i], v_against[i], v_pred[i], v_k[i] = filter_command(
+                i, x[i], y[i], th[i], qv[i], qw[i], x, y, th, qv, qw, site, boxes, scratch
+            )
+        # -- settle the wait-for graph: Coordinator.settle
+        m_edges = 0
+        for i in range(n):
+            holding = act[i] == A_WAIT or act[i] == A_YIELD
+            if not (holding or v_int[i]) or at_goal[i]:
+                held[i] = 0
+                continue
+            held[i] += 1
+            if holding:
+                for h in range(n_held_by[i]):
+                    new_edges[m_edges, 0], new_edges[m_edges, 1] = i, held_by[i, h]
+                    new_edges[m_edges, 2] = decision[i] if decision[i] >= 0 else n_rules
+                    m_edges += 1
+            if (
+                v_int[i]
+                and v_reason[i] == 0
+                and not _contains(held_by[i], n_held_by[i], v_against[i])
+            ):
+                new_edges[m_edges, 0], new_edges[m_edges, 1] = i, v_against[i]
+                new_edges[m_edges, 2] = SAFETY_CAUSE
+                m_edges += 1
+        if not (m_edges == n_edges and np.all(new_edges[:m_edges] == edges[:n_edges])):
+            edges[:m_edges] = new_edges[:m_edges]
+            n_edges = m_edges
+            found = cycle_of_two(edges, n_edges) if n_edges > 1 else 0
+            open_ep = mem[M_OPEN_EP]
+            if open_ep >= 0 and found != mem[M_OPEN_MEMBERS]:  # ended this tick
+                how = 0
+                for j in range(n):
+                    if mem[M_OPEN_MEMBERS] >> j & 1 and held[j] == 0:
+                        how |= 1 << j
+                close_episode(
+                    mem, o_episodes, open_ep, tick, HOW_MEMBERS if how else HOW_GRAPH_CHANGED, how
+                )
+                if open_ep < o_episodes.shape[0]:
+                    o_episodes[open_ep, 6 : 6 + n] = act
+                    o_episodes[open_ep, 6 + n : 6 + 2 * n] = decision
+                mem[M_OPEN_EP], mem[M_OPEN_MEMBERS] = -1, 0
+            if found and mem[M_OPEN_EP] < 0:
+                mem[M_OPEN_EP] = open_episode(mem, o_episodes, EP_CYCLE, found, tick)
+                mem[M_OPEN_MEMBERS] = found
+        # -- metrics: Metrics.update
+        for i in range(n):
+            if at_goal[i]:
+                continue
+            o_actions[i, act[i]] += 1
+            o_rules[i, decision[i] if decision[i] >= 0 else n_rules] += 1
+            o_robot[i, 2], o_robot[i, 3] = act[i], decision[i]
+            if v_int[i]:
+                o_robot[i, 4] += 1
+                if not stopping[i]:
+                    e = o_robot[i, 5]
+                    if e >= MAX_EVENTS:
+                        return BAIL
+                    o_events[i, e, 0], o_events[i, e, 1], o_events[i, e, 2] = tick, -1, v_reason[i]
+                    o_events[i, e, 3], o_events[i, e, 4], o_events[i, e, 5] = (
+                        v_against[i],
+                        0,
+                        v_k[i],
+                    )
+                    o_predicted[i, e] = v_pred[i]
+                    o_robot[i, 5] += 1
+                o_events[i, o_robot[i, 5] - 1, 4] += 1
+            elif stopping[i]:
+                o_events[i, o_robot[i, 5] - 1, 1] = tick
+            stopping[i] = v_int[i]
+        if o_trial[1] < 0 and n_inside > capacity:
+            o_trial[1] = tick
+            for i in range(n):
+                if t_rob[i, R.ZONE_INSIDE] != 0.0:
+                    o_trial[2] |= 1 << i
+        if o_trial[3] < 0:
+            mask, count = 0, 0
+            for i in range(n):
+                if (t_rob[i, R.ZONE_INSIDE] != 0.0 or t_rob[i, R.ZONE_APPROACHING] != 0.0) and (
+                    act[i] == A_PROCEED or act[i] == A_RECOVER
+                ):
+                    mask |= 1 << i
+                    count += 1
+            if count > capacity:
+                o_trial[3], o_trial[4] = tick, mask
+        # -- the world steps: World.step (the filter's answer: the request, or a stop)
+        for i in range(n):
+            v, w = (0.0, 0.0) if v_int[i] else (qv[i], qw[i])
+            nx = x[i] + v * math.cos(th[i]) * dt
+            ny = y[i] + v * math.sin(th[i]) * dt
+            x[i], y[i], th[i] = nx, ny, wrap_angle(th[i] + w * dt)
+            cv[i], cw[i] = v, w
+            action[i] = act[i]
+            k = 1 if on_rec[i] else 0
+            last = plen[i, k]
+            wp[i] = advance(nx, ny, paths[i, k, :, 0], paths[i, k, :, 1], last, wp[i], gains[6])
+            gx, gy = spec[i, SP.GOAL_X], spec[i, SP.GOAL_Y]
+            if arrived[i] < 0 and wp[i] == last - 1 and hypot(nx - gx, ny - gy) <= gains[7]:
+                arrived[i] = tick + 1
+                cv[i], cw[i] = 0.0, 0.0
+        for i in range(n):  # Metrics.distance
+            for j in range(i):
+                d = hypot(x[i] - x[j], y[i] - y[j])
+                if d < min_distance:
+                    min_distance = d
+        progress(tick + 1, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem,
+                 o_episodes, deadlock_ticks, EP_NO_PROGRESS, HOW_PROGRESS)  # fmt: skip
+        tick += 1
+    for i in range(n):
+        o_pose[i, 0], o_pose[i, 1], o_pose[i, 2] = x[i], y[i], th[i]
+        o_robot[i, 0], o_robot[i, 1] = arrived[i], on_rec[i]
+    o_trial[0], o_trial[5], o_trial[6], o_trial[7] = (
+        tick,
+        mem[M_DETECTED],
+        mem[M_RESOLVED],
+        mem[M_FIRST],
+    )
+    o_min[0] = min_distance
+    return OK
+
+
+@njit(cache=True)
+def _count(mask, n):
+    c = 0
+    for j in range(n):
+        c += mask >> j & 1
+    return c
+
+
+@njit(cache=True)
+def _contains(items, n_items, j):
+    for k in range(n_items):
+        if items[k] == j:
+            return True
+    return False

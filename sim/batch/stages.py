@@ -1,0 +1,312 @@
+"""The compiled stages the loop calls that read more than one robot: projection, ranks, the
+zone's queue, whom ``other`` means, and the liveness bookkeeping. Each mirrors the scalar
+function it names, in the same order of operations. Robot sets are bit masks (bit i: robot i).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from sim.batch.core import (
+    distance_to_polyline,
+    enters_box,
+    hypot,
+    inside,
+    rollout,
+    signed_distance,
+    track,
+)
+from sim.batch.layout import (
+    M_DETECTED,
+    M_FIRST,
+    M_PROGRESS_TICK,
+    M_RESOLVED,
+    M_STALL_MEMBERS,
+    M_STALLED,
+    MAX_LOGGED,
+    SP,
+)
+
+
+@njit(cache=True)
+def toward_waiting(i, x, y, th, spec, gains, zone, dt):
+    """Body._toward_waiting (without a back-off's hold) and Body._outside_zone."""
+    if spec[i, SP.HAS_WAITING] == 0.0:
+        return 0.0, 0.0
+    tx, ty = spec[i, SP.WAITING_X], spec[i, SP.WAITING_Y]
+    if hypot(x[i] - tx, y[i] - ty) <= gains[6]:
+        return 0.0, 0.0
+    v, w = track(x[i], y[i], th[i], tx, ty, gains)
+    if v <= 0.0 or inside(x[i], y[i], zone):
+        return v, w
+    nx = x[i] + v * math.cos(th[i]) * dt
+    ny = y[i] + v * math.sin(th[i]) * dt
+    return (0.0, 0.0) if inside(nx, ny, zone) else (v, w)
+
+
+@njit(cache=True)
+def remaining(x, y, path, wp, n):
+    """Body.remaining_m."""
+    total = 0.0
+    for k in range(wp, n):
+        px, py = path[k, 0], path[k, 1]
+        total += hypot(px - x, py - y)
+        x, y = px, py
+    return total
+
+
+@njit(cache=True)
+def project(n, x, y, th, nv, nw, iv, iw, zone_d, site, zone, boxes, tx, ty, conf, way, min_d,
+            zone_conflict, obstacle_conflict):  # fmt: skip
+    """projection.project with requested = the nominal commands (nv, nw) and the others as
+    intended (iv, iw). Track 2i is robot i's requested rollout, 2i + 1 its intended one."""
+    dt, n_h, d_min = site[0], int(site[1]), site[2]
+    reach, near, inear = np.zeros(n), np.zeros(n, np.bool_), np.zeros(n, np.bool_)
+    same, standing = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
+    for i in range(n):
+        rollout(x[i], y[i], th[i], nv[i], nw[i], dt, n_h, tx[2 * i], ty[2 * i])
+        reach[i] = r = abs(nv[i]) * n_h * dt
+        near[i] = zone_d[i] <= r
+        same[i] = iv[i] == nv[i] and iw[i] == nw[i]
+        if same[i]:
+            tx[2 * i + 1, :] = tx[2 * i]
+            ty[2 * i + 1, :] = ty[2 * i]
+            inear[i] = near[i]
+        else:
+            rollout(x[i], y[i], th[i], iv[i], iw[i], dt, n_h, tx[2 * i + 1], ty[2 * i + 1])
+            inear[i] = zone_d[i] <= abs(iv[i]) * n_h * dt
+        standing[i] = iv[i] == 0.0 and iw[i] == 0.0
+    for i in range(n):
+        for j in range(i + 1, n):
+            d0 = hypot(x[i] - x[j], y[i] - y[j])
+            d_i = _min_distance(tx[2 * i], ty[2 * i], tx[2 * j + 1], ty[2 * j + 1], n_h)
+            if same[i] and same[j]:
+                d_j = d_i
+            else:
+                d_j = _min_distance(tx[2 * i + 1], ty[2 * i + 1], tx[2 * j], ty[2 * j], n_h)
+            if d_i < d_min and d_i < d0:
+                conf[i] |= 1 << j
+            if d_j < d_min and d_j < d0:
+                conf[j] |= 1 << i
+            if standing[j]:
+                if conf[i] >> j & 1:
+                    way[i] |= 1 << j
+            elif d0 - reach[i] < d_min and _closes(
+                tx[2 * i], ty[2 * i], x[j], y[j], n_h, d_min, d0
+            ):
+                way[i] |= 1 << j
+            if standing[i]:
+                if conf[j] >> i & 1:
+                    way[j] |= 1 << i
+            elif d0 - reach[j] < d_min and _closes(
+                tx[2 * j], ty[2 * j], x[i], y[i], n_h, d_min, d0
+            ):
+                way[j] |= 1 << i
+            if d_i < min_d[i]:
+                min_d[i] = d_i
+            if d_j < min_d[j]:
+                min_d[j] = d_j
+            if (
+                near[i]
+                and inear[j]
+                and _zone_clash(tx[2 * i], ty[2 * i], tx[2 * j + 1], ty[2 * j + 1], n_h, zone)
+            ):
+                zone_conflict[i] = True
+            if (
+                near[j]
+                and inear[i]
+                and _zone_clash(tx[2 * j], ty[2 * j], tx[2 * i + 1], ty[2 * i + 1], n_h, zone)
+            ):
+                zone_conflict[j] = True
+    for i in range(n):
+        for b in range(boxes.shape[0]):
+            s0 = signed_distance(x[i], y[i], boxes[b])
+            if s0 > reach[i]:
+                continue
+            obstacle_conflict[i] = enters_box(tx[2 * i], ty[2 * i], n_h, boxes[b], s0, 0.0) >= 0
+            if obstacle_conflict[i]:
+                break
+
+
+@njit(cache=True)
+def _min_distance(ax, ay, bx, by, n):
+    """``min(geometry.distances(...))``."""
+    best = np.inf
+    for k in range(n):
+        d = hypot(ax[k] - bx[k], ay[k] - by[k])
+        if d < best:
+            best = d
+    return best
+
+
+@njit(cache=True)
+def _closes(xs, ys, ox, oy, n, d_min, d0):
+    """projection._closes."""
+    best = np.inf
+    for k in range(n):
+        d = hypot(xs[k] - ox, ys[k] - oy)
+        if d < best:
+            best = d
+    return best < d_min and best < d0
+
+
+@njit(cache=True)
+def _zone_clash(ax, ay, bx, by, n, zone):
+    """projection.project's zone_clash: both tracks in the zone at the same sample."""
+    for k in range(n):
+        if inside(ax[k], ay[k], zone) and inside(bx[k], by[k], zone):
+            return True
+    return False
+
+
+@njit(cache=True)
+def ranks(n, score, tie_margin, rank, order):
+    """facts.ranks (by wins over facts.beats, then index; with two robots, the pair's winner
+    first): ``rank`` 1-based, ``order`` the robots by rank."""
+    wins = np.zeros(n, np.int64)
+    for i in range(n):
+        for j in range(n):
+            if j != i:
+                pi, pj = score[i], score[j]
+                if abs(pi - pj) <= tie_margin:
+                    wins[i] += i < j
+                else:
+                    wins[i] += pi > pj
+    for i in range(n):
+        order[i] = i
+    for a in range(1, n):  # a stable insertion sort by (-wins, index)
+        k = a
+        while k > 0 and wins[order[k - 1]] < wins[order[k]]:
+            order[k - 1], order[k] = order[k], order[k - 1]
+            k -= 1
+    for k in range(n):
+        rank[order[k]] = k + 1
+
+
+@njit(cache=True)
+def clear_first(start, stop, claim, x, y, rx, ry, rn, d_min, spec):
+    """facts.context: of the waiting robots ``claim[start:stop]``, first those no other one
+    stands in the way of (facts._stands_in_way); when each is in another's way, first one
+    whose goal is not beside the others' routes (Site.parks_in_way)."""
+    waiting = claim[start:stop].copy()
+    mask = 0
+    for r in waiting:
+        mask |= 1 << r
+    clear = np.zeros(len(waiting), np.bool_)
+    for a in range(len(waiting)):
+        r = waiting[a]
+        clear[a] = True
+        for o in waiting:
+            if o == r:
+                continue
+            d = distance_to_polyline(x[o], y[o], rx[r], ry[r], rn[r])
+            if d < d_min and d < hypot(x[o] - x[r], y[o] - y[r]) - 1e-9:
+                clear[a] = False
+                break
+    if not clear.any():
+        for a in range(len(waiting)):
+            if int(spec[waiting[a], SP.PARKS_IN_WAY]) & mask == 0:
+                clear[a] = True
+                break
+    k = start
+    for first in (True, False):
+        for a in range(len(waiting)):
+            if clear[a] == first:
+                claim[k] = waiting[a]
+                k += 1
+
+
+@njit(cache=True)
+def others(n, x, y, rank, claim, n_claim, with_mask, projecting):
+    """Whom ``other.*`` means for each robot: facts.context (two robots) and
+    facts.important_others."""
+    out = np.zeros(n, np.int64)
+    if n == 2:
+        out[0], out[1] = 1, 0
+        return out
+    for i in range(n):
+        if projecting and with_mask[i]:
+            best = -1
+            for j in range(n):
+                if with_mask[i] >> j & 1 and (best < 0 or rank[j] < rank[best]):
+                    best = j
+            out[i] = best
+            continue
+        in_claim = False
+        for k in range(n_claim):
+            in_claim = in_claim or claim[k] == i
+        if in_claim and n_claim > 1:
+            out[i] = claim[1] if claim[0] == i else claim[0]
+            continue
+        best, best_d = -1, np.inf
+        for j in range(n):
+            if j != i:
+                d = hypot(x[j] - x[i], y[j] - y[i])
+                if d < best_d:
+                    best, best_d = j, d
+        out[i] = best
+    return out
+
+
+@njit(cache=True)
+def cycle_of_two(edges, n_edges):
+    """liveness.cycles for two robots: both robots, as a mask, if each holds the other."""
+    ab = ba = False
+    for e in range(n_edges):
+        ab = ab or (edges[e, 0] == 0 and edges[e, 1] == 1)
+        ba = ba or (edges[e, 0] == 1 and edges[e, 1] == 0)
+    return 3 if ab and ba else 0
+
+
+@njit(cache=True)
+def open_episode(mem, episodes, kind, members, tick):
+    """Coordinator._open: returns the episode's number."""
+    ep = mem[M_DETECTED]
+    if ep < MAX_LOGGED:
+        episodes[ep, 0], episodes[ep, 1], episodes[ep, 2] = kind, members, tick
+    if mem[M_FIRST] < 0 or tick < mem[M_FIRST]:
+        mem[M_FIRST] = tick
+    mem[M_DETECTED] += 1
+    return ep
+
+
+@njit(cache=True)
+def close_episode(mem, episodes, ep, tick, how, who):
+    """Coordinator._close."""
+    if ep < MAX_LOGGED:
+        episodes[ep, 3], episodes[ep, 4], episodes[ep, 5] = tick, how, who
+    mem[M_RESOLVED] += 1
+
+
+@njit(cache=True)
+def progress(tick, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem, episodes,
+             deadlock_ticks, no_progress, by_progress):  # fmt: skip
+    """Coordinator.progress after ``tick`` ticks, the remaining routes of the robots not at
+    their goals keyed by (robot, on recovery)."""
+    n = len(x)
+    moved, members = -1, 0
+    for i in range(n):
+        if arrived[i] >= 0:
+            continue
+        members |= 1 << i
+        k = 1 if on_rec[i] else 0
+        r = remaining(x[i], y[i], paths[i, k], wp[i], plen[i, k])
+        if not best_set[i, k]:
+            best[i, k], best_set[i, k] = r, True
+        elif r < best[i, k] - 0.05:
+            best[i, k] = r
+            mem[M_PROGRESS_TICK] = tick
+            if moved < 0:
+                moved = i
+    if mem[M_STALLED] >= 0 and moved >= 0:
+        close_episode(mem, episodes, mem[M_STALLED], tick, by_progress, moved)
+        mem[M_STALLED], mem[M_STALL_MEMBERS] = -1, 0
+    n_ticks = deadlock_ticks
+    if mem[M_STALLED] < 0 and n_ticks >= 0 and members and tick - mem[M_PROGRESS_TICK] >= n_ticks:
+        mem[M_STALLED] = open_episode(
+            mem, episodes, no_progress, members, mem[M_PROGRESS_TICK] + n_ticks
+        )
+        mem[M_STALL_MEMBERS] = members
