@@ -25,7 +25,7 @@ def supports(scenario: Scenario, rules: RuleSet) -> str | None:
     reason = layout_supports(scenario, rules)
     if reason is not None:
         return reason
-    from sim.batch.engine import hypot_matches
+    from sim.batch.core import hypot_matches
 
     if not hypot_matches():
         return "this Python's math.hypot differs from the batch engine's port of it"

@@ -11,7 +11,9 @@ Importing this module imports numba: only :mod:`sim.batch.engine` does.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 
+import numpy as np
 from numba import njit
 
 STOP_REASON_ROBOT, STOP_REASON_OBSTACLE, STOP_REASON_WALL = 0, 1, 2
@@ -251,3 +253,15 @@ def filter_command(i, x, y, th, v, w, xs_all, ys_all, ths_all, vs, ws, site, box
         if out > 0.0 and out > out0 + 1e-12:
             return True, STOP_REASON_WALL, -1, -out, 0
     return False, -1, -1, 0.0, -1
+
+
+@lru_cache(maxsize=1)
+def hypot_matches() -> bool:
+    """Whether the compiled port of ``math.hypot`` gives this interpreter's bits (it follows
+    CPython 3.11's algorithm, which other versions may change) on a fixed sample."""
+    rng = np.random.default_rng(13)
+    for scale in (1e-3, 1.0, 1e3):
+        for a, b in rng.uniform(-scale, scale, size=(2000, 2)):
+            if hypot(a, b) != math.hypot(a, b):
+                return False
+    return True

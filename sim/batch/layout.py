@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from sa_rules.common import Action, ArmState
-from sa_rules.facts import FIELDS, ROBOT_FACTS
+from sa_rules.facts import DEADLOCK_FACTS, FIELDS, HELD_FACTS, ROBOT_FACTS
 from sa_rules.liveness import MAX_LOGGED, PROGRESS_M
 from sa_rules.perception import PARKING_MARGIN_M
 from sa_rules.rules import RuleSet
@@ -147,6 +147,7 @@ class Cell:
                 rules.uses_projection, rules.reads_queue or n > 2,
                 w.alpha, w.beta, w.gamma, w.delta, rules.tie_margin,
                 ACTIONS.index(rules.default_action),
+                bool(rules.reads & HELD_FACTS), bool(rules.reads & DEADLOCK_FACTS),
             ],
             float,
         )  # fmt: skip

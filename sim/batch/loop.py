@@ -1,15 +1,18 @@
 """The batch engine's per-trial loop: ``sim.trial.run_trial`` with its stages inlined.
 
-This file is a template, never imported as it is: :mod:`sim.batch.kernels` writes it out
-once per rule set with the line ``decide = None`` replaced by the rule set's compiled kernel
-(``decide(facts, latched) -> rule index, or -1 for the default action``) and compiles it with
-``cache=True``. Every block below names the scalar function it mirrors; the order of the
-stages and of the arithmetic is theirs. What the loop does not compute yet (a back-off, the
-planning of a detour, more stop events than it keeps) ends the trial early with status
-``BAIL``: the caller then runs that trial on the scalar engine.
+:func:`run` is compiled once (``cache=True``) for every rule set: the rule set comes in as its
+kernel, a first-class function ``decide(facts, latched) -> rule index, or -1 for the default
+action`` (:mod:`sim.batch.kernels`). Every block below names the scalar function it mirrors;
+the order of the stages and of the arithmetic is theirs. What the loop does not compute yet (a
+back-off, the planning of a detour, more stop events than it keeps) ends the trial early with
+status ``BAIL``: the caller then runs that trial on the scalar engine.
 
 The loop computes every tick; the scalar engine fast-forwards a fixed point, which by its
 contract leaves the record as computing every tick does.
+
+numba's cache does not see changes to the functions :func:`run` calls: a change to
+:mod:`sim.batch.core`, :mod:`sim.batch.stages` or the constants of :mod:`sim.batch.layout`
+must come with a change to this file (the ``ENGINE`` stamp below), or the cache be cleared.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from sim.batch.core import (
     advance,
@@ -68,23 +71,70 @@ from sim.batch.stages import (
     progress,
     project,
     ranks,
+    snapshot,
     toward_waiting,
 )
 
-decide = None  # the rule set's kernel, written in by sim.batch.kernels
+
+@njit(cache=True)
+def _count(mask, n):
+    c = 0
+    for j in range(n):
+        c += mask >> j & 1
+    return c
 
 
 @njit(cache=True)
-def run(x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots, n_ticks,
+def _count_arrived(arrived):
+    c = 0
+    for a in arrived:
+        c += a >= 0
+    return c
+
+
+@njit(cache=True)
+def _stopped(intervened, v, w):
+    """Per robot, as a mask: the filter's command is a stop."""
+    mask = 0
+    for i in range(len(v)):
+        if intervened[i] or (v[i] == 0.0 and w[i] == 0.0):
+            mask |= 1 << i
+    return mask
+
+
+@njit(cache=True)
+def _contains(items, n_items, j):
+    for k in range(n_items):
+        if items[k] == j:
+            return True
+    return False
+
+
+ENGINE = 1
+"""Bumped with every change to the compiled helpers (see the module docstring)."""
+KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
+"""A rule set's compiled kernel, as :func:`run` takes it."""
+_F1, _I1 = types.float64[::1], types.int64[::1]
+_F2, _I2 = types.float64[:, ::1], types.int64[:, ::1]
+SIGNATURE = types.int64(
+    KERNEL, _F1, _F1, _F1, _I1, types.float64[:, :, :, ::1], _I2, _F2, _F1, _F1, _F1, _F2,
+    _I2, _I2, types.int64, _I2, _F2, _I2, _I2, types.int64[:, :, ::1], _F2, _I1, _F1, _I2,
+)  # fmt: skip
+
+
+@njit(SIGNATURE, cache=True)
+def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots, n_ticks,
         o_robot, o_pose, o_actions, o_rules, o_events, o_predicted, o_trial, o_min,
         o_episodes):  # fmt: skip
-    """One trial from its initial poses (``x``, ``y``, ``th``, active waypoints ``wp``); fills
-    the ``o_*`` arrays (see :meth:`sim.batch.layout.Cell.outputs`); returns OK or BAIL."""
+    """One trial of the rule set ``decide`` from its initial poses (``x``, ``y``, ``th``,
+    active waypoints ``wp``); fills the ``o_*`` arrays (see :meth:`sim.batch.layout.Cell.
+    outputs`); returns OK or BAIL."""
     n, n_rules, n_boxes = len(x), rules.shape[0], boxes.shape[0]
     dt, n_h, d_min = site[0], int(site[1]), site[2]
     approach, capacity, reach_parked = site[8], int(site[9]), site[10]
     deadlock_ticks, projecting, queueing = int(site[11]), site[12] != 0.0, site[13] != 0.0
     weights, tie_margin, default_action = site[14:18], site[18], int(site[19])
+    reads_time, reads_stall = site[20] != 0.0, site[21] != 0.0
     max_len = paths.shape[2] + 1
     # the dynamic state: Body (command, action, path, arrival), Coordinator, Metrics
     cv, cw = np.zeros(n), np.zeros(n)
@@ -120,6 +170,14 @@ def run(x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots,
     v_reason, v_against, v_k = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64)
     v_pred = np.zeros(n)
     decision, act = np.zeros(n, np.int64), np.zeros(n, np.int64)
+    at_goal, other = np.zeros(n, np.bool_), np.zeros(n, np.int64)
+    parked, defers, queue_at = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64)
+    admitted = np.zeros(n, np.bool_)
+    p_conf, p_way, p_min = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n)
+    p_zone, p_obst = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
+    work, reach, flags = np.zeros(n, np.int64), np.zeros(n), np.zeros((4, n), np.bool_)
+    before, after = np.zeros(12 * n + 3 * len(edges) + 3), np.zeros(12 * n + 3 * len(edges) + 3)
+    n_before = -1  # the dynamic state after the last tick, when no robot moved in it
 
     # run_trial before the first tick: Metrics.distance, Coordinator.progress(0, ...)
     for i in range(n):
@@ -131,8 +189,9 @@ def run(x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots,
              deadlock_ticks, EP_NO_PROGRESS, HOW_PROGRESS)  # fmt: skip
 
     tick = 0
-    while tick < n_ticks and not np.all(arrived >= 0):
-        at_goal = arrived >= 0
+    while tick < n_ticks and _count_arrived(arrived) < n:
+        for i in range(n):
+            at_goal[i] = arrived[i] >= 0
         # -- observe: Body.observe, perception.route_of, Body.has_recovery, Body.nominal
         for i in range(n):
             k = 1 if on_rec[i] else 0
@@ -179,7 +238,7 @@ def run(x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots,
                     blocked += polyline_hits_rect(rx[i], ry[i], rn[i], boxes[b])
             t_rob[i, R.ROUTE_OBSTACLES] = blocked
             t_rob[i, R.ROUTE_BLOCKED] = blocked > 0
-        parked = np.zeros(n, np.int64)  # obstacles.parked_in_way, as masks
+        parked[:] = 0  # obstacles.parked_in_way, as masks
         if queueing and n_approaching > 0 and n > 1:
             for i in range(n):
                 if at_goal[i] or t_rob[i, R.ZONE_APPROACHING] == 0.0:
@@ -194,12 +253,14 @@ def run(x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots,
                     ):
                         parked[i] |= 1 << j
         # -- project: projection.project (requested: the nominal commands)
-        p_conf, p_way = np.zeros(n, np.int64), np.zeros(n, np.int64)
-        p_min = np.full(n, np.inf)
-        p_zone, p_obst = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
+        p_conf[:] = 0
+        p_way[:] = 0
+        p_min[:] = np.inf
+        p_zone[:] = False
+        p_obst[:] = False
         if projecting:
             project(n, x, y, th, nv, nw, iv, iw, t_rob[:, R.ZONE_DISTANCE_M], site, zone, boxes,
-                    tx, ty, p_conf, p_way, p_min, p_zone, p_obst)  # fmt: skip
+                    tx, ty, p_conf, p_way, p_min, p_zone, p_obst, reach, flags)  # fmt: skip
         # -- score and rank: comprehension.evaluate, facts.score, facts.ranks
         for i in range(n):
             cost = float((p_conf[i] != 0) + p_zone[i] + p_obst[i]) if projecting else 0.0
@@ -209,11 +270,11 @@ def run(x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots,
             d_ = weights[3] * cost
             t_rob[i, R.SCORE] = a_ + b_ - g_ - d_
             t_sh[i, S.PROJECTION_COST] = cost
-        ranks(n, t_rob[:, R.SCORE], tie_margin, rank, order)
+        ranks(n, t_rob[:, R.SCORE], tie_margin, rank, order, work)
         # -- the zone's queue: facts.context
-        defers = np.zeros(n, np.int64)
-        admitted = np.zeros(n, np.bool_)
-        queue_at = np.zeros(n, np.int64)
+        defers[:] = 0
+        admitted[:] = False
+        queue_at[:] = 0
         n_claim = 0
         if queueing:
             for i in range(n):
@@ -242,7 +303,9 @@ def run(x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots,
                     admitted[claim[k]] = True
                 else:
                     queue_at[claim[k]] = k - places + 1
-        other = others(n, x, y, rank, claim, n_claim, p_conf | p_way, projecting)
+        for i in range(n):
+            work[i] = p_conf[i] | p_way[i]
+        others(n, x, y, rank, claim, n_claim, work, projecting, other)
         # -- the liveness facts: Coordinator.liveness_state, facts.context
         for i in range(n):
             blocking, holder = 0, -1
@@ -491,6 +554,29 @@ def run(x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots,
         progress(tick + 1, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem,
                  o_episodes, deadlock_ticks, EP_NO_PROGRESS, HOW_PROGRESS)  # fmt: skip
         tick += 1
+        # -- run_trial's fast-forward: a tick in which no robot moved and that left the dynamic
+        # state as it found it is a fixed point; the remaining ticks are counted in one go
+        if _count(_stopped(v_int, qv, qw), n) < n:
+            n_before = -1
+            continue
+        by_tick = reads_time or (reads_stall and mem[M_STALLED] < 0)  # Coordinator.key
+        n_after = snapshot(after, x, y, th, cv, cw, action, wp, on_rec, arrived, latch, stopping,
+                           edges, n_edges, mem, by_tick, tick)  # fmt: skip
+        if n_after == n_before and np.all(after[:n_after] == before[:n_after]) and tick < n_ticks:
+            k = n_ticks - tick  # Metrics.update(..., ticks=k)
+            for i in range(n):
+                if at_goal[i]:
+                    continue
+                o_actions[i, act[i]] += k
+                o_rules[i, decision[i] if decision[i] >= 0 else n_rules] += k
+                if v_int[i]:
+                    o_robot[i, 4] += k
+                    o_events[i, o_robot[i, 5] - 1, 4] += k
+            tick = n_ticks
+            progress(tick, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem,
+                     o_episodes, deadlock_ticks, EP_NO_PROGRESS, HOW_PROGRESS)  # fmt: skip
+        before[:n_after] = after[:n_after]
+        n_before = n_after
     for i in range(n):
         o_pose[i, 0], o_pose[i, 1], o_pose[i, 2] = x[i], y[i], th[i]
         o_robot[i, 0], o_robot[i, 1] = arrived[i], on_rec[i]
@@ -502,19 +588,3 @@ def run(x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots,
     )
     o_min[0] = min_distance
     return OK
-
-
-@njit(cache=True)
-def _count(mask, n):
-    c = 0
-    for j in range(n):
-        c += mask >> j & 1
-    return c
-
-
-@njit(cache=True)
-def _contains(items, n_items, j):
-    for k in range(n_items):
-        if items[k] == j:
-            return True
-    return False

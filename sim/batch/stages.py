@@ -22,6 +22,7 @@ from sim.batch.core import (
 from sim.batch.layout import (
     M_DETECTED,
     M_FIRST,
+    M_OPEN_MEMBERS,
     M_PROGRESS_TICK,
     M_RESOLVED,
     M_STALL_MEMBERS,
@@ -60,12 +61,12 @@ def remaining(x, y, path, wp, n):
 
 @njit(cache=True)
 def project(n, x, y, th, nv, nw, iv, iw, zone_d, site, zone, boxes, tx, ty, conf, way, min_d,
-            zone_conflict, obstacle_conflict):  # fmt: skip
+            zone_conflict, obstacle_conflict, reach, flags):  # fmt: skip
     """projection.project with requested = the nominal commands (nv, nw) and the others as
-    intended (iv, iw). Track 2i is robot i's requested rollout, 2i + 1 its intended one."""
+    intended (iv, iw). Track 2i is robot i's requested rollout, 2i + 1 its intended one;
+    ``reach`` (n floats) and ``flags`` (4 × n booleans) are scratch."""
     dt, n_h, d_min = site[0], int(site[1]), site[2]
-    reach, near, inear = np.zeros(n), np.zeros(n, np.bool_), np.zeros(n, np.bool_)
-    same, standing = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
+    near, inear, same, standing = flags[0], flags[1], flags[2], flags[3]
     for i in range(n):
         rollout(x[i], y[i], th[i], nv[i], nw[i], dt, n_h, tx[2 * i], ty[2 * i])
         reach[i] = r = abs(nv[i]) * n_h * dt
@@ -163,10 +164,10 @@ def _zone_clash(ax, ay, bx, by, n, zone):
 
 
 @njit(cache=True)
-def ranks(n, score, tie_margin, rank, order):
+def ranks(n, score, tie_margin, rank, order, wins):
     """facts.ranks (by wins over facts.beats, then index; with two robots, the pair's winner
-    first): ``rank`` 1-based, ``order`` the robots by rank."""
-    wins = np.zeros(n, np.int64)
+    first): ``rank`` 1-based, ``order`` the robots by rank; ``wins`` is scratch."""
+    wins[:] = 0
     for i in range(n):
         for j in range(n):
             if j != i:
@@ -220,13 +221,12 @@ def clear_first(start, stop, claim, x, y, rx, ry, rn, d_min, spec):
 
 
 @njit(cache=True)
-def others(n, x, y, rank, claim, n_claim, with_mask, projecting):
+def others(n, x, y, rank, claim, n_claim, with_mask, projecting, out):
     """Whom ``other.*`` means for each robot: facts.context (two robots) and
-    facts.important_others."""
-    out = np.zeros(n, np.int64)
+    facts.important_others; into ``out``."""
     if n == 2:
         out[0], out[1] = 1, 0
-        return out
+        return
     for i in range(n):
         if projecting and with_mask[i]:
             best = -1
@@ -248,7 +248,6 @@ def others(n, x, y, rank, claim, n_claim, with_mask, projecting):
                 if d < best_d:
                     best, best_d = j, d
         out[i] = best
-    return out
 
 
 @njit(cache=True)
@@ -310,3 +309,26 @@ def progress(tick, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem, 
             mem, episodes, no_progress, members, mem[M_PROGRESS_TICK] + n_ticks
         )
         mem[M_STALL_MEMBERS] = members
+
+
+@njit(cache=True)
+def snapshot(buf, x, y, th, cv, cw, action, wp, on_rec, arrived, latch, stopping, edges, n_edges,
+             mem, by_tick, tick):  # fmt: skip
+    """sim.trial._dynamic_state into ``buf``; returns its length. Coordinator.key: the tick
+    while the rules read a fact that changes as time passes, else the wait-for graph, the open
+    cycles and whether a stall is going on."""
+    k = 0
+    for i in range(len(x)):
+        buf[k], buf[k + 1], buf[k + 2], buf[k + 3], buf[k + 4] = x[i], y[i], th[i], cv[i], cw[i]
+        buf[k + 5], buf[k + 6], buf[k + 7] = action[i], wp[i], on_rec[i]
+        buf[k + 8], buf[k + 9], buf[k + 10] = arrived[i] >= 0, latch[i], stopping[i]
+        k += 11
+    if by_tick:
+        buf[k], buf[k + 1] = 1.0, tick
+        return k + 2
+    buf[k], buf[k + 1], buf[k + 2] = 0.0, mem[M_OPEN_MEMBERS], mem[M_STALLED] >= 0
+    k += 3
+    for e in range(n_edges):
+        buf[k], buf[k + 1], buf[k + 2] = edges[e, 0], edges[e, 1], edges[e, 2]
+        k += 3
+    return k
