@@ -209,16 +209,15 @@ def advance(x, y, px, py, n, index, tolerance):
 
 
 @njit(cache=True)
-def filter_command(i, x, y, th, v, w, xs_all, ys_all, ths_all, vs, ws, site, boxes, scratch):
-    """safety.filter_command for robot ``i`` at (x, y, th) requesting (v, w) against every
-    other robot j at its pose moving by (vs[j], ws[j]). Returns (intervened, reason, against,
-    predicted, k): ``k`` the sample (the verdict's in_s is (k + 1) dt); ``against`` a robot or
-    box index. ``site``: dt, horizon steps, d_min, free-space box (4), whether there are walls."""
+def filter_command(i, x, y, v, w, mx, my, xs_all, ys_all, vs, ws, txs, tys, site, boxes):
+    """safety.filter_command for robot ``i`` at (x, y) requesting (v, w), whose rollout is
+    (mx, my), against every other robot j at its pose moving by (vs[j], ws[j]), whose rollout
+    is row j of (txs, tys), or standing. Returns (intervened, reason, against, predicted, k):
+    ``k`` the sample (the verdict's in_s is (k + 1) dt), ``against`` a robot or box index.
+    ``site``: dt, horizon steps, d_min, the free-space box (4), whether there are walls."""
     if v == 0.0 and w == 0.0:
         return False, -1, -1, 0.0, -1
     dt, n, d_min = site[0], int(site[1]), site[2]
-    mx, my, tx, ty = scratch[0], scratch[1], scratch[2], scratch[3]
-    rollout(x, y, th, v, w, dt, n, mx, my)
     reach = abs(v) * n * dt
     for j in range(len(xs_all)):
         if j == i:
@@ -228,14 +227,11 @@ def filter_command(i, x, y, th, v, w, xs_all, ys_all, ths_all, vs, ws, site, box
         if gap - reach - abs(ov) * n * dt >= d_min:
             continue
         stops = ov == 0.0 and ow == 0.0
-        for outcome in range(1 if stops else 2):
-            if outcome == 0:
-                rollout(ox, oy, ths_all[j], ov, ow, dt, n, tx, ty)
-            else:
-                rollout(ox, oy, ths_all[j], 0.0, 0.0, dt, n, tx, ty)
+        for outcome in range(1 if stops else 2):  # as requested (a stop: one outcome), stopped
             for k in range(n):
-                d = hypot(mx[k] - tx[k], my[k] - ty[k])
-                d_still = hypot(x - tx[k], y - ty[k])
+                px, py = (txs[j, k], tys[j, k]) if outcome == 0 else (ox, oy)
+                d = hypot(mx[k] - px, my[k] - py)
+                d_still = hypot(x - px, y - py)
                 if d < d_min and d < d_still - 1e-12:
                     return True, STOP_REASON_ROBOT, j, d, k
     for b in range(boxes.shape[0]):

@@ -31,6 +31,7 @@ from sim.batch.core import (
     inside,
     polyline_hits_rect,
     polyline_length,
+    rollout,
     track,
     wrap_angle,
 )
@@ -73,6 +74,7 @@ from sim.batch.stages import (
     ranks,
     snapshot,
     toward_waiting,
+    tracks,
 )
 
 
@@ -93,6 +95,16 @@ def _count_arrived(arrived):
 
 
 @njit(cache=True)
+def _blocked_move(i, x, y, th, v, w, iv, iw, itx, ity, site, boxes, scratch):
+    """``not free(pose, cmd)`` of sim.trial.control: the safety filter would stop robot i's
+    move (v, w) against the others as they intend (iv, iw; their rollouts itx, ity)."""
+    rollout(x[i], y[i], th[i], v, w, site[0], int(site[1]), scratch[0], scratch[1])
+    return filter_command(
+        i, x[i], y[i], v, w, scratch[0], scratch[1], x, y, iv, iw, itx, ity, site, boxes
+    )[0]
+
+
+@njit(cache=True)
 def _stopped(intervened, v, w):
     """Per robot, as a mask: the filter's command is a stop."""
     mask = 0
@@ -110,7 +122,7 @@ def _contains(items, n_items, j):
     return False
 
 
-ENGINE = 1
+ENGINE = 2
 """Bumped with every change to the compiled helpers (see the module docstring)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
 """A rule set's compiled kernel, as :func:`run` takes it."""
@@ -160,7 +172,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         np.zeros(n),
         np.zeros(n),
     )
-    tx, ty, scratch = np.zeros((2 * n, n_h)), np.zeros((2 * n, n_h)), np.zeros((4, n_h))
+    # rollouts: rows 0..n-1 the nominal commands, n.. the intended, 2n.. the requested
+    tx, ty, scratch = np.zeros((3 * n, n_h)), np.zeros((3 * n, n_h)), np.zeros((2, n_h))
     t_rob, t_sh = np.zeros((n, R.COUNT)), np.zeros((n, S.COUNT))
     facts = np.zeros(slots.shape[0])
     rank, order, claim = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n, np.int64)
@@ -219,6 +232,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                 iv[i], iw[i] = toward_waiting(i, x, y, th, spec, gains, zone, dt)
             else:
                 iv[i], iw[i] = nv[i], nw[i]
+        tracks(n, x, y, th, nv, nw, dt, n_h, tx, ty, 0, nv, nw, -1)
+        tracks(n, x, y, th, iv, iw, dt, n_h, tx, ty, n, nv, nw, 0)
         # -- perceive: perception.perceive
         n_inside = n_approaching = 0
         for i in range(n):
@@ -259,7 +274,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         p_zone[:] = False
         p_obst[:] = False
         if projecting:
-            project(n, x, y, th, nv, nw, iv, iw, t_rob[:, R.ZONE_DISTANCE_M], site, zone, boxes,
+            project(n, x, y, nv, nw, iv, iw, t_rob[:, R.ZONE_DISTANCE_M], site, zone, boxes,
                     tx, ty, p_conf, p_way, p_min, p_zone, p_obst, reach, flags)  # fmt: skip
         # -- score and rank: comprehension.evaluate, facts.score, facts.ranks
         for i in range(n):
@@ -434,9 +449,21 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                 # it drives to where it waits only where that is free of the others' intentions
                 if (
                     not (v == 0.0 and w == 0.0)
-                    and filter_command(
-                        i, x[i], y[i], th[i], v, w, x, y, th, iv, iw, site, boxes, scratch
-                    )[0]
+                    and _blocked_move(
+                        i,
+                        x,
+                        y,
+                        th,
+                        v,
+                        w,
+                        iv,
+                        iw,
+                        tx[n : 2 * n],
+                        ty[n : 2 * n],
+                        site,
+                        boxes,
+                        scratch,
+                    )  # fmt: skip
                 ):
                     v, w = 0.0, 0.0
             elif a == A_RECOVER and not on_rec[i] and spec[i, SP.DRAWN_RECOVERY] != 0.0:
@@ -446,10 +473,12 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                 v, w = nv[i], nw[i]
             qv[i], qw[i] = v, w
         # -- the safety filter: safety.filter_command against the others' requests
+        tracks(n, x, y, th, qv, qw, dt, n_h, tx, ty, 2 * n, nv, nw, 0)
         for i in range(n):
             v_int[i], v_reason[i], v_against[i], v_pred[i], v_k[i] = filter_command(
-                i, x[i], y[i], th[i], qv[i], qw[i], x, y, th, qv, qw, site, boxes, scratch
-            )
+                i, x[i], y[i], qv[i], qw[i], tx[2 * n + i], ty[2 * n + i], x, y, qv, qw,
+                tx[2 * n :], ty[2 * n :], site, boxes,
+            )  # fmt: skip
         # -- settle the wait-for graph: Coordinator.settle
         m_edges = 0
         for i in range(n):

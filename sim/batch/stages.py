@@ -60,34 +60,40 @@ def remaining(x, y, path, wp, n):
 
 
 @njit(cache=True)
-def project(n, x, y, th, nv, nw, iv, iw, zone_d, site, zone, boxes, tx, ty, conf, way, min_d,
+def tracks(n, x, y, th, cmd_v, cmd_w, dt, n_h, tx, ty, row, base_v, base_w, base_row):
+    """motion.rollout of every robot's command (cmd_v, cmd_w) into rows row + i of (tx, ty),
+    copied from row base_row + i where the command is (base_v, base_w), whose track is there
+    already (motion.rollout's cache: the same command from the same pose, the same track)."""
+    for i in range(n):
+        if base_row >= 0 and cmd_v[i] == base_v[i] and cmd_w[i] == base_w[i]:
+            tx[row + i, :] = tx[base_row + i]
+            ty[row + i, :] = ty[base_row + i]
+        else:
+            rollout(x[i], y[i], th[i], cmd_v[i], cmd_w[i], dt, n_h, tx[row + i], ty[row + i])
+
+
+@njit(cache=True)
+def project(n, x, y, nv, nw, iv, iw, zone_d, site, zone, boxes, tx, ty, conf, way, min_d,
             zone_conflict, obstacle_conflict, reach, flags):  # fmt: skip
     """projection.project with requested = the nominal commands (nv, nw) and the others as
-    intended (iv, iw). Track 2i is robot i's requested rollout, 2i + 1 its intended one;
-    ``reach`` (n floats) and ``flags`` (4 × n booleans) are scratch."""
+    intended (iv, iw), over the tracks of :func:`tracks` (row i: robot i's nominal rollout,
+    n + i its intended one); ``reach`` (n floats) and ``flags`` (4 × n booleans) are scratch."""
     dt, n_h, d_min = site[0], int(site[1]), site[2]
     near, inear, same, standing = flags[0], flags[1], flags[2], flags[3]
     for i in range(n):
-        rollout(x[i], y[i], th[i], nv[i], nw[i], dt, n_h, tx[2 * i], ty[2 * i])
         reach[i] = r = abs(nv[i]) * n_h * dt
         near[i] = zone_d[i] <= r
         same[i] = iv[i] == nv[i] and iw[i] == nw[i]
-        if same[i]:
-            tx[2 * i + 1, :] = tx[2 * i]
-            ty[2 * i + 1, :] = ty[2 * i]
-            inear[i] = near[i]
-        else:
-            rollout(x[i], y[i], th[i], iv[i], iw[i], dt, n_h, tx[2 * i + 1], ty[2 * i + 1])
-            inear[i] = zone_d[i] <= abs(iv[i]) * n_h * dt
+        inear[i] = near[i] if same[i] else zone_d[i] <= abs(iv[i]) * n_h * dt
         standing[i] = iv[i] == 0.0 and iw[i] == 0.0
     for i in range(n):
         for j in range(i + 1, n):
             d0 = hypot(x[i] - x[j], y[i] - y[j])
-            d_i = _min_distance(tx[2 * i], ty[2 * i], tx[2 * j + 1], ty[2 * j + 1], n_h)
+            d_i = _min_distance(tx[i], ty[i], tx[n + j], ty[n + j], n_h)
             if same[i] and same[j]:
                 d_j = d_i
             else:
-                d_j = _min_distance(tx[2 * i + 1], ty[2 * i + 1], tx[2 * j], ty[2 * j], n_h)
+                d_j = _min_distance(tx[n + i], ty[n + i], tx[j], ty[j], n_h)
             if d_i < d_min and d_i < d0:
                 conf[i] |= 1 << j
             if d_j < d_min and d_j < d0:
@@ -95,39 +101,27 @@ def project(n, x, y, th, nv, nw, iv, iw, zone_d, site, zone, boxes, tx, ty, conf
             if standing[j]:
                 if conf[i] >> j & 1:
                     way[i] |= 1 << j
-            elif d0 - reach[i] < d_min and _closes(
-                tx[2 * i], ty[2 * i], x[j], y[j], n_h, d_min, d0
-            ):
+            elif d0 - reach[i] < d_min and _closes(tx[i], ty[i], x[j], y[j], n_h, d_min, d0):
                 way[i] |= 1 << j
             if standing[i]:
                 if conf[j] >> i & 1:
                     way[j] |= 1 << i
-            elif d0 - reach[j] < d_min and _closes(
-                tx[2 * j], ty[2 * j], x[i], y[i], n_h, d_min, d0
-            ):
+            elif d0 - reach[j] < d_min and _closes(tx[j], ty[j], x[i], y[i], n_h, d_min, d0):
                 way[j] |= 1 << i
             if d_i < min_d[i]:
                 min_d[i] = d_i
             if d_j < min_d[j]:
                 min_d[j] = d_j
-            if (
-                near[i]
-                and inear[j]
-                and _zone_clash(tx[2 * i], ty[2 * i], tx[2 * j + 1], ty[2 * j + 1], n_h, zone)
-            ):
+            if near[i] and inear[j] and _zone_clash(tx[i], ty[i], tx[n + j], ty[n + j], n_h, zone):
                 zone_conflict[i] = True
-            if (
-                near[j]
-                and inear[i]
-                and _zone_clash(tx[2 * j], ty[2 * j], tx[2 * i + 1], ty[2 * i + 1], n_h, zone)
-            ):
+            if near[j] and inear[i] and _zone_clash(tx[j], ty[j], tx[n + i], ty[n + i], n_h, zone):
                 zone_conflict[j] = True
     for i in range(n):
         for b in range(boxes.shape[0]):
             s0 = signed_distance(x[i], y[i], boxes[b])
             if s0 > reach[i]:
                 continue
-            obstacle_conflict[i] = enters_box(tx[2 * i], ty[2 * i], n_h, boxes[b], s0, 0.0) >= 0
+            obstacle_conflict[i] = enters_box(tx[i], ty[i], n_h, boxes[b], s0, 0.0) >= 0
             if obstacle_conflict[i]:
                 break
 
