@@ -1,0 +1,125 @@
+"""The batch engine (sim.batch) gives the scalar engine's records, and says what it cannot run.
+
+The first test of a fresh environment compiles the loop (tens of seconds); numba's cache keeps
+it for later runs. The whole paper campaign is compared in benchmarks/bench_batch.py.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sa_rules.common import Action, ArmState
+from sa_rules.facts import FIELDS, default_facts
+from sa_rules.rules import load_rules, parse_rules
+from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
+from sim.scenario import load_scenario, parse_scenario
+from sim.trial import run_trial
+
+numba = pytest.importorskip("numba")
+
+import sim.batch  # noqa: E402 - after the skip
+from sim.batch.kernels import kernel  # noqa: E402
+from sim.batch.layout import fact_slots  # noqa: E402
+
+TRIALS = range(10)
+
+
+@pytest.mark.parametrize("method", PAPER_METHODS)
+@pytest.mark.parametrize("scenario", PAPER_SCENARIOS)
+def test_paper_cells_give_the_scalar_records(scenario: str, method: str) -> None:
+    s, r = load_scenario(resolve("scenarios", scenario)), load_rules(resolve("rules", method))
+    assert sim.batch.supports(s, r) is None
+    assert sim.batch.run_trials(s, r, 0, TRIALS) == [run_trial(s, r, 0, t) for t in TRIALS]
+
+
+def test_a_trial_the_loop_cannot_finish_runs_on_the_scalar_engine() -> None:
+    """Without its drawn recovery path, S3's r2 plans a detour around the pallet: the loop
+    hands the trial back, and the record is still the scalar engine's."""
+    text = resolve("scenarios", "s3_blocked_path").read_text()
+    lines = [ln for ln in text.splitlines() if "recovery_path" not in ln]
+    s = parse_scenario("\n".join(lines), "s3_planned.yaml")
+    r = load_rules(resolve("rules", "situation_aware"))
+    assert sim.batch.run_trials(s, r, 0, range(2)) == [run_trial(s, r, 0, t) for t in range(2)]
+
+
+def test_supports_refuses_what_the_loop_does_not_compute_with_a_one_line_reason() -> None:
+    s = load_scenario(Path(__file__).parents[1] / "scenarios" / "examples" / "s2_three_robots.yaml")
+    reason = sim.batch.supports(s, load_rules(resolve("rules", "situation_aware")))
+    assert reason is not None and "\n" not in reason and "two robots" in reason
+    with pytest.raises(ValueError, match="two robots"):
+        sim.batch.run_trials(s, load_rules(resolve("rules", "independent")), 0, [0])
+
+
+_SYNTHETIC = """
+name: synthetic
+rules:
+  - id: arithmetic
+    description: numbers, division (by 0 too), calls and unary minus
+    when: self.score / other.distance_m > 2 * abs(-self.urgency) + min(self.rank, other.rank, 3)
+    action: yield
+  - id: enums
+    description: an enumeration compared, and listed
+    when: self.arm in ['sensing', 'waiting'] or (other.action == 'back_off' and not self.loaded)
+    action: wait
+    hold_until: self.held_s >= 1.5 or max(self.queue_position, 0) != 0
+  - id: counts
+    description: integers and booleans
+    when: others.count - zone.occupants <= 0 and projection.robot_conflict != false
+    action: back_off
+  - id: rest
+    description: the rest
+    when: not self.at_goal
+    action: proceed
+default_action: yield
+"""
+
+
+def _random_facts(rng: np.random.Generator) -> dict:
+    facts = default_facts()
+    for path, (t, _) in FIELDS.items():
+        if t is bool:
+            facts[path] = bool(rng.integers(2))
+        elif t is int:
+            facts[path] = int(rng.integers(0, 4))
+        elif t is float:
+            facts[path] = float(rng.choice([0.0, rng.uniform(-3, 3)]))
+        else:
+            facts[path] = list(t)[rng.integers(len(t))]
+    return facts
+
+
+def _slots(facts: dict, paths: list[str]) -> np.ndarray:
+    def value(v: object) -> float:
+        if isinstance(v, (Action, ArmState)):
+            return float(list(type(v)).index(v))
+        return float(v)  # type: ignore[arg-type]
+
+    return np.array([value(facts[p]) for p in paths])
+
+
+@pytest.mark.parametrize("source", [*PAPER_METHODS, "synthetic"])
+def test_a_rule_sets_kernel_decides_as_its_scalar_form(source: str) -> None:
+    """On random facts and latches, the compiled kernel picks the rule first_match picks."""
+    rules = (
+        parse_rules(_SYNTHETIC) if source == "synthetic" else load_rules(resolve("rules", source))
+    )
+    decide = kernel(rules)
+    paths, _ = fact_slots(rules)
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        facts = _random_facts(rng)
+        k = int(rng.integers(-1, len(rules.rules)))
+        latched = rules.ids[k] if k >= 0 else None
+        expected = rules.first_match(facts, latched).rule
+        got = decide(_slots(facts, paths), k)
+        assert (rules.ids[got] if got >= 0 else None) == expected, facts
+
+
+def test_importing_the_package_does_not_import_numba() -> None:
+    code = "import sim, sim.batch, sys; assert 'numba' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
