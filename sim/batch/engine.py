@@ -16,21 +16,29 @@ from sim.trial import run_trial
 def run_trials(
     scenario: Scenario, rules: RuleSet, seed: int, trials: list[int] | range
 ) -> list[dict[str, Any]]:
-    """The records of ``trials`` of the cell with base ``seed``; a trial the loop cannot
-    finish (status BAIL) is run by the scalar engine."""
+    """The records of ``trials`` of the cell with base ``seed``."""
+    return run_cell(scenario, rules, seed, trials)[0]
+
+
+def run_cell(
+    scenario: Scenario, rules: RuleSet, seed: int, trials: list[int] | range
+) -> tuple[list[dict[str, Any]], list[int]]:
+    """The records of ``trials`` of the cell with base ``seed``, and the trials among them
+    that the loop could not finish (status BAIL), which the scalar engine ran."""
     cell = Cell(scenario, rules)
     decide = kernel(rules)
-    out = []
+    out, handed_back = [], []
     for t in trials:
         start = cell.start(seed, t)
         arrays = cell.outputs()
         x, y, th, wp = (a.copy() for a in start)
         status = run(
-            decide, x, y, th, wp, cell.paths, cell.plen, cell.spec, cell.gains, cell.site, cell.zone,
-            cell.boxes, cell.table, cell.slots, cell.n_ticks, *arrays.values(),
+            decide, x, y, th, wp, cell.paths, cell.plen, cell.spec, cell.gains, cell.site,
+            cell.zone, cell.boxes, cell.table, cell.slots, cell.n_ticks, *arrays.values(),
         )  # fmt: skip
         if status == OK:
             out.append(cell.record(seed, t, start, arrays))
         else:
             out.append(run_trial(scenario, rules, seed, t))
-    return out
+            handed_back.append(t)
+    return out, handed_back

@@ -1,0 +1,133 @@
+"""The paper's campaign on the scalar engine and on the batch engine (sim.batch), side by side.
+
+    python benchmarks/bench_batch.py [--trials N] [--seeds K] [--workers W]
+
+The campaign is what `sa-rules trials` runs (3 scenarios × 3 methods × 100 trials over 5
+base seeds = 900 trials, planned with sim.campaign.plan). The scalar engine runs it with
+sim.campaign.run_jobs, serially and on W worker processes. The batch engine runs it in a fresh
+process per measurement, one task per (cell, seed), with sim.parallel.imap: its wall time runs
+from importing the engine (numba, the compiled loop) to the last record, the worker pool's
+start included. It is measured with a warm compile cache (numba's and the rule kernels', as
+the earlier runs left them) and with a cold one (empty cache directories: every compile
+counted). Every batch run's records must be the scalar serial ones: compared with ==, all of
+them. µs per robot-tick: wall time per simulated tick and robot (ticks a fast-forward counts
+are simulated ticks too).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import pickle
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from _common import header
+
+from sa_rules.rules import load_rules
+from sim.campaign import Job, load_once, plan, run_jobs
+from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
+from sim.scenario import load_scenario
+
+
+def campaign(trials: int, seeds: int) -> list[Job]:
+    scenarios = [load_scenario(resolve("scenarios", s)) for s in PAPER_SCENARIOS]
+    rulesets = [load_rules(resolve("rules", m)) for m in PAPER_METHODS]
+    return plan(scenarios, rulesets, trials, list(range(min(seeds, trials))))
+
+
+def groups(jobs: list[Job]) -> list[tuple[str, str, int, list[int]]]:
+    """The jobs as one task per (scenario, rules, seed): its trial indices, in job order."""
+    out: dict[tuple[str, str, int], list[int]] = {}
+    for j in jobs:
+        out.setdefault((j.scenario, j.rules, j.seed), []).append(j.trial)
+    return [(*key, trials) for key, trials in out.items()]
+
+
+def run_group(task: tuple[str, str, int, list[int]]) -> tuple[list[dict], list[int]]:
+    from sim.batch.engine import run_cell
+
+    scenario, rules, seed, trials = task
+    return run_cell(load_once(scenario, load_scenario), load_once(rules, load_rules), seed, trials)
+
+
+def child(trials: int, seeds: int, workers: int, out: str) -> None:
+    """One batch measurement (in a process of its own): the records in job order, the
+    trials handed back to the scalar engine, and the wall time, pickled to ``out``."""
+    jobs = campaign(trials, seeds)
+    tasks = groups(jobs)
+    t0 = time.perf_counter()
+    import sim.batch.engine  # noqa: F401 - numba and the compiled loop, timed
+    from sim.parallel import imap
+
+    results = list(imap(run_group, tasks, workers))
+    wall = time.perf_counter() - t0
+    by_key = {}
+    handed_back = 0
+    for (scenario, rules, seed, ts), (records, back) in zip(tasks, results, strict=True):
+        handed_back += len(back)
+        by_key.update({(scenario, rules, seed, t): r for t, r in zip(ts, records, strict=True)})
+    records = [by_key[(j.scenario, j.rules, j.seed, j.trial)] for j in jobs]
+    Path(out).write_bytes(pickle.dumps((records, handed_back, wall)))
+
+
+def measure(args, workers: int, cache: Path | None) -> tuple[list[dict], int, float]:
+    """Run :func:`child` in a fresh process; ``cache``: empty cache directories to use."""
+    env = dict(os.environ)
+    if cache is not None:
+        env["NUMBA_CACHE_DIR"], env["SA_RULES_CACHE"] = str(cache / "numba"), str(cache)
+    with tempfile.NamedTemporaryFile(suffix=".pickle") as f:
+        cmd = [sys.executable, __file__, "--trials", str(args.trials), "--seeds", str(args.seeds)]
+        subprocess.run([*cmd, "--child", str(workers), f.name], env=env, check=True)
+        return pickle.loads(Path(f.name).read_bytes())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--trials", type=int, default=100, help="trials per cell (default 100)")
+    ap.add_argument("--seeds", type=int, default=5, help="base seeds (default 5)")
+    ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    ap.add_argument("--child", nargs=2, metavar=("WORKERS", "OUT"), help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.child:
+        child(args.trials, args.seeds, int(args.child[0]), args.child[1])
+        return
+    jobs = campaign(args.trials, args.seeds)
+    header(
+        f"bench_batch: {len(PAPER_SCENARIOS)} scenarios × {len(PAPER_METHODS)} methods × "
+        f"{args.trials} trials, {min(args.seeds, args.trials)} seeds = {len(jobs)} trials"
+    )
+    measure(args, 1, None)  # fills the warm cache (if it was empty, this run compiles)
+    t0 = time.perf_counter()
+    reference = run_jobs(jobs, 1)
+    scalar = time.perf_counter() - t0
+    robot_ticks = sum(r["ticks"] * len(r["robots"]) for r in reference)
+    rows = [("scalar", "-", 1, scalar, True, 0)]
+    t0 = time.perf_counter()
+    same = run_jobs(jobs, args.workers) == reference
+    rows.append(("scalar", "-", args.workers, time.perf_counter() - t0, same, 0))
+    for cache in ("warm", "cold"):
+        for w in (1, args.workers):
+            with tempfile.TemporaryDirectory() as tmp:
+                records, back, wall = measure(args, w, None if cache == "warm" else Path(tmp))
+            rows.append(("batch", cache, w, wall, records == reference, back))
+    print(
+        f"{'engine':7s} {'cache':5s} {'workers':>7s} {'wall s':>7s} {'trials/s':>9s} "
+        f"{'× scalar':>8s} {'µs/robot-tick':>13s} {'records ==':>10s} {'handed back':>11s}"
+    )
+    for engine, cache, w, wall, same, back in rows:
+        print(
+            f"{engine:7s} {cache:5s} {w:7d} {wall:7.2f} {len(jobs) / wall:9.1f} "
+            f"{scalar / wall:8.1f} {wall / robot_ticks * 1e6:13.2f} {str(same):>10s} {back:11d}"
+        )
+    print(
+        f"\n# {robot_ticks} robot-ticks simulated; × scalar: against the scalar engine serial;"
+        "\n# handed back: trials the compiled loop could not finish, run by the scalar engine"
+    )
+
+
+if __name__ == "__main__":
+    main()
