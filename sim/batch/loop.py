@@ -115,6 +115,24 @@ def _stopped(intervened, v, w):
 
 
 @njit(cache=True)
+def _same(a, n_a, b, n_b):
+    """``a[:n_a] == b[:n_b]`` as lists compare (an element-wise loop compiles much faster
+    than numba's array comparison)."""
+    if n_a != n_b:
+        return False
+    for k in range(n_a):
+        if a[k] != b[k]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _copy(src, dst, n):
+    for k in range(n):
+        dst[k] = src[k]
+
+
+@njit(cache=True)
 def _contains(items, n_items, j):
     for k in range(n_items):
         if items[k] == j:
@@ -122,7 +140,7 @@ def _contains(items, n_items, j):
     return False
 
 
-ENGINE = 2
+ENGINE = 3
 """Bumped with every change to the compiled helpers (see the module docstring)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
 """A rule set's compiled kernel, as :func:`run` takes it."""
@@ -164,14 +182,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
     min_distance = np.inf
     # one tick's scratch
     rx, ry, rn = np.zeros((n, max_len)), np.zeros((n, max_len)), np.zeros(n, np.int64)
-    nv, nw, iv, iw, qv, qw = (
-        np.zeros(n),
-        np.zeros(n),
-        np.zeros(n),
-        np.zeros(n),
-        np.zeros(n),
-        np.zeros(n),
-    )
+    cmd = np.zeros((6, n))  # the nominal, intended and requested commands (v, omega)
+    nv, nw, iv, iw, qv, qw = cmd[0], cmd[1], cmd[2], cmd[3], cmd[4], cmd[5]
     # rollouts: rows 0..n-1 the nominal commands, n.. the intended, 2n.. the requested
     tx, ty, scratch = np.zeros((3 * n, n_h)), np.zeros((3 * n, n_h)), np.zeros((2, n_h))
     t_rob, t_sh = np.zeros((n, R.COUNT)), np.zeros((n, S.COUNT))
@@ -198,10 +210,9 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             d = hypot(x[i] - x[j], y[i] - y[j])
             if d < min_distance:
                 min_distance = d
-    progress(0, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem, o_episodes,
-             deadlock_ticks, EP_NO_PROGRESS, HOW_PROGRESS)  # fmt: skip
-
     tick = 0
+    progress(tick, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem, o_episodes,
+             deadlock_ticks, EP_NO_PROGRESS, HOW_PROGRESS)  # fmt: skip
     while tick < n_ticks and _count_arrived(arrived) < n:
         for i in range(n):
             at_goal[i] = arrived[i] >= 0
@@ -210,8 +221,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             k = 1 if on_rec[i] else 0
             m = plen[i, k] - wp[i]
             rx[i, 0], ry[i, 0], rn[i] = x[i], y[i], m + 1
-            rx[i, 1 : m + 1] = paths[i, k, wp[i] : plen[i, k], 0]
-            ry[i, 1 : m + 1] = paths[i, k, wp[i] : plen[i, k], 1]
+            for p in range(m):
+                rx[i, 1 + p], ry[i, 1 + p] = paths[i, k, wp[i] + p, 0], paths[i, k, wp[i] + p, 1]
             if spec[i, SP.MAY_PLAN] != 0.0 and not at_goal[i] and not on_rec[i]:
                 for b in range(n_boxes):  # Body.plan would plan a detour
                     if polyline_hits_rect(rx[i], ry[i], rn[i], boxes[b]):
@@ -500,8 +511,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                 new_edges[m_edges, 0], new_edges[m_edges, 1] = i, v_against[i]
                 new_edges[m_edges, 2] = SAFETY_CAUSE
                 m_edges += 1
-        if not (m_edges == n_edges and np.all(new_edges[:m_edges] == edges[:n_edges])):
-            edges[:m_edges] = new_edges[:m_edges]
+        if not _same(new_edges.ravel(), 3 * m_edges, edges.ravel(), 3 * n_edges):
+            _copy(new_edges.ravel(), edges.ravel(), 3 * m_edges)
             n_edges = m_edges
             found = cycle_of_two(edges, n_edges) if n_edges > 1 else 0
             open_ep = mem[M_OPEN_EP]
@@ -591,7 +602,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         by_tick = reads_time or (reads_stall and mem[M_STALLED] < 0)  # Coordinator.key
         n_after = snapshot(after, x, y, th, cv, cw, action, wp, on_rec, arrived, latch, stopping,
                            edges, n_edges, mem, by_tick, tick)  # fmt: skip
-        if n_after == n_before and np.all(after[:n_after] == before[:n_after]) and tick < n_ticks:
+        if _same(after, n_after, before, n_before) and tick < n_ticks:
             k = n_ticks - tick  # Metrics.update(..., ticks=k)
             for i in range(n):
                 if at_goal[i]:
@@ -604,7 +615,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             tick = n_ticks
             progress(tick, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem,
                      o_episodes, deadlock_ticks, EP_NO_PROGRESS, HOW_PROGRESS)  # fmt: skip
-        before[:n_after] = after[:n_after]
+        _copy(after, before, n_after)
         n_before = n_after
     for i in range(n):
         o_pose[i, 0], o_pose[i, 1], o_pose[i, 2] = x[i], y[i], th[i]

@@ -66,8 +66,8 @@ def tracks(n, x, y, th, cmd_v, cmd_w, dt, n_h, tx, ty, row, base_v, base_w, base
     already (motion.rollout's cache: the same command from the same pose, the same track)."""
     for i in range(n):
         if base_row >= 0 and cmd_v[i] == base_v[i] and cmd_w[i] == base_w[i]:
-            tx[row + i, :] = tx[base_row + i]
-            ty[row + i, :] = ty[base_row + i]
+            for k in range(n_h):
+                tx[row + i, k], ty[row + i, k] = tx[base_row + i, k], ty[base_row + i, k]
         else:
             rollout(x[i], y[i], th[i], cmd_v[i], cmd_w[i], dt, n_h, tx[row + i], ty[row + i])
 
