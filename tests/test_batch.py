@@ -37,6 +37,55 @@ def test_paper_cells_give_the_scalar_records(scenario: str, method: str) -> None
     assert sim.batch.run_trials(s, r, 0, TRIALS) == [run_trial(s, r, 0, t) for t in TRIALS]
 
 
+_WIDE = """
+name: wide_reader
+priority:
+  weights: {alpha: 3.0, beta: 1.0, gamma: 0.7, delta: 0.5}
+  tie_margin: 0.1
+rules:
+  - id: recover
+    description: blocked
+    when: self.route.blocked and self.route.has_recovery and not self.route.on_recovery and self.route.waypoints_left >= 1
+    action: recover
+  - id: near-yield
+    description: close and further to go
+    when: other.distance_m < 0.9 and self.route.remaining_m > other.route.remaining_m + 0.3 and not other.at_goal
+    action: yield
+  - id: queue-wait
+    description: queue
+    when: self.queue_position > 0 or (zone.occupants >= zone.capacity and not self.zone.inside and self.zone.distance_m < 0.6 and others.any_inside)
+    action: wait
+    hold_until: self.held_s > 3.0 or not others.any_inside
+  - id: score-wait
+    description: scores
+    when: self.v_mps > 0.2 and others.nearest_m < 1.3 and self.score < other.score and abs(self.heading_rad - other.heading_rad) > 1.0 and self.zone.approaching
+    action: wait
+    hold_until: other.blocking == 0 and (not other.zone.on_route or other.zone.admitted)
+  - id: projected
+    description: projection
+    when: projection.conflicts > 0 and projection.min_distance_m < 0.45 and (self.rank > other.rank or projection.standing_conflict) and self.omega_radps < 0.9
+    action: yield
+  - id: stuck
+    description: deadlock
+    when: self.in_deadlock and deadlock.members >= 2 and self.blocked_by > 0 and self.index == 2
+    action: yield
+  - id: go
+    description: otherwise
+    when: not self.at_goal and self.arm != 'sensing'
+    action: proceed
+default_action: yield
+"""
+
+
+@pytest.mark.parametrize("scenario", PAPER_SCENARIOS)
+def test_a_rule_set_reading_many_facts_gives_the_scalar_records(scenario: str) -> None:
+    """Decisions that turn on distances, scores, headings, speeds, the queue, held times and
+    the wait-for graph: the facts' values, not only the paper rule sets' few, must agree."""
+    s, r = load_scenario(resolve("scenarios", scenario)), parse_rules(_WIDE, "wide.yaml")
+    trials = range(5)
+    assert sim.batch.run_trials(s, r, 0, trials) == [run_trial(s, r, 0, t) for t in trials]
+
+
 def test_a_trial_the_loop_cannot_finish_runs_on_the_scalar_engine() -> None:
     """Without its drawn recovery path, S3's r2 plans a detour around the pallet: the loop
     hands the trial back, and the record is still the scalar engine's."""
