@@ -6,7 +6,7 @@ The campaign is what `sa-rules trials` runs (3 scenarios × 3 methods × 100 tri
 base seeds = 900 trials, planned with sim.campaign.plan). The scalar engine runs it with
 sim.campaign.run_jobs, serially and on W worker processes. The batch engine runs it in a fresh
 process per measurement, one task per (cell, seed), with sim.parallel.imap: its wall time runs
-from importing the engine (numba, the compiled loop) to the last record, the worker pool's
+from importing the engine (numba, the compiled loop, the rule kernels) to the last record, the worker pool's
 start included. It is measured with a warm compile cache (numba's and the rule kernels', as
 the earlier runs left them) and with a cold one (empty cache directories: every compile
 counted). Every batch run's records must be the scalar serial ones: compared with ==, all of
@@ -56,13 +56,17 @@ def run_group(task: tuple[str, str, int, list[int]]) -> tuple[list[dict], list[i
 
 def child(trials: int, seeds: int, workers: int, out: str) -> None:
     """One batch measurement (in a process of its own): the records in job order, the
-    trials handed back to the scalar engine, and the wall time, pickled to ``out``."""
+    trials handed back to the scalar engine, the wall time and the part of it spent loading
+    the engine, pickled to ``out``."""
     jobs = campaign(trials, seeds)
     tasks = groups(jobs)
     t0 = time.perf_counter()
-    import sim.batch.engine  # noqa: F401 - numba and the compiled loop, timed
+    from sim.batch.kernels import kernel  # numba and the compiled loop, timed
     from sim.parallel import imap
 
+    for path in {j.rules for j in jobs}:  # before the workers fork, as a campaign would
+        kernel(load_once(path, load_rules))
+    load = time.perf_counter() - t0
     results = list(imap(run_group, tasks, workers))
     wall = time.perf_counter() - t0
     by_key = {}
@@ -71,10 +75,10 @@ def child(trials: int, seeds: int, workers: int, out: str) -> None:
         handed_back += len(back)
         by_key.update({(scenario, rules, seed, t): r for t, r in zip(ts, records, strict=True)})
     records = [by_key[(j.scenario, j.rules, j.seed, j.trial)] for j in jobs]
-    Path(out).write_bytes(pickle.dumps((records, handed_back, wall)))
+    Path(out).write_bytes(pickle.dumps((records, handed_back, wall, load)))
 
 
-def measure(args, workers: int, cache: Path | None) -> tuple[list[dict], int, float]:
+def measure(args, workers: int, cache: Path | None) -> tuple[list[dict], int, float, float]:
     """Run :func:`child` in a fresh process; ``cache``: empty cache directories to use."""
     env = dict(os.environ)
     if cache is not None:
@@ -105,26 +109,28 @@ def main() -> None:
     reference = run_jobs(jobs, 1)
     scalar = time.perf_counter() - t0
     robot_ticks = sum(r["ticks"] * len(r["robots"]) for r in reference)
-    rows = [("scalar", "-", 1, scalar, True, 0)]
+    rows = [("scalar", "-", 1, scalar, 0.0, True, 0)]
     t0 = time.perf_counter()
     same = run_jobs(jobs, args.workers) == reference
-    rows.append(("scalar", "-", args.workers, time.perf_counter() - t0, same, 0))
+    rows.append(("scalar", "-", args.workers, time.perf_counter() - t0, 0.0, same, 0))
     for cache in ("warm", "cold"):
         for w in (1, args.workers):
             with tempfile.TemporaryDirectory() as tmp:
-                records, back, wall = measure(args, w, None if cache == "warm" else Path(tmp))
-            rows.append(("batch", cache, w, wall, records == reference, back))
+                records, back, wall, load = measure(args, w, None if cache == "warm" else Path(tmp))
+            rows.append(("batch", cache, w, wall, load, records == reference, back))
     print(
-        f"{'engine':7s} {'cache':5s} {'workers':>7s} {'wall s':>7s} {'trials/s':>9s} "
-        f"{'× scalar':>8s} {'µs/robot-tick':>13s} {'records ==':>10s} {'handed back':>11s}"
+        f"{'engine':7s} {'cache':5s} {'workers':>7s} {'wall s':>7s} {'load s':>7s} "
+        f"{'trials/s':>9s} {'× scalar':>8s} {'µs/robot-tick':>13s} {'records ==':>10s} "
+        f"{'handed back':>11s}"
     )
-    for engine, cache, w, wall, same, back in rows:
+    for engine, cache, w, wall, load, same, back in rows:
         print(
-            f"{engine:7s} {cache:5s} {w:7d} {wall:7.2f} {len(jobs) / wall:9.1f} "
+            f"{engine:7s} {cache:5s} {w:7d} {wall:7.2f} {load:7.2f} {len(jobs) / wall:9.1f} "
             f"{scalar / wall:8.1f} {wall / robot_ticks * 1e6:13.2f} {str(same):>10s} {back:11d}"
         )
     print(
         f"\n# {robot_ticks} robot-ticks simulated; × scalar: against the scalar engine serial;"
+        "\n# load: of the wall time, importing numba, the loop and the kernels (compiling them, cold);"
         "\n# handed back: trials the compiled loop could not finish, run by the scalar engine"
     )
 
