@@ -61,7 +61,8 @@ def child(trials: int, seeds: int, workers: int, out: str) -> None:
     jobs = campaign(trials, seeds)
     tasks = groups(jobs)
     t0 = time.perf_counter()
-    from sim.batch.kernels import kernel  # numba and the compiled loop, timed
+    import sim.batch.engine  # noqa: F401 - numba and the compiled loop, timed
+    from sim.batch.kernels import kernel
     from sim.parallel import imap
 
     for path in {j.rules for j in jobs}:  # before the workers fork, as a campaign would

@@ -78,10 +78,6 @@ def supports(scenario: Scenario, rules: RuleSet) -> str | None:
     n = len(scenario.spec.robots)
     if n != 2:
         return f"the batch engine finds wait-for cycles of two robots only yet (this cell has {n})"
-    if len(rules.rules) > 60:
-        return "the batch engine compiles rule sets of at most 60 rules"
-    if scenario.spec.zone.capacity != 1 and n > 2:
-        return "the batch engine orders the zone's queue for one place only yet"
     return None
 
 
@@ -183,10 +179,13 @@ class Cell:
     def outputs(self) -> dict[str, np.ndarray]:
         """Fresh output arrays for one trial, as the loop fills them."""
         n, n_rules = len(self.ids), len(self.rules.rules)
-        robot = np.zeros((n, 6), np.int64)  # arrived tick, on recovery, last action, last rule,
-        robot[:, 3] = -1  # stopped ticks, stop events
-        trial = np.full(8, -1, np.int64)  # ticks, both-inside tick and mask, admitted tick and
-        trial[[2, 4]] = 0  # mask, deadlocks detected, resolved, first deadlock tick
+        # per robot: arrival tick (-1: none), on recovery, last action, last rule (-1: the
+        # default), stopped ticks, stop events
+        robot = np.zeros((n, 6), np.int64)
+        robot[:, 3] = -1
+        # ticks, both-inside tick and mask, admitted tick and mask, deadlocks detected and
+        # resolved, the first deadlock's tick (a tick -1: none)
+        trial = np.array([-1, -1, 0, -1, 0, -1, -1, -1], np.int64)
         return {
             "o_robot": robot,
             "o_pose": np.zeros((n, 3)),
