@@ -6,6 +6,7 @@ it for later runs. The whole paper campaign is compared in benchmarks/bench_batc
 
 from __future__ import annotations
 
+import importlib.util
 import subprocess
 import sys
 from pathlib import Path
@@ -17,12 +18,13 @@ from sa_rules.common import Action, ArmState
 from sa_rules.facts import FIELDS, default_facts
 from sa_rules.rules import load_rules, parse_rules
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
-from sim.scenario import load_scenario, parse_scenario
+from sim.scenario import load_scenario, parse_scenario, scenario_from_mapping
 from sim.trial import run_trial
 
 numba = pytest.importorskip("numba")
 
 import sim.batch  # noqa: E402 - after the skip
+from sim.batch.engine import run_cell  # noqa: E402
 from sim.batch.kernels import kernel  # noqa: E402
 from sim.batch.layout import fact_slots  # noqa: E402
 
@@ -86,22 +88,66 @@ def test_a_rule_set_reading_many_facts_gives_the_scalar_records(scenario: str) -
     assert sim.batch.run_trials(s, r, 0, trials) == [run_trial(s, r, 0, t) for t in trials]
 
 
-def test_a_trial_the_loop_cannot_finish_runs_on_the_scalar_engine() -> None:
-    """Without its drawn recovery path, S3's r2 plans a detour around the pallet: the loop
-    hands the trial back, and the record is still the scalar engine's."""
+def test_trials_the_loop_cannot_finish_run_on_the_scalar_engine() -> None:
+    """Without its drawn recovery path, S3's r2 plans a detour around the pallet; in this
+    multi-robot layout, robots back off. The loop hands those trials back (which the test
+    checks), and the records are still the scalar engine's."""
     text = resolve("scenarios", "s3_blocked_path").read_text()
     lines = [ln for ln in text.splitlines() if "recovery_path" not in ln]
-    s = parse_scenario("\n".join(lines), "s3_planned.yaml")
+    planned = parse_scenario("\n".join(lines), "s3_planned.yaml")
     r = load_rules(resolve("rules", "situation_aware"))
-    assert sim.batch.run_trials(s, r, 0, range(2)) == [run_trial(s, r, 0, t) for t in range(2)]
+    for s in (
+        planned,
+        load_scenario(Path(__file__).parents[1] / "scenarios/examples/multi_0_106.yaml"),
+    ):
+        records, handed_back = run_cell(s, r, 0, range(2))
+        assert handed_back == [0, 1]
+        assert records == [run_trial(s, r, 0, t) for t in range(2)]
 
 
-def test_supports_refuses_what_the_loop_does_not_compute_with_a_one_line_reason() -> None:
-    s = load_scenario(Path(__file__).parents[1] / "scenarios" / "examples" / "s2_three_robots.yaml")
-    reason = sim.batch.supports(s, load_rules(resolve("rules", "situation_aware")))
-    assert reason is not None and "\n" not in reason and "two robots" in reason
-    with pytest.raises(ValueError, match="two robots"):
+EXAMPLES = Path(__file__).parents[1] / "scenarios" / "examples"
+
+
+@pytest.mark.parametrize("method", PAPER_METHODS)
+@pytest.mark.parametrize("example", ["s2_three_robots", "s2_four_robots"])
+def test_more_robots_give_the_scalar_records(example: str, method: str) -> None:
+    """Three and four robots: ranks by wins, the queue's order, whom ``other`` means, and
+    wait-for cycles found by Tarjan's algorithm."""
+    s, r = load_scenario(EXAMPLES / f"{example}.yaml"), load_rules(resolve("rules", method))
+    trials = range(3)
+    assert sim.batch.run_trials(s, r, 0, trials) == [run_trial(s, r, 0, t) for t in trials]
+
+
+def test_supports_refuses_more_robots_than_its_masks_hold_in_one_line() -> None:
+    robots = [
+        {"id": f"r{i}", "start": {"x_m": 1.0 + i, "y_m": 1.0}, "goal": [1.0 + i, 3.0],
+         "waypoints": [[1.0 + i, 3.0]]}
+        for i in range(64)
+    ]  # fmt: skip
+    s = scenario_from_mapping(
+        {
+            "name": "many", "title": "many", "timeout_s": 10, "d_min_m": 0.5, "horizon_s": 1.5,
+            "workspace": {"x_m": [0, 70], "y_m": [0, 4]},
+            "zone": {"center": [30, 2], "length_m": 1, "width_m": 1}, "robots": robots,
+        },
+        "many.yaml",
+    )  # fmt: skip
+    reason = sim.batch.supports(s, load_rules(resolve("rules", "independent")))
+    assert reason is not None and "\n" not in reason and "63 robots" in reason
+    with pytest.raises(ValueError, match="63 robots"):
         sim.batch.run_trials(s, load_rules(resolve("rules", "independent")), 0, [0])
+
+
+def test_supports_without_numba_says_how_to_get_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "numba" else real(name, *a)
+    )
+    s, r = (
+        load_scenario(resolve("scenarios", "s2_intersection")),
+        load_rules(resolve("rules", "independent")),
+    )
+    assert sim.batch.supports(s, r) == "the batch engine needs numba: pip install 'sa-rules[fast]'"
 
 
 _SYNTHETIC = """

@@ -67,17 +67,16 @@ class SP(IntEnum):
 
 
 # Mask-valued and memory indices the loop shares with its helpers.
-M_PROGRESS_TICK, M_STALLED, M_STALL_MEMBERS, M_OPEN_EP, M_OPEN_MEMBERS = 0, 1, 2, 3, 4
-M_DETECTED, M_RESOLVED, M_FIRST = 5, 6, 7
-M_COUNT = 8
+M_PROGRESS_TICK, M_STALLED, M_STALL_MEMBERS, M_OPEN, M_DETECTED, M_RESOLVED, M_FIRST = range(7)
+M_COUNT = 7
 
 
 def supports(scenario: Scenario, rules: RuleSet) -> str | None:
     """None if the compiled loop computes every trial of the cell the scalar engine's way (a
     trial it cannot finish falls back by itself); else why not, in one line."""
     n = len(scenario.spec.robots)
-    if n != 2:
-        return f"the batch engine finds wait-for cycles of two robots only yet (this cell has {n})"
+    if n > 63:
+        return f"the batch engine tells at most 63 robots apart (this cell has {n})"
     return None
 
 

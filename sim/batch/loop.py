@@ -43,16 +43,12 @@ from sim.batch.layout import (
     A_YIELD,
     ARM_WAITING,
     BAIL,
-    EP_CYCLE,
     EP_NO_PROGRESS,
-    HOW_GRAPH_CHANGED,
-    HOW_MEMBERS,
     HOW_PROGRESS,
     M_COUNT,
     M_DETECTED,
     M_FIRST,
-    M_OPEN_EP,
-    M_OPEN_MEMBERS,
+    M_OPEN,
     M_RESOLVED,
     M_STALL_MEMBERS,
     M_STALLED,
@@ -65,13 +61,12 @@ from sim.batch.layout import (
 )
 from sim.batch.stages import (
     clear_first,
-    close_episode,
-    cycle_of_two,
-    open_episode,
+    cycles,
     others,
     progress,
     project,
     ranks,
+    settle_cycles,
     snapshot,
     toward_waiting,
     tracks,
@@ -140,7 +135,7 @@ def _contains(items, n_items, j):
     return False
 
 
-ENGINE = 3
+ENGINE = 4
 """Bumped with every change to the compiled helpers (see the module docstring)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
 """A rule set's compiled kernel, as :func:`run` takes it."""
@@ -177,7 +172,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
     held = np.zeros(n, np.int64)
     best, best_set = np.zeros((n, 2)), np.zeros((n, 2), np.bool_)
     mem = np.zeros(M_COUNT, np.int64)
-    mem[M_STALLED] = mem[M_OPEN_EP] = mem[M_FIRST] = -1
+    mem[M_STALLED] = mem[M_FIRST] = -1
+    open_cycles, found = np.zeros((n, 2), np.int64), np.zeros(n, np.int64)  # members, episode
     stopping = np.zeros(n, np.bool_)
     min_distance = np.inf
     # one tick's scratch
@@ -201,7 +197,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
     p_conf, p_way, p_min = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n)
     p_zone, p_obst = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
     work, reach, flags = np.zeros(n, np.int64), np.zeros(n), np.zeros((4, n), np.bool_)
-    before, after = np.zeros(12 * n + 3 * len(edges) + 3), np.zeros(12 * n + 3 * len(edges) + 3)
+    size = 11 * n + 3 + n + 3 * len(edges)  # of a snapshot (see stages.snapshot)
+    before, after = np.zeros(size), np.zeros(size)
     n_before = -1  # the dynamic state after the last tick, when no robot moved in it
 
     # run_trial before the first tick: Metrics.distance, Coordinator.progress(0, ...)
@@ -345,9 +342,11 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             t_rob[i, R.HELD_S] = held[i] * dt
             # the first deadlock it is in: the cycle, then the stall
             mask = 0
-            if mem[M_OPEN_EP] >= 0 and mem[M_OPEN_MEMBERS] >> i & 1:
-                mask = mem[M_OPEN_MEMBERS]
-            elif mem[M_STALLED] >= 0 and mem[M_STALL_MEMBERS] >> i & 1:
+            for c in range(mem[M_OPEN]):
+                if open_cycles[c, 0] >> i & 1:
+                    mask = open_cycles[c, 0]
+                    break
+            if mask == 0 and mem[M_STALLED] >= 0 and mem[M_STALL_MEMBERS] >> i & 1:
                 mask = mem[M_STALL_MEMBERS]
             t_rob[i, R.IN_DEADLOCK] = mask != 0
             members, lowest, gives = 0, 0, 0
@@ -514,23 +513,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         if not _same(new_edges.ravel(), 3 * m_edges, edges.ravel(), 3 * n_edges):
             _copy(new_edges.ravel(), edges.ravel(), 3 * m_edges)
             n_edges = m_edges
-            found = cycle_of_two(edges, n_edges) if n_edges > 1 else 0
-            open_ep = mem[M_OPEN_EP]
-            if open_ep >= 0 and found != mem[M_OPEN_MEMBERS]:  # ended this tick
-                how = 0
-                for j in range(n):
-                    if mem[M_OPEN_MEMBERS] >> j & 1 and held[j] == 0:
-                        how |= 1 << j
-                close_episode(
-                    mem, o_episodes, open_ep, tick, HOW_MEMBERS if how else HOW_GRAPH_CHANGED, how
-                )
-                if open_ep < o_episodes.shape[0]:
-                    o_episodes[open_ep, 6 : 6 + n] = act
-                    o_episodes[open_ep, 6 + n : 6 + 2 * n] = decision
-                mem[M_OPEN_EP], mem[M_OPEN_MEMBERS] = -1, 0
-            if found and mem[M_OPEN_EP] < 0:
-                mem[M_OPEN_EP] = open_episode(mem, o_episodes, EP_CYCLE, found, tick)
-                mem[M_OPEN_MEMBERS] = found
+            n_found = cycles(edges, n_edges, n, found) if n_edges > 1 else 0
+            settle_cycles(found, n_found, open_cycles, mem, o_episodes, tick, held, act, decision)
         # -- metrics: Metrics.update
         for i in range(n):
             if at_goal[i]:
@@ -601,7 +585,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             continue
         by_tick = reads_time or (reads_stall and mem[M_STALLED] < 0)  # Coordinator.key
         n_after = snapshot(after, x, y, th, cv, cw, action, wp, on_rec, arrived, latch, stopping,
-                           edges, n_edges, mem, by_tick, tick)  # fmt: skip
+                           edges, n_edges, open_cycles, mem, by_tick, tick)  # fmt: skip
         if _same(after, n_after, before, n_before) and tick < n_ticks:
             k = n_ticks - tick  # Metrics.update(..., ticks=k)
             for i in range(n):

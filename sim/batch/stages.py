@@ -20,9 +20,12 @@ from sim.batch.core import (
     track,
 )
 from sim.batch.layout import (
+    EP_CYCLE,
+    HOW_GRAPH_CHANGED,
+    HOW_MEMBERS,
     M_DETECTED,
     M_FIRST,
-    M_OPEN_MEMBERS,
+    M_OPEN,
     M_PROGRESS_TICK,
     M_RESOLVED,
     M_STALL_MEMBERS,
@@ -245,13 +248,100 @@ def others(n, x, y, rank, claim, n_claim, with_mask, projecting, out):
 
 
 @njit(cache=True)
-def cycle_of_two(edges, n_edges):
-    """liveness.cycles for two robots: both robots, as a mask, if each holds the other."""
-    ab = ba = False
+def cycles(edges, n_edges, n, out):
+    """liveness.cycles: the strongly connected components of more than one robot, as masks
+    into ``out``, in the order Tarjan's algorithm finds them from the robots in order (here
+    without recursion: ``frames`` holds each visit's robot and its next successor); returns
+    how many."""
+    succ, n_succ = np.zeros((n, n), np.int64), np.zeros(n, np.int64)
     for e in range(n_edges):
-        ab = ab or (edges[e, 0] == 0 and edges[e, 1] == 1)
-        ba = ba or (edges[e, 0] == 1 and edges[e, 1] == 0)
-    return 3 if ab and ba else 0
+        w = edges[e, 0]
+        succ[w, n_succ[w]] = edges[e, 1]
+        n_succ[w] += 1
+    index, low = np.full(n, -1), np.zeros(n, np.int64)
+    on_stack, stack, frames = (
+        np.zeros(n, np.bool_),
+        np.zeros(n, np.int64),
+        np.zeros((n, 2), np.int64),
+    )
+    counter = top = found = 0
+    for root in range(n):
+        if n_succ[root] == 0 or index[root] >= 0:
+            continue
+        depth = 0
+        frames[0, 0], frames[0, 1] = root, 0
+        index[root] = low[root] = counter
+        counter += 1
+        stack[top], on_stack[root] = root, True
+        top += 1
+        while depth >= 0:
+            v, k = frames[depth, 0], frames[depth, 1]
+            if k < n_succ[v]:
+                frames[depth, 1] += 1
+                w = succ[v, k]
+                if index[w] < 0:  # visit(w)
+                    depth += 1
+                    frames[depth, 0], frames[depth, 1] = w, 0
+                    index[w] = low[w] = counter
+                    counter += 1
+                    stack[top], on_stack[w] = w, True
+                    top += 1
+                elif on_stack[w]:
+                    low[v] = min(low[v], index[w])
+                continue
+            if low[v] == index[v]:
+                comp, size = 0, 0
+                while True:
+                    top -= 1
+                    w = stack[top]
+                    on_stack[w] = False
+                    comp |= 1 << w
+                    size += 1
+                    if w == v:
+                        break
+                if size > 1:
+                    out[found] = comp
+                    found += 1
+            depth -= 1
+            if depth >= 0:  # back in the visit of v's parent
+                u = frames[depth, 0]
+                low[u] = min(low[u], low[v])
+    return found
+
+
+@njit(cache=True)
+def settle_cycles(found, n_found, open_cycles, mem, episodes, tick, held, act, decision):
+    """Coordinator.settle once the wait-for graph has changed: a cycle still there keeps its
+    episode, a new one opens one, and the others end; ``open_cycles`` rows: members, episode."""
+    n = len(held)
+    n_open = mem[M_OPEN]
+    if n_found == 0 and n_open == 0:
+        return
+    still, kept = np.zeros((n, 2), np.int64), np.zeros(n, np.bool_)
+    for f in range(n_found):
+        ep = -1
+        for c in range(n_open):
+            if not kept[c] and open_cycles[c, 0] == found[f]:
+                ep, kept[c] = open_cycles[c, 1], True
+                break
+        if ep < 0:
+            ep = open_episode(mem, episodes, EP_CYCLE, found[f], tick)
+        still[f, 0], still[f, 1] = found[f], ep
+    for c in range(n_open):  # ended this tick
+        if kept[c]:
+            continue
+        members, ep = open_cycles[c, 0], open_cycles[c, 1]
+        how = 0  # the members no longer held, with what they decided
+        for j in range(n):
+            if members >> j & 1 and held[j] == 0:
+                how |= 1 << j
+        close_episode(mem, episodes, ep, tick, HOW_MEMBERS if how else HOW_GRAPH_CHANGED, how)
+        if ep < episodes.shape[0]:
+            for j in range(n):
+                episodes[ep, 6 + j], episodes[ep, 6 + n + j] = act[j], decision[j]
+    for f in range(n_found):
+        open_cycles[f, 0], open_cycles[f, 1] = still[f, 0], still[f, 1]
+    mem[M_OPEN] = n_found
 
 
 @njit(cache=True)
@@ -307,7 +397,7 @@ def progress(tick, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem, 
 
 @njit(cache=True)
 def snapshot(buf, x, y, th, cv, cw, action, wp, on_rec, arrived, latch, stopping, edges, n_edges,
-             mem, by_tick, tick):  # fmt: skip
+             open_cycles, mem, by_tick, tick):  # fmt: skip
     """sim.trial._dynamic_state into ``buf``; returns its length. Coordinator.key: the tick
     while the rules read a fact that changes as time passes, else the wait-for graph, the open
     cycles and whether a stall is going on."""
@@ -320,8 +410,11 @@ def snapshot(buf, x, y, th, cv, cw, action, wp, on_rec, arrived, latch, stopping
     if by_tick:
         buf[k], buf[k + 1] = 1.0, tick
         return k + 2
-    buf[k], buf[k + 1], buf[k + 2] = 0.0, mem[M_OPEN_MEMBERS], mem[M_STALLED] >= 0
+    buf[k], buf[k + 1], buf[k + 2] = 0.0, mem[M_STALLED] >= 0, mem[M_OPEN]
     k += 3
+    for c in range(mem[M_OPEN]):
+        buf[k] = open_cycles[c, 0]
+        k += 1
     for e in range(n_edges):
         buf[k], buf[k + 1], buf[k + 2] = edges[e, 0], edges[e, 1], edges[e, 2]
         k += 3
