@@ -18,6 +18,7 @@ from sa_rules.common import Action, ArmState
 from sa_rules.facts import FIELDS, default_facts
 from sa_rules.rules import load_rules, parse_rules
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
+from sim.families import load_family
 from sim.scenario import load_scenario, parse_scenario, scenario_from_mapping
 from sim.trial import run_trial
 
@@ -29,6 +30,7 @@ from sim.batch.kernels import kernel  # noqa: E402
 from sim.batch.layout import fact_slots  # noqa: E402
 
 TRIALS = range(10)
+EXAMPLES = Path(__file__).parents[1] / "scenarios" / "examples"
 
 
 @pytest.mark.parametrize("method", PAPER_METHODS)
@@ -96,16 +98,11 @@ def test_trials_the_loop_cannot_finish_run_on_the_scalar_engine() -> None:
     lines = [ln for ln in text.splitlines() if "recovery_path" not in ln]
     planned = parse_scenario("\n".join(lines), "s3_planned.yaml")
     r = load_rules(resolve("rules", "situation_aware"))
-    for s in (
-        planned,
-        load_scenario(Path(__file__).parents[1] / "scenarios/examples/multi_0_106.yaml"),
-    ):
+    multi = load_scenario(EXAMPLES / "multi_0_106.yaml")
+    for s, why in ((planned, "detour planning"), (multi, "back-off")):
         records, handed_back = run_cell(s, r, 0, range(2))
-        assert handed_back == [0, 1]
+        assert handed_back == [(0, why), (1, why)]
         assert records == [run_trial(s, r, 0, t) for t in range(2)]
-
-
-EXAMPLES = Path(__file__).parents[1] / "scenarios" / "examples"
 
 
 @pytest.mark.parametrize("method", PAPER_METHODS)
@@ -218,3 +215,15 @@ def test_a_rule_sets_kernel_decides_as_its_scalar_form(source: str) -> None:
 def test_importing_the_package_does_not_import_numba() -> None:
     code = "import sim, sim.batch, sys; assert 'numba' not in sys.modules"
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("family", ["aisle", "blocked", "corridor", "crossing", "multi"])
+def test_sampled_layouts_give_the_scalar_records(family: str) -> None:
+    """Layouts of every shipped family (as `sa-rules stress` samples them), every paper rule
+    set: records identical, whether the loop finished the trial or handed it back."""
+    f = load_family(Path(__file__).parents[1] / "scenarios" / "families" / f"{family}.yaml")
+    for index in range(3):
+        s = f.sample(0, index).scenario
+        for method in PAPER_METHODS:
+            r = load_rules(resolve("rules", method))
+            assert sim.batch.run_trials(s, r, 0, [0]) == [run_trial(s, r, 0, 0)]

@@ -7,7 +7,7 @@ from typing import Any
 
 from sa_rules.rules import RuleSet
 from sim.batch.kernels import kernel
-from sim.batch.layout import OK, Cell
+from sim.batch.layout import BAILS, OK, Cell
 from sim.batch.loop import run
 from sim.scenario import Scenario
 from sim.trial import run_trial
@@ -22,9 +22,10 @@ def run_trials(
 
 def run_cell(
     scenario: Scenario, rules: RuleSet, seed: int, trials: list[int] | range
-) -> tuple[list[dict[str, Any]], list[int]]:
+) -> tuple[list[dict[str, Any]], list[tuple[int, str]]]:
     """The records of ``trials`` of the cell with base ``seed``, and the trials among them
-    that the loop could not finish (status BAIL), which the scalar engine ran."""
+    that the loop could not finish, which the scalar engine ran, each with the reason
+    (:data:`sim.batch.layout.BAILS`)."""
     cell = Cell(scenario, rules)
     decide = kernel(rules)
     out, handed_back = [], []
@@ -40,5 +41,5 @@ def run_cell(
             out.append(cell.record(seed, t, start, arrays))
         else:
             out.append(run_trial(scenario, rules, seed, t))
-            handed_back.append(t)
+            handed_back.append((t, BAILS[status]))
     return out, handed_back

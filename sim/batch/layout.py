@@ -30,8 +30,10 @@ from sim.trial import trial_rng
 ACTIONS, ARMS = list(Action), list(ArmState)
 A_PROCEED, A_YIELD, A_WAIT, A_RECOVER, A_BACK_OFF = (ACTIONS.index(a) for a in Action)
 ARM_WAITING = ARMS.index(ArmState.WAITING)
-OK, BAIL = 0, 1
-"""The loop's status: the record is complete, or the trial needs the scalar engine."""
+OK, BAIL_PLAN, BAIL_BACK_OFF, BAIL_EVENTS = range(4)
+"""The loop's status: the record is complete, or the trial needs the scalar engine because a
+robot would plan a detour, back off, or have more stop events than the loop keeps."""
+BAILS = {BAIL_PLAN: "detour planning", BAIL_BACK_OFF: "back-off", BAIL_EVENTS: "stop events"}
 EP_CYCLE, EP_NO_PROGRESS = 0, 1
 HOW_PROGRESS, HOW_MEMBERS, HOW_GRAPH_CHANGED = 0, 1, 2
 SAFETY_CAUSE = -2

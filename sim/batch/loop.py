@@ -5,7 +5,7 @@ kernel, a first-class function ``decide(facts, latched) -> rule index, or -1 for
 action`` (:mod:`sim.batch.kernels`). Every block below names the scalar function it mirrors;
 the order of the stages and of the arithmetic is theirs. What the loop does not compute yet (a
 back-off, the planning of a detour, more stop events than it keeps) ends the trial early with
-status ``BAIL``: the caller then runs that trial on the scalar engine.
+a status saying why (``layout.BAILS``): the caller then runs that trial on the scalar engine.
 
 The loop computes every tick; the scalar engine fast-forwards a fixed point, which by its
 contract leaves the record as computing every tick does.
@@ -42,7 +42,9 @@ from sim.batch.layout import (
     A_WAIT,
     A_YIELD,
     ARM_WAITING,
-    BAIL,
+    BAIL_BACK_OFF,
+    BAIL_EVENTS,
+    BAIL_PLAN,
     EP_NO_PROGRESS,
     HOW_PROGRESS,
     M_COUNT,
@@ -135,7 +137,7 @@ def _contains(items, n_items, j):
     return False
 
 
-ENGINE = 4
+ENGINE = 5
 """Bumped with every change to the compiled helpers (see the module docstring)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
 """A rule set's compiled kernel, as :func:`run` takes it."""
@@ -153,7 +155,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         o_episodes):  # fmt: skip
     """One trial of the rule set ``decide`` from its initial poses (``x``, ``y``, ``th``,
     active waypoints ``wp``); fills the ``o_*`` arrays (see :meth:`sim.batch.layout.Cell.
-    outputs`); returns OK or BAIL."""
+    outputs`); returns OK, or why the scalar engine must run the trial."""
     n, n_rules, n_boxes = len(x), rules.shape[0], boxes.shape[0]
     dt, n_h, d_min = site[0], int(site[1]), site[2]
     approach, capacity, reach_parked = site[8], int(site[9]), site[10]
@@ -223,7 +225,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             if spec[i, SP.MAY_PLAN] != 0.0 and not at_goal[i] and not on_rec[i]:
                 for b in range(n_boxes):  # Body.plan would plan a detour
                     if polyline_hits_rect(rx[i], ry[i], rn[i], boxes[b]):
-                        return BAIL
+                        return BAIL_PLAN
             if at_goal[i]:
                 nv[i], nw[i] = 0.0, 0.0
             else:
@@ -419,7 +421,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             act[i] = rules[rule, 0] if rule >= 0 else default_action
             latch[i] = rule if rule >= 0 and rules[rule, 1] != 0 else -1
             if act[i] == A_BACK_OFF:
-                return BAIL
+                return BAIL_BACK_OFF
             n_held_by[i] = 0
             if rule >= 0 and (act[i] == A_WAIT or act[i] == A_YIELD):
                 if rules[rule, 2] != 0:
@@ -527,7 +529,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                 if not stopping[i]:
                     e = o_robot[i, 5]
                     if e >= MAX_EVENTS:
-                        return BAIL
+                        return BAIL_EVENTS
                     o_events[i, e, 0], o_events[i, e, 1], o_events[i, e, 2] = tick, -1, v_reason[i]
                     o_events[i, e, 3], o_events[i, e, 4], o_events[i, e, 5] = (
                         v_against[i],
