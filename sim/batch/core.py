@@ -16,7 +16,7 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
-STOP_REASON_ROBOT, STOP_REASON_OBSTACLE, STOP_REASON_WALL = 0, 1, 2
+from sim.batch.layout import STOP_OBSTACLE, STOP_ROBOT, STOP_WALL
 
 
 @njit(cache=True)
@@ -233,7 +233,7 @@ def filter_command(i, x, y, v, w, mx, my, xs_all, ys_all, vs, ws, txs, tys, site
                 d = hypot(mx[k] - px, my[k] - py)
                 d_still = hypot(x - px, y - py)
                 if d < d_min and d < d_still - 1e-12:
-                    return True, STOP_REASON_ROBOT, j, d, k
+                    return True, STOP_ROBOT, j, d, k
     for b in range(boxes.shape[0]):
         box = boxes[b]
         s0 = signed_distance(x, y, box)
@@ -241,13 +241,13 @@ def filter_command(i, x, y, v, w, mx, my, xs_all, ys_all, vs, ws, txs, tys, site
             continue
         k = enters_box(mx, my, n, box, s0, 1e-12)
         if k >= 0:
-            return True, STOP_REASON_OBSTACLE, b, signed_distance(mx[k], my[k], box), k
+            return True, STOP_OBSTACLE, b, signed_distance(mx[k], my[k], box), k
     if site[7] != 0.0:
         free = site[3:7]
         out0 = distance_to_rect(x, y, free)
         out = distance_to_rect(mx[0], my[0], free)
         if out > 0.0 and out > out0 + 1e-12:
-            return True, STOP_REASON_WALL, -1, -out, 0
+            return True, STOP_WALL, -1, -out, 0
     return False, -1, -1, 0.0, -1
 
 

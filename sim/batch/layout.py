@@ -19,7 +19,7 @@ import numpy as np
 from sa_rules.common import Action, ArmState
 from sa_rules.facts import DEADLOCK_FACTS, FIELDS, HELD_FACTS, ROBOT_FACTS
 from sa_rules.geometry import wrap_angle
-from sa_rules.liveness import MAX_LOGGED, PROGRESS_M
+from sa_rules.liveness import MAX_LOGGED
 from sa_rules.motion import Pose
 from sa_rules.perception import PARKING_MARGIN_M
 from sa_rules.rules import RuleSet
@@ -40,7 +40,8 @@ SAFETY_CAUSE = -2
 """A wait-for edge's cause when the safety filter made it (else the rule's index)."""
 MAX_EVENTS = 256
 """Safety-stop events kept per robot; a trial with more is left to the scalar engine."""
-assert PROGRESS_M == 0.05, "the loop's progress test is written for PROGRESS_M = 0.05"
+STOP_ROBOT, STOP_OBSTACLE, STOP_WALL = 0, 1, 2
+"""Why the safety filter stopped a robot (safety.Verdict.reason)."""
 
 R = IntEnum("R", [name.upper().replace(".", "_") for name in ROBOT_FACTS] + ["COUNT"], start=0)
 """Columns of the robot table: ROBOT_FACTS in order."""
@@ -318,10 +319,9 @@ def _t(tick: int, dt: float) -> float | None:
 
 def _render(reason: int, against: int, predicted: float, in_s: float, ids: list[str]) -> str:
     """safety.Verdict.render."""
-    who = (
-        ids[against]
-        if reason == 0
-        else (f"obstacle[{against}]" if reason == 1 else "workspace wall")
-    )
-    what = "distance" if reason == 0 else "clearance"
+    if reason == STOP_ROBOT:
+        who = ids[against]
+    else:
+        who = f"obstacle[{against}]" if reason == STOP_OBSTACLE else "workspace wall"
+    what = "distance" if reason == STOP_ROBOT else "clearance"
     return f"replaced by stop: {who} {what} {float(predicted):.2f} m in {in_s:.1f} s"

@@ -7,8 +7,8 @@ the order of the stages and of the arithmetic is theirs. What the loop does not 
 back-off, the planning of a detour, more stop events than it keeps) ends the trial early with
 a status saying why (``layout.BAILS``): the caller then runs that trial on the scalar engine.
 
-The loop computes every tick; the scalar engine fast-forwards a fixed point, which by its
-contract leaves the record as computing every tick does.
+Like run_trial, the loop fast-forwards a fixed point: a tick in which no robot moved and that
+left the dynamic state (sim.trial._dynamic_state) as it found it.
 
 numba's cache does not see changes to the functions :func:`run` calls: a change to
 :mod:`sim.batch.core`, :mod:`sim.batch.stages` or the constants of :mod:`sim.batch.layout`
@@ -58,6 +58,7 @@ from sim.batch.layout import (
     OK,
     SAFETY_CAUSE,
     SP,
+    STOP_ROBOT,
     R,
     S,
 )
@@ -137,7 +138,7 @@ def _contains(items, n_items, j):
     return False
 
 
-ENGINE = 5
+ENGINE = 6
 """Bumped with every change to the compiled helpers (see the module docstring)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
 """A rule set's compiled kernel, as :func:`run` takes it."""
@@ -506,7 +507,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                     m_edges += 1
             if (
                 v_int[i]
-                and v_reason[i] == 0
+                and v_reason[i] == STOP_ROBOT
                 and not _contains(held_by[i], n_held_by[i], v_against[i])
             ):
                 new_edges[m_edges, 0], new_edges[m_edges, 1] = i, v_against[i]

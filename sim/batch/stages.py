@@ -10,6 +10,7 @@ import math
 import numpy as np
 from numba import njit
 
+from sa_rules.liveness import PROGRESS_M
 from sim.batch.core import (
     distance_to_polyline,
     enters_box,
@@ -379,7 +380,7 @@ def progress(tick, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem, 
         r = remaining(x[i], y[i], paths[i, k], wp[i], plen[i, k])
         if not best_set[i, k]:
             best[i, k], best_set[i, k] = r, True
-        elif r < best[i, k] - 0.05:
+        elif r < best[i, k] - PROGRESS_M:
             best[i, k] = r
             mem[M_PROGRESS_TICK] = tick
             if moved < 0:
