@@ -6,6 +6,7 @@ it for later runs. The whole paper campaign is compared in benchmarks/bench_batc
 
 from __future__ import annotations
 
+import hashlib
 import importlib.util
 import subprocess
 import sys
@@ -227,3 +228,15 @@ def test_sampled_layouts_give_the_scalar_records(family: str) -> None:
         for method in PAPER_METHODS:
             r = load_rules(resolve("rules", method))
             assert sim.batch.run_trials(s, r, 0, [0]) == [run_trial(s, r, 0, 0)]
+
+
+def test_the_loops_engine_stamp_is_the_hash_of_the_helpers_it_calls() -> None:
+    """numba's cache of the loop sees only loop.py: the stamp makes a change to the helpers
+    change loop.py too (set ENGINE to the value this test names)."""
+    from sim.batch import loop
+
+    here = Path(loop.__file__).parent
+    digest = hashlib.sha256()
+    for name in ("core.py", "stages.py", "layout.py"):
+        digest.update((here / name).read_bytes())
+    assert loop.ENGINE == digest.hexdigest()[:16]

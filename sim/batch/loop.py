@@ -12,7 +12,7 @@ left the dynamic state (sim.trial._dynamic_state) as it found it.
 
 numba's cache does not see changes to the functions :func:`run` calls: a change to
 :mod:`sim.batch.core`, :mod:`sim.batch.stages` or the constants of :mod:`sim.batch.layout`
-must come with a change to this file (the ``ENGINE`` stamp below), or the cache be cleared.
+must come with a change to this file: the ``ENGINE`` stamp below, their hash.
 """
 
 from __future__ import annotations
@@ -138,8 +138,9 @@ def _contains(items, n_items, j):
     return False
 
 
-ENGINE = 6
-"""Bumped with every change to the compiled helpers (see the module docstring)."""
+ENGINE = "cb21fe10f43af864"
+"""sha256 of core.py, stages.py and layout.py (16 digits), so that changing them changes this
+file, and numba compiles :func:`run` again (tests/test_batch.py checks it is up to date)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
 """A rule set's compiled kernel, as :func:`run` takes it."""
 _F1, _I1 = types.float64[::1], types.int64[::1]
