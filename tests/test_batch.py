@@ -1,0 +1,242 @@
+"""The batch engine (sim.batch) gives the scalar engine's records, and says what it cannot run.
+
+The first test of a fresh environment compiles the loop (tens of seconds); numba's cache keeps
+it for later runs. The whole paper campaign is compared in benchmarks/bench_batch.py.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sa_rules.common import Action, ArmState
+from sa_rules.facts import FIELDS, default_facts
+from sa_rules.rules import load_rules, parse_rules
+from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
+from sim.families import load_family
+from sim.scenario import load_scenario, parse_scenario, scenario_from_mapping
+from sim.trial import run_trial
+
+numba = pytest.importorskip("numba")
+
+import sim.batch  # noqa: E402 - after the skip
+from sim.batch.engine import run_cell  # noqa: E402
+from sim.batch.kernels import kernel  # noqa: E402
+from sim.batch.layout import fact_slots  # noqa: E402
+
+TRIALS = range(10)
+EXAMPLES = Path(__file__).parents[1] / "scenarios" / "examples"
+
+
+@pytest.mark.parametrize("method", PAPER_METHODS)
+@pytest.mark.parametrize("scenario", PAPER_SCENARIOS)
+def test_paper_cells_give_the_scalar_records(scenario: str, method: str) -> None:
+    s, r = load_scenario(resolve("scenarios", scenario)), load_rules(resolve("rules", method))
+    assert sim.batch.supports(s, r) is None
+    assert sim.batch.run_trials(s, r, 0, TRIALS) == [run_trial(s, r, 0, t) for t in TRIALS]
+
+
+_WIDE = """
+name: wide_reader
+priority:
+  weights: {alpha: 3.0, beta: 1.0, gamma: 0.7, delta: 0.5}
+  tie_margin: 0.1
+rules:
+  - id: recover
+    description: blocked
+    when: self.route.blocked and self.route.has_recovery and not self.route.on_recovery and self.route.waypoints_left >= 1
+    action: recover
+  - id: near-yield
+    description: close and further to go
+    when: other.distance_m < 0.9 and self.route.remaining_m > other.route.remaining_m + 0.3 and not other.at_goal
+    action: yield
+  - id: queue-wait
+    description: queue
+    when: self.queue_position > 0 or (zone.occupants >= zone.capacity and not self.zone.inside and self.zone.distance_m < 0.6 and others.any_inside)
+    action: wait
+    hold_until: self.held_s > 3.0 or not others.any_inside
+  - id: score-wait
+    description: scores
+    when: self.v_mps > 0.2 and others.nearest_m < 1.3 and self.score < other.score and abs(self.heading_rad - other.heading_rad) > 1.0 and self.zone.approaching
+    action: wait
+    hold_until: other.blocking == 0 and (not other.zone.on_route or other.zone.admitted)
+  - id: projected
+    description: projection
+    when: projection.conflicts > 0 and projection.min_distance_m < 0.45 and (self.rank > other.rank or projection.standing_conflict) and self.omega_radps < 0.9
+    action: yield
+  - id: stuck
+    description: deadlock
+    when: self.in_deadlock and deadlock.members >= 2 and self.blocked_by > 0 and self.index == 2
+    action: yield
+  - id: go
+    description: otherwise
+    when: not self.at_goal and self.arm != 'sensing'
+    action: proceed
+default_action: yield
+"""
+
+
+@pytest.mark.parametrize("scenario", PAPER_SCENARIOS)
+def test_a_rule_set_reading_many_facts_gives_the_scalar_records(scenario: str) -> None:
+    """Decisions that turn on distances, scores, headings, speeds, the queue, held times and
+    the wait-for graph: the facts' values, not only the paper rule sets' few, must agree."""
+    s, r = load_scenario(resolve("scenarios", scenario)), parse_rules(_WIDE, "wide.yaml")
+    trials = range(5)
+    assert sim.batch.run_trials(s, r, 0, trials) == [run_trial(s, r, 0, t) for t in trials]
+
+
+def test_trials_the_loop_cannot_finish_run_on_the_scalar_engine() -> None:
+    """Without its drawn recovery path, S3's r2 plans a detour around the pallet; in this
+    multi-robot layout, robots back off. The loop hands those trials back (which the test
+    checks), and the records are still the scalar engine's."""
+    text = resolve("scenarios", "s3_blocked_path").read_text()
+    lines = [ln for ln in text.splitlines() if "recovery_path" not in ln]
+    planned = parse_scenario("\n".join(lines), "s3_planned.yaml")
+    r = load_rules(resolve("rules", "situation_aware"))
+    multi = load_scenario(EXAMPLES / "multi_0_106.yaml")
+    for s, why in ((planned, "detour planning"), (multi, "back-off")):
+        records, handed_back = run_cell(s, r, 0, range(2))
+        assert handed_back == [(0, why), (1, why)]
+        assert records == [run_trial(s, r, 0, t) for t in range(2)]
+
+
+@pytest.mark.parametrize("method", PAPER_METHODS)
+@pytest.mark.parametrize("example", ["s2_three_robots", "s2_four_robots"])
+def test_more_robots_give_the_scalar_records(example: str, method: str) -> None:
+    """Three and four robots: ranks by wins, the queue's order, whom ``other`` means, and
+    wait-for cycles found by Tarjan's algorithm."""
+    s, r = load_scenario(EXAMPLES / f"{example}.yaml"), load_rules(resolve("rules", method))
+    trials = range(3)
+    assert sim.batch.run_trials(s, r, 0, trials) == [run_trial(s, r, 0, t) for t in trials]
+
+
+def test_supports_refuses_more_robots_than_its_masks_hold_in_one_line() -> None:
+    robots = [
+        {"id": f"r{i}", "start": {"x_m": 1.0 + i, "y_m": 1.0}, "goal": [1.0 + i, 3.0],
+         "waypoints": [[1.0 + i, 3.0]]}
+        for i in range(64)
+    ]  # fmt: skip
+    s = scenario_from_mapping(
+        {
+            "name": "many", "title": "many", "timeout_s": 10, "d_min_m": 0.5, "horizon_s": 1.5,
+            "workspace": {"x_m": [0, 70], "y_m": [0, 4]},
+            "zone": {"center": [30, 2], "length_m": 1, "width_m": 1}, "robots": robots,
+        },
+        "many.yaml",
+    )  # fmt: skip
+    reason = sim.batch.supports(s, load_rules(resolve("rules", "independent")))
+    assert reason is not None and "\n" not in reason and "63 robots" in reason
+    with pytest.raises(ValueError, match="63 robots"):
+        sim.batch.run_trials(s, load_rules(resolve("rules", "independent")), 0, [0])
+
+
+def test_supports_without_numba_says_how_to_get_it(monkeypatch: pytest.MonkeyPatch) -> None:
+    real = importlib.util.find_spec
+    monkeypatch.setattr(
+        importlib.util, "find_spec", lambda name, *a: None if name == "numba" else real(name, *a)
+    )
+    s, r = (
+        load_scenario(resolve("scenarios", "s2_intersection")),
+        load_rules(resolve("rules", "independent")),
+    )
+    assert sim.batch.supports(s, r) == "the batch engine needs numba: pip install 'sa-rules[fast]'"
+
+
+_SYNTHETIC = """
+name: synthetic
+rules:
+  - id: arithmetic
+    description: numbers, division (by 0 too), calls and unary minus
+    when: self.score / other.distance_m > 2 * abs(-self.urgency) + min(self.rank, other.rank, 3)
+    action: yield
+  - id: enums
+    description: an enumeration compared, and listed
+    when: self.arm in ['sensing', 'waiting'] or (other.action == 'back_off' and not self.loaded)
+    action: wait
+    hold_until: self.held_s >= 1.5 or max(self.queue_position, 0) != 0
+  - id: counts
+    description: integers and booleans
+    when: others.count - zone.occupants <= 0 and projection.robot_conflict != false
+    action: back_off
+  - id: rest
+    description: the rest
+    when: not self.at_goal
+    action: proceed
+default_action: yield
+"""
+
+
+def _random_facts(rng: np.random.Generator) -> dict:
+    facts = default_facts()
+    for path, (t, _) in FIELDS.items():
+        if t is bool:
+            facts[path] = bool(rng.integers(2))
+        elif t is int:
+            facts[path] = int(rng.integers(0, 4))
+        elif t is float:
+            facts[path] = float(rng.choice([0.0, rng.uniform(-3, 3)]))
+        else:
+            facts[path] = list(t)[rng.integers(len(t))]
+    return facts
+
+
+def _slots(facts: dict, paths: list[str]) -> np.ndarray:
+    def value(v: object) -> float:
+        if isinstance(v, (Action, ArmState)):
+            return float(list(type(v)).index(v))
+        return float(v)  # type: ignore[arg-type]
+
+    return np.array([value(facts[p]) for p in paths])
+
+
+@pytest.mark.parametrize("source", [*PAPER_METHODS, "synthetic"])
+def test_a_rule_sets_kernel_decides_as_its_scalar_form(source: str) -> None:
+    """On random facts and latches, the compiled kernel picks the rule first_match picks."""
+    rules = (
+        parse_rules(_SYNTHETIC) if source == "synthetic" else load_rules(resolve("rules", source))
+    )
+    decide = kernel(rules)
+    paths, _ = fact_slots(rules)
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        facts = _random_facts(rng)
+        k = int(rng.integers(-1, len(rules.rules)))
+        latched = rules.ids[k] if k >= 0 else None
+        expected = rules.first_match(facts, latched).rule
+        got = decide(_slots(facts, paths), k)
+        assert (rules.ids[got] if got >= 0 else None) == expected, facts
+
+
+def test_importing_the_package_does_not_import_numba() -> None:
+    code = "import sim, sim.batch, sys; assert 'numba' not in sys.modules"
+    subprocess.run([sys.executable, "-c", code], check=True)
+
+
+@pytest.mark.parametrize("family", ["aisle", "blocked", "corridor", "crossing", "multi"])
+def test_sampled_layouts_give_the_scalar_records(family: str) -> None:
+    """Layouts of every shipped family (as `sa-rules stress` samples them), every paper rule
+    set: records identical, whether the loop finished the trial or handed it back."""
+    f = load_family(Path(__file__).parents[1] / "scenarios" / "families" / f"{family}.yaml")
+    for index in range(3):
+        s = f.sample(0, index).scenario
+        for method in PAPER_METHODS:
+            r = load_rules(resolve("rules", method))
+            assert sim.batch.run_trials(s, r, 0, [0]) == [run_trial(s, r, 0, 0)]
+
+
+def test_the_loops_engine_stamp_is_the_hash_of_the_helpers_it_calls() -> None:
+    """numba's cache of the loop sees only loop.py: the stamp makes a change to the helpers
+    change loop.py too (set ENGINE to the value this test names)."""
+    from sim.batch import loop
+
+    here = Path(loop.__file__).parent
+    digest = hashlib.sha256()
+    for name in ("core.py", "stages.py", "layout.py"):
+        digest.update((here / name).read_bytes())
+    assert loop.ENGINE == digest.hexdigest()[:16]
