@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from cli.main import _distinct, _output, _pool_options, _rules, main
+from cli.main import _distinct, _engine_option, _output, _pool_options, _rules, main
 from sa_rules.errors import SaRulesError
 
 
@@ -92,6 +92,7 @@ def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:
     help="Perturbed trials per layout and rule set.",
 )
 @_pool_options
+@_engine_option
 @click.option(
     "--search",
     is_flag=True,
@@ -124,7 +125,7 @@ def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:
     default="rich",
     show_default=True,
 )
-def stress(methods, family, n, seed, trials, workers, dask, search, out, resume, failures_dir, shrink_limit, fmt) -> None:  # fmt: skip
+def stress(methods, family, n, seed, trials, workers, dask, engine, search, out, resume, failures_dir, shrink_limit, fmt) -> None:  # fmt: skip
     """Run each rule set RULES on N sampled layouts of a family, judged against the oracle.
 
     The oracle drives the robots one at a time in every order; a layout no order solves is
@@ -142,6 +143,9 @@ def stress(methods, family, n, seed, trials, workers, dask, search, out, resume,
         raise SaRulesError("needs --out FILE.jsonl (the log to continue)", field="--resume")
     fam = _family(family)
     rss = _distinct([_rules(m) for m in methods], "rule set")
+    from sim.campaign import resolve_engine
+
+    engine = resolve_engine(engine)
     protocol = {
         "family": {"name": fam.name, "file": Path(fam.source).name, "sha256": fam.sha256},
         "methods": [{"name": r.name, "file": Path(r.source).name, "sha256": r.sha256} for r in rss],
@@ -161,7 +165,9 @@ def stress(methods, family, n, seed, trials, workers, dask, search, out, resume,
     results: list[dict] = []
     console = _progress_console()
     try:
-        for result in _results(fam, rss, n, seed, trials, search, workers, dask, log, console):
+        for result in _results(
+            fam, rss, n, seed, trials, search, workers, dask, engine, log, console
+        ):
             tally.add(result)
             if failures_dir is not None and result["text"] is not None:
                 failing.append(result)
@@ -198,7 +204,7 @@ def _progress_console():
     return Console(stderr=True)
 
 
-def _results(fam, rss, n, seed, trials, search, workers, dask, log, console):
+def _results(fam, rss, n, seed, trials, search, workers, dask, engine, log, console):
     """Every layout's result in index order (see sim.stress.stream), with a progress bar."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
@@ -214,7 +220,7 @@ def _results(fam, rss, n, seed, trials, search, workers, dask, log, console):
             fam, tuple(r.source for r in rss), n, seed, trials,
             search=search, workers=workers or os.cpu_count() or 1, dask=dask,
             done=log.done if log is not None else None,
-            on_fresh=log.append if log is not None else None,
+            on_fresh=log.append if log is not None else None, engine=engine,
         ):  # fmt: skip
             bar.advance(job)
             yield result

@@ -118,6 +118,16 @@ def _pool_options(command):
     return command
 
 
+_engine_option = click.option(
+    "--engine",
+    type=click.Choice(["auto", "batch", "scalar"]),
+    default="auto",
+    show_default=True,
+    help="batch: the compiled engine (needs the fast extra: numba), records identical to the "
+    "scalar one's; auto: batch where it is installed and supports the scenario, else scalar.",
+)
+
+
 @main.command()
 @_one_trial
 @click.option("--json", "as_json", is_flag=True, help="Print the trial record as JSON.")
@@ -213,6 +223,7 @@ def run(scenario, rules, seed, trial, as_json, bag, cmd_type, live, host, port, 
     help="Number of base seeds (0, 1, ...); trials are spread over them.",
 )
 @_pool_options
+@_engine_option
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
@@ -257,6 +268,7 @@ def trials(
     seeds,
     workers,
     dask,
+    engine,
     out,
     resume,
     paper,
@@ -282,7 +294,7 @@ def trials(
     scs = _distinct([_scenario(s) for s in scenarios or PAPER_SCENARIOS], "scenario")
     rss = _distinct([_rules(m) for m in methods or PAPER_METHODS], "rule set")
     base_seeds = list(range(min(seeds, trials)))
-    jobs = plan(scs, rss, trials, base_seeds)
+    jobs = plan(scs, rss, trials, base_seeds, engine)
     workers = workers or os.cpu_count() or 1
     protocol = {
         "scenarios": [

@@ -7,6 +7,7 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
+from sa_rules.errors import SaRulesError
 from sa_rules.liveness import require_fit
 from sa_rules.rules import RuleSet, load_rules
 from sim.parallel import run_all
@@ -20,24 +21,62 @@ class Job:
     rules: str  # path
     seed: int
     trial: int
+    engine: str = "scalar"
+    """"scalar" (sim.trial.run_trial) or "batch" (sim.batch: the same record, compiled)."""
+
+
+ENGINES = ("auto", "batch", "scalar")
+"""auto: the batch engine for every cell it supports (numba installed), the scalar one for the
+rest; batch: the same, but numba must be installed; scalar: the reference engine only."""
 
 
 def plan(
-    scenarios: list[Scenario], rulesets: list[RuleSet], trials: int, seeds: list[int]
+    scenarios: list[Scenario],
+    rulesets: list[RuleSet],
+    trials: int,
+    seeds: list[int],
+    engine: str = "scalar",
 ) -> list[Job]:
     """Trial k of a cell uses base seed ``seeds[k % len(seeds)]`` and index ``k // len(seeds)``.
 
     A rule set that tells fewer robots apart than a scenario has is refused here, before any
-    trial runs or a log is started."""
+    trial runs or a log is started; so is ``engine="batch"`` without numba. Records are the
+    same whichever engine runs a cell."""
     for s in scenarios:
         for r in rulesets:
             require_fit(r, [robot.id for robot in s.spec.robots])
+    engine = resolve_engine(engine)
+    runs = {(s.source, r.source): cell_engine(engine, s, r) for s in scenarios for r in rulesets}
     return [
-        Job(s.source, r.source, seeds[k % len(seeds)], k // len(seeds))
+        Job(s.source, r.source, seeds[k % len(seeds)], k // len(seeds), runs[s.source, r.source])
         for s in scenarios
         for r in rulesets
         for k in range(trials)
     ]
+
+
+def resolve_engine(engine: str) -> str:
+    """The engine that runs the campaign, batch or scalar, for the one asked for (see
+    :data:`ENGINES`); batch asked for without numba installed is refused in one line."""
+    if engine == "scalar":
+        return "scalar"
+    from sim import batch
+
+    if batch.installed():
+        return "batch"
+    if engine == "batch":
+        raise SaRulesError(batch.NEEDS_NUMBA, field="--engine")
+    return "scalar"
+
+
+def cell_engine(engine: str, scenario: Scenario, rules: RuleSet) -> str:
+    """The engine that runs a cell: ``engine`` (resolved) where it supports the cell."""
+    if engine == "batch":
+        from sim.batch import supports
+
+        if supports(scenario, rules) is None:
+            return "batch"
+    return "scalar"
 
 
 _CACHE: dict[str, Any] = {}
@@ -51,12 +90,12 @@ def load_once(path: str, loader: Callable[[str], Any]) -> Any:
 
 
 def run_job(job: Job) -> dict[str, Any]:
-    return run_trial(
-        load_once(job.scenario, load_scenario),
-        load_once(job.rules, load_rules),
-        job.seed,
-        job.trial,
-    )
+    scenario, rules = load_once(job.scenario, load_scenario), load_once(job.rules, load_rules)
+    if job.engine == "batch":
+        from sim.batch import run_one
+
+        return run_one(scenario, rules, job.seed, job.trial)
+    return run_trial(scenario, rules, job.seed, job.trial)
 
 
 def run_jobs(
@@ -66,7 +105,14 @@ def run_jobs(
     *,
     dask: str | None = None,
 ) -> list[dict[str, Any]]:
-    """Run ``jobs`` (see :mod:`sim.parallel` for where); results come back in job order."""
+    """Run ``jobs`` (see :mod:`sim.parallel` for where); results come back in job order.
+    The batch engine and its rule kernels are loaded (compiled, the first time) here, before
+    any worker forks, so that the workers share them."""
+    batch = sorted({j.rules for j in jobs if j.engine == "batch"})
+    if batch:
+        from sim.batch import load
+
+        load([load_once(path, load_rules) for path in batch])
     return run_all(run_job, jobs, workers, on_result, dask=dask)
 
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from sa_rules.rules import load_rules
-from sim.campaign import load_once
+from sim.campaign import cell_engine, load_once
 from sim.families import Family, Sample, load_family
 from sim.oracle import solve
 from sim.trial import run_trial
@@ -59,6 +59,9 @@ class LayoutTask:
     trials: int = 1
     steer: dict[str, list[float]] | None = None
     """A search's bucket probabilities per named draw (None: plain random sampling)."""
+    engine: str = "scalar"
+    """"batch": run each trial on the batch engine where it supports the layout (the records
+    are the same; see sim.campaign.ENGINES)."""
 
 
 def sample_layout(task: LayoutTask) -> Sample:
@@ -79,8 +82,11 @@ def run_layout(task: LayoutTask) -> dict[str, Any]:
     results = []
     for path in task.rules:
         rules = load_once(path, load_rules)
+        run = run_trial
+        if cell_engine(task.engine, sample.scenario, rules) == "batch":
+            from sim.batch import run_one as run
         for k in range(task.trials):
-            rec = run_trial(sample.scenario, rules, task.seed, k)
+            rec = run(sample.scenario, rules, task.seed, k)
             kind = category(rec)
             results.append(
                 {
@@ -259,14 +265,20 @@ def stream(
     dask: str | None = None,
     done: dict[tuple, dict[str, Any]] | None = None,
     on_fresh: Callable[[dict[str, Any]], Any] | None = None,
+    engine: str = "scalar",
 ) -> Iterator[dict[str, Any]]:
     """The results of layouts 0 … n-1 in index order: from ``done`` (a resumed log) when it
     has them, else run (``on_fresh`` sees each new one first). With ``search`` the layouts are
-    drawn in rounds, each steered by the rounds before it (:mod:`sim.search`)."""
+    drawn in rounds, each steered by the rounds before it (:mod:`sim.search`). ``engine``:
+    "batch" or "scalar", as sim.campaign.resolve_engine gives it (the results are the same)."""
     from sim.parallel import Workers
     from sim.search import CrossEntropy
 
     done = done or {}
+    if engine == "batch":
+        from sim.batch import load
+
+        load([load_once(path, load_rules) for path in rules])  # before the workers fork
 
     def key(t: LayoutTask) -> tuple:
         return (family.name, t.seed, t.index)
@@ -288,14 +300,17 @@ def stream(
 
     with Workers(workers, dask) as pool:  # one pool (or cluster) for every round
         if not search:
-            tasks = [LayoutTask(family.source, seed, i, rules, trials) for i in range(n)]
+            tasks = [
+                LayoutTask(family.source, seed, i, rules, trials, None, engine) for i in range(n)
+            ]
             yield from run(pool, tasks)
             return
         ce = CrossEntropy()
         for lo, hi in ce.rounds(n):
             steer = ce.steer()
             tasks = [
-                LayoutTask(family.source, seed, i, rules, trials, steer) for i in range(lo, hi)
+                LayoutTask(family.source, seed, i, rules, trials, steer, engine)
+                for i in range(lo, hi)
             ]
             batch = list(run(pool, tasks))
             ce.update(batch)

@@ -240,3 +240,61 @@ def test_the_loops_engine_stamp_is_the_hash_of_the_helpers_it_calls() -> None:
     for name in ("core.py", "stages.py", "layout.py"):
         digest.update((here / name).read_bytes())
     assert loop.ENGINE == digest.hexdigest()[:16]
+
+
+# --- the engine option of trials and stress ----------------------------------------------------
+
+
+def _cli(*args: str):
+    from click.testing import CliRunner
+
+    from cli.main import main
+
+    return CliRunner().invoke(main, list(args))
+
+
+def test_trials_on_the_batch_engine_write_the_scalar_json(tmp_path: Path) -> None:
+    """`trials --engine batch` and `--engine scalar` write the same file, byte for byte."""
+    out = {}
+    for engine in ("batch", "scalar"):
+        out[engine] = tmp_path / f"{engine}.json"
+        res = _cli("trials", "--trials", "3", "--workers", "1", "--engine", engine, "--out", str(out[engine]))  # fmt: skip
+        assert res.exit_code == 0, res.output
+    assert out["batch"].read_bytes() == out["scalar"].read_bytes()
+
+
+def test_stress_on_the_batch_engine_gives_the_scalar_results() -> None:
+    """The same stress table and layouts, each engine (a multi layout's back-off included)."""
+    args = ("stress", "situation_aware", "independent", "--family", "multi", "--n", "6", "--workers", "1", "--format", "json")  # fmt: skip
+    batch, scalar = _cli(*args, "--engine", "batch"), _cli(*args, "--engine", "scalar")
+    assert batch.exit_code == scalar.exit_code == 0, batch.output
+    assert batch.stdout == scalar.stdout
+
+
+def test_engine_batch_without_numba_is_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Asked for by name, the batch engine without numba is refused before anything runs;
+    `auto` runs the scalar engine instead."""
+    monkeypatch.setattr(sim.batch, "installed", lambda: False)
+    res = _cli("trials", "--trials", "1", "--workers", "1", "--engine", "batch")
+    assert res.exit_code == 2
+    assert res.stderr.splitlines() == [f"error: --engine: {sim.batch.NEEDS_NUMBA}"]
+    from sim.campaign import resolve_engine
+
+    assert resolve_engine("auto") == "scalar"
+
+
+def _plain(x) -> bool:
+    """Only the built-in types sim.trial._record uses (numpy scalars compare equal but round
+    and format differently downstream)."""
+    if isinstance(x, dict):
+        return all(type(k) is str and _plain(v) for k, v in x.items())
+    if isinstance(x, list):
+        return all(_plain(v) for v in x)
+    return x is None or type(x) in (bool, int, float, str)
+
+
+def test_records_hold_only_built_in_types() -> None:
+    """Every value of a batch record is of a built-in type, as in the scalar record."""
+    s = load_scenario(EXAMPLES / "s2_three_robots.yaml")
+    records, _ = run_cell(s, load_rules(resolve("rules", "situation_aware")), 0, range(3))
+    assert all(_plain(r) for r in records)

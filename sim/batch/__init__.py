@@ -15,11 +15,18 @@ from typing import Any
 from sa_rules.rules import RuleSet
 from sim.scenario import Scenario
 
+NEEDS_NUMBA = "the batch engine needs numba: pip install 'sa-rules[fast]'"
+
+
+def installed() -> bool:
+    """numba is installed (the batch engine's one extra dependency)."""
+    return importlib.util.find_spec("numba") is not None
+
 
 def supports(scenario: Scenario, rules: RuleSet) -> str | None:
     """None if :func:`run_trials` can run the cell; else the reason, in one line."""
-    if importlib.util.find_spec("numba") is None:
-        return "the batch engine needs numba: pip install 'sa-rules[fast]'"
+    if not installed():
+        return NEEDS_NUMBA
     from sim.batch.layout import supports as layout_supports
 
     reason = layout_supports(scenario, rules)
@@ -43,3 +50,19 @@ def run_trials(
     from sim.batch.engine import run_trials as run
 
     return run(scenario, rules, seed, trials)
+
+
+def load(rulesets: list[RuleSet]) -> None:
+    """Compile (the first time; later, load from the cache) the loop and these rule sets'
+    kernels in this process: called before a pool's workers fork, so that they share them."""
+    from sim.batch.engine import kernel
+
+    for rules in rulesets:
+        kernel(rules)
+
+
+def run_one(scenario: Scenario, rules: RuleSet, seed: int, trial: int) -> dict[str, Any]:
+    """One trial's record (``run_trial``'s), for a cell :func:`supports` accepts."""
+    from sim.batch.engine import run_one as run
+
+    return run(scenario, rules, seed, trial)

@@ -26,20 +26,39 @@ def run_cell(
     """The records of ``trials`` of the cell with base ``seed``, and the trials among them
     that the loop could not finish, which the scalar engine ran, each with the reason
     (:data:`sim.batch.layout.BAILS`)."""
-    cell = Cell(scenario, rules)
-    decide = kernel(rules)
+    cell, decide = Cell(scenario, rules), kernel(rules)
     out, handed_back = [], []
     for t in trials:
-        start = cell.start(seed, t)
-        arrays = cell.outputs()
-        x, y, th, wp = (a.copy() for a in start)
-        status = run(
-            decide, x, y, th, wp, cell.paths, cell.plen, cell.spec, cell.gains, cell.site,
-            cell.zone, cell.boxes, cell.table, cell.slots, cell.n_ticks, *arrays.values(),
-        )  # fmt: skip
-        if status == OK:
-            out.append(cell.record(seed, t, start, arrays))
-        else:
-            out.append(run_trial(scenario, rules, seed, t))
-            handed_back.append((t, BAILS[status]))
+        record, bail = _run(cell, decide, seed, t)
+        out.append(record)
+        if bail is not None:
+            handed_back.append((t, bail))
     return out, handed_back
+
+
+_CELLS: dict[tuple[int, int], tuple[Scenario, RuleSet, Cell]] = {}
+
+
+def run_one(scenario: Scenario, rules: RuleSet, seed: int, trial: int) -> dict[str, Any]:
+    """One trial's record, the cell's arrays built once per process (the campaign's jobs are
+    single trials; the last few cells are kept)."""
+    key = (id(scenario), id(rules))
+    if key not in _CELLS:
+        if len(_CELLS) >= 16:
+            _CELLS.pop(next(iter(_CELLS)))
+        _CELLS[key] = (scenario, rules, Cell(scenario, rules))  # the objects keep their ids
+    return _run(_CELLS[key][2], kernel(rules), seed, trial)[0]
+
+
+def _run(cell: Cell, decide, seed: int, t: int) -> tuple[dict[str, Any], str | None]:
+    """Trial ``t`` on the loop, or on the scalar engine if the loop hands it back (and why)."""
+    start = cell.start(seed, t)
+    arrays = cell.outputs()
+    x, y, th, wp = (a.copy() for a in start)
+    status = run(
+        decide, x, y, th, wp, cell.paths, cell.plen, cell.spec, cell.gains, cell.site,
+        cell.zone, cell.boxes, cell.table, cell.slots, cell.n_ticks, *arrays.values(),
+    )  # fmt: skip
+    if status == OK:
+        return cell.record(seed, t, start, arrays), None
+    return run_trial(cell.scenario, cell.rules, seed, t), BAILS[status]

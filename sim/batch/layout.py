@@ -210,7 +210,7 @@ class Cell:
         dt = spec.dt_s
         ro, tr = out["o_robot"], out["o_trial"]
         x0, y0, th0, _ = start
-        arrived = [None if ro[i, 0] < 0 else ro[i, 0] * dt for i in range(len(ids))]
+        arrived = [None if ro[i, 0] < 0 else int(ro[i, 0]) * dt for i in range(len(ids))]
         success = all(a is not None for a in arrived)
         time_s = max(arrived) if success else spec.timeout_s
         rule_names = [*rules.ids, "(default)"]

@@ -138,7 +138,7 @@ def _contains(items, n_items, j):
     return False
 
 
-ENGINE = "cb21fe10f43af864"
+ENGINE = "08f43e2fd7fd0799"
 """sha256 of core.py, stages.py and layout.py (16 digits), so that changing them changes this
 file, and numba compiles :func:`run` again (tests/test_batch.py checks it is up to date)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
