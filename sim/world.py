@@ -80,7 +80,7 @@ class Body:
 
     def has_recovery(self) -> bool:
         """A recovery path is drawn, or one is planned around what blocks the default route."""
-        if self.spec.recovery is not None or self.on_recovery:
+        if self.spec.recovery_path or self.on_recovery:  # drawn: spec.recovery, not built here
             return True
         if not self._may_plan:  # the hot path: no obstacle to plan around
             return False
