@@ -63,13 +63,16 @@ def filter_command(
         gap = math.hypot(pose.x - opose.x, pose.y - opose.y)
         if gap - reach - abs(ocmd.v) * n * dt >= d_min:  # cannot come within d_min this horizon
             continue
-        still = (pose.x,) * n, (pose.y,) * n
         for outcome in (ocmd,) if ocmd == STOP else (ocmd, STOP):  # a stop has one outcome
             theirs = rollout(opose, outcome, dt, n)
             moving = distances(mine.xs, mine.ys, theirs.xs, theirs.ys)
-            standing = distances(*still, theirs.xs, theirs.ys)
-            for k, (d, d_still) in enumerate(zip(moving, standing, strict=True)):
-                if d < d_min and d < d_still - 1e-12:
+            if min(moving) >= d_min:
+                continue
+            for k, d in enumerate(moving):
+                if d >= d_min:
+                    continue
+                d_still = math.hypot(pose.x - theirs.xs[k], pose.y - theirs.ys[k])
+                if d < d_still - 1e-12:  # closer than standing still would be
                     return Verdict(True, STOP, "robot", oid, d, (k + 1) * dt)
     for i, box in enumerate(site.inflated_obstacles):
         s0 = signed_distance(pose.x, pose.y, box)
@@ -81,8 +84,7 @@ def filter_command(
             return Verdict(True, STOP, "obstacle", f"obstacle[{i}]", s, (k + 1) * dt)
     free = site.free_space
     if free is not None:  # walls are static and a kinematic robot stops at once: one step ahead
-        out0 = distance_to_rect(pose.x, pose.y, free)
         out = distance_to_rect(mine.xs[0], mine.ys[0], free)
-        if out > 0.0 and out > out0 + 1e-12:
+        if out > 0.0 and out > distance_to_rect(pose.x, pose.y, free) + 1e-12:
             return Verdict(True, STOP, "wall", "workspace wall", -out, dt)
     return Verdict(False, requested)
