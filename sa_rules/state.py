@@ -30,11 +30,16 @@ class _Model(BaseModel):
         The hot path makes several of these per tick from values that were validated when the
         scenario loaded; ``model_construct`` costs more than the rest of the tick. The result
         equals ``model_validate`` of the same values (a test keeps it so). ``values`` becomes
-        the instance's ``__dict__`` (a dict, not keywords: a keyword call costs a copy).
+        the instance's ``__dict__`` (a dict, not keywords: a keyword call costs a copy). Every
+        field given, the fields set is every field: one set per model, shared by its instances
+        (pydantic changes it only on an unfrozen model or a copy, which copies it first).
         """
         obj = _new(cls)
         _setattr(obj, "__dict__", values)
-        _set_fields_set(obj, set(values))
+        fields = _EVERY_FIELD.get(cls)
+        if fields is None:
+            fields = _EVERY_FIELD[cls] = set(cls.model_fields)
+        _set_fields_set(obj, fields)
         _set_extra(obj, None)
         _set_private(obj, None)
         return obj
@@ -45,6 +50,7 @@ _new, _setattr = object.__new__, object.__setattr__
 _set_fields_set = vars(BaseModel)["__pydantic_fields_set__"].__set__
 _set_extra = vars(BaseModel)["__pydantic_extra__"].__set__
 _set_private = vars(BaseModel)["__pydantic_private__"].__set__
+_EVERY_FIELD: dict[type, set[str]] = {}
 
 
 class RobotObservation(_Model):
