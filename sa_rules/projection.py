@@ -102,10 +102,13 @@ def project(
                 min_d[i] = d_i
             if d_j < min_d[j]:
                 min_d[j] = d_j
-            # both must be able to reach the zone within the horizon
-            if near[i] and inear[j] and zone_clash(i, j):
+            # both must be able to reach the zone within the horizon; moving as intended, the
+            # two checks are one (the same tracks, and_ commutes)
+            clash_i = near[i] and inear[j] and zone_clash(i, j)
+            clash_j = clash_i if same[i] and same[j] else near[j] and inear[i] and zone_clash(j, i)
+            if clash_i:
                 zone_conflict[i] = True
-            if near[j] and inear[i] and zone_clash(j, i):
+            if clash_j:
                 zone_conflict[j] = True
     out: dict[str, RobotProjection] = {}
     for rid in ids:
