@@ -35,68 +35,64 @@ def project(
     ids = list(robots)
     intended = requested if intended is None else intended
     zone_d = state.zone.distance_m
-    paths, ipaths, same, standing, reach, near, inear = {}, {}, {}, {}, {}, {}, {}
+    # per robot: its track as requested and as intended (one track when the two commands are
+    # the same), its reach as requested, whether it can reach the zone within the horizon
+    # moving as requested / as intended, and whether it intends to stand
+    moves: dict[str, tuple[Track, Track, float, bool, bool, bool]] = {}
     for rid in ids:
         pose, cmd, intent = robots[rid].pose, requested[rid], intended[rid]
-        paths[rid] = path = rollout(pose, cmd, dt, n)
-        reach[rid] = r = abs(cmd.v) * n * dt
-        # which robots can reach the zone within the horizon, moving as requested / as intended
-        near[rid] = zone_d[rid] <= r
+        path = rollout(pose, cmd, dt, n)
+        r = abs(cmd.v) * n * dt
+        near = zone_d[rid] <= r
         if intent == cmd:
-            same[rid], ipaths[rid], inear[rid] = True, path, near[rid]
+            moves[rid] = (path, path, r, near, near, intent == STOP)
         else:
-            same[rid], ipaths[rid] = False, rollout(pose, intent, dt, n)
-            inear[rid] = zone_d[rid] <= abs(intent.v) * n * dt
-        standing[rid] = intent == STOP
-    # per robot and track (requested, intended), when needed: which samples are in the zone
-    in_zone: dict[tuple[str, bool], list[bool]] = {}
+            inear = zone_d[rid] <= abs(intent.v) * n * dt
+            moves[rid] = (path, rollout(pose, intent, dt, n), r, near, inear, intent == STOP)
+    # per track (by identity), when needed: which samples are in the zone
+    in_zone: dict[int, list[bool]] = {}
 
-    def samples_in_zone(rid: str, as_intended: bool) -> list[bool]:
-        key = (rid, as_intended and not same[rid])
-        if key not in in_zone:
-            track = ipaths[rid] if key[1] else paths[rid]
+    def samples_in_zone(track: Track) -> list[bool]:
+        got = in_zone.get(id(track))
+        if got is None:
             xmin, ymin, xmax, ymax = zone
-            in_zone[key] = [
+            got = in_zone[id(track)] = [
                 xmin <= x <= xmax and ymin <= y <= ymax  # geometry.inside, inlined
                 for x, y in zip(track.xs, track.ys, strict=True)
             ]
-        return in_zone[key]
+        return got
 
-    def zone_clash(mover: str, other: str) -> bool:
-        """``mover`` as requested and ``other`` as intended are in the zone at the same time."""
-        return any(map(and_, samples_in_zone(mover, False), samples_in_zone(other, True)))
+    def zone_clash(mover: Track, other: Track) -> bool:
+        """One robot's track as requested and another's as intended are in the zone at once."""
+        return any(map(and_, samples_in_zone(mover), samples_in_zone(other)))
 
     conflicts_with: dict[str, list[str]] = {rid: [] for rid in ids}
     in_way: dict[str, list[str]] = {rid: [] for rid in ids}
     zone_conflict = dict.fromkeys(ids, False)
     min_d = dict.fromkeys(ids, math.inf)
     for a, i in enumerate(ids):
+        ti, ui, ri, near_i, inear_i, stands_i = moves[i]
+        pi = robots[i].pose
         for j in ids[a + 1 :]:
-            pi, pj = robots[i].pose, robots[j].pose
+            tj, uj, rj, near_j, inear_j, stands_j = moves[j]
+            pj = robots[j].pose
             d0 = math.hypot(pi.x - pj.x, pi.y - pj.y)
-            ti, tj = paths[i], paths[j]
+            both_as_intended = ti is ui and tj is uj
             # i moving as requested against j as intended, and the other way round
-            d_i = min(distances(ti.xs, ti.ys, ipaths[j].xs, ipaths[j].ys))
-            if same[i] and same[j]:
-                d_j = d_i
-            else:
-                d_j = min(distances(ipaths[i].xs, ipaths[i].ys, tj.xs, tj.ys))
+            d_i = min(distances(ti.xs, ti.ys, uj.xs, uj.ys))
+            d_j = d_i if both_as_intended else min(distances(ui.xs, ui.ys, tj.xs, tj.ys))
             # some predicted distance below d_min and below the current one (closing only)
-            if d_i < d_min and d_i < d0:
+            closing_i = d_i < d_min and d_i < d0
+            closing_j = d_j < d_min and d_j < d0
+            if closing_i:
                 conflicts_with[i].append(j)
-            if d_j < d_min and d_j < d0:
+            if closing_j:
                 conflicts_with[j].append(i)
             # and against where the other stands now (the safety filter's other outcome; the
             # check above when the other intends to stand)
-            if standing[j]:
-                if j in conflicts_with[i]:
-                    in_way[i].append(j)
-            elif d0 - reach[i] < d_min and _closes(ti, pj, d_min, d0):
+            if closing_i if stands_j else d0 - ri < d_min and _closes(ti, pj, d_min, d0):
                 in_way[i].append(j)
-            if standing[i]:
-                if i in conflicts_with[j]:
-                    in_way[j].append(i)
-            elif d0 - reach[j] < d_min and _closes(tj, pi, d_min, d0):
+            if closing_j if stands_i else d0 - rj < d_min and _closes(tj, pi, d_min, d0):
                 in_way[j].append(i)
             if d_i < min_d[i]:
                 min_d[i] = d_i
@@ -104,8 +100,8 @@ def project(
                 min_d[j] = d_j
             # both must be able to reach the zone within the horizon; moving as intended, the
             # two checks are one (the same tracks, and_ commutes)
-            clash_i = near[i] and inear[j] and zone_clash(i, j)
-            clash_j = clash_i if same[i] and same[j] else near[j] and inear[i] and zone_clash(j, i)
+            clash_i = near_i and inear_j and zone_clash(ti, uj)
+            clash_j = clash_i if both_as_intended else near_j and inear_i and zone_clash(tj, ui)
             if clash_i:
                 zone_conflict[i] = True
             if clash_j:
@@ -114,11 +110,12 @@ def project(
     for rid in ids:
         pose = robots[rid].pose
         obstacle_conflict = False
+        path, _, reach = moves[rid][:3]
         for box in site.inflated_obstacles:
             s0 = signed_distance(pose.x, pose.y, box)
-            if s0 > reach[rid]:  # the box is farther than the horizon's travel
+            if s0 > reach:  # the box is farther than the horizon's travel
                 continue
-            obstacle_conflict = enters_box(paths[rid], box, s0) is not None
+            obstacle_conflict = enters_box(path, box, s0) is not None
             if obstacle_conflict:
                 break
         mine, way = conflicts_with[rid], in_way[rid]
