@@ -84,19 +84,19 @@ def evaluate(
     }
     ctx = context(state, scores, ruleset.tie_margin, explain or ruleset.reads_queue, site)
     all_facts = build_facts(state, ctx, None if explain else ruleset.reads)
-    blames = ruleset.blames
+    blames, latching, defers = ruleset.blames, ruleset.latching, ctx.defers
     out = {}
     for rid in state.robots:
         facts = all_facts[rid]
         decision, results = decide(ruleset, facts, latches.get(rid), explain=explain)
-        latch = decision.rule if decision.rule in ruleset.latching else None
+        latch = decision.rule if decision.rule in latching else None
         rank = ctx.rank[rid]
         held_by = (
             _held_by(ctx, rid, blames.get(decision.rule)) if decision.action in HOLDING else ()
         )
         out[rid] = Evaluation(
             scores[rid], rank == 1, decision, latch, facts, results, rank, ctx.other[rid],
-            held_by, tuple(ctx.defers.get(rid, ())),
+            held_by, tuple(defers[rid]) if rid in defers else (),
         )  # fmt: skip
     return out
 
