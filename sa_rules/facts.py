@@ -312,6 +312,9 @@ def context(
     rank = ranks(state, scores, tie_margin)
     ids = list(robots)
     two = len(ids) == 2
+    if two and not queue and state.liveness is None:  # what the rest makes of such a tick
+        a, b = ids
+        return Context(scores, rank, [], frozenset(), {}, {a: b, b: a}, {}, {}, {})
     claimants: list[str] = []
     admitted: frozenset[str] = frozenset()
     queue_at: dict[str, int] = {}
