@@ -56,10 +56,16 @@ def project(
         got = in_zone.get(id(track))
         if got is None:
             xmin, ymin, xmax, ymax = zone
-            got = in_zone[id(track)] = [
-                xmin <= x <= xmax and ymin <= y <= ymax  # geometry.inside, inlined
-                for x, y in zip(track.xs, track.ys, strict=True)
-            ]
+            xs, ys = track.xs, track.ys
+            if xs.count(xs[0]) == n and ys.count(ys[0]) == n:  # standing (or turning) in place
+                x, y = xs[0], ys[0]
+                got = [xmin <= x <= xmax and ymin <= y <= ymax] * n
+            else:
+                got = [
+                    xmin <= x <= xmax and ymin <= y <= ymax  # geometry.inside, inlined
+                    for x, y in zip(xs, ys, strict=True)
+                ]
+            in_zone[id(track)] = got
         return got
 
     def zone_clash(mover: Track, other: Track) -> bool:
