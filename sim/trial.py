@@ -82,11 +82,10 @@ def control(
         e = evals[b.id]
         action = e.decision.action
         away = _away(state, coordinator.edges, b.id) if action is _BACK_OFF else ()
-        # a waiting robot stops short of the routes of those it waits for
+        # a waiting robot stops short of the routes of those it waits for (worked out only if
+        # it drives to where it waits)
         clear_of = (
-            tuple(route_of(state.robots[o]) for o in e.held_by)
-            if e.held_by and action is _WAIT
-            else ()
+            (route_of(state.robots[o]) for o in e.held_by) if e.held_by and action is _WAIT else ()
         )
         cmd = b.command_for(action, nominal[b.id], away, clear_of)
         if (action is _BACK_OFF or action is _WAIT) and cmd != STOP:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -129,12 +130,12 @@ class Body:
         action: Action,
         nominal: Command | None = None,
         away: tuple[tuple[float, float], ...] = (),
-        clear_of: tuple[list[tuple[float, float]], ...] = (),
+        clear_of: Iterable[list[tuple[float, float]]] = (),
     ) -> Command:
         """Turn a decision into a requested command (``nominal``: this tick's :meth:`nominal`,
         when the caller has it already; ``away``: the points a back-off drives away from (see
-        :attr:`away`); ``clear_of``: the remaining routes of the robots a
-        waiting one waits for, which it stops short of)."""
+        :attr:`away`); ``clear_of``: the remaining routes of the robots a waiting one waits
+        for, which it stops short of: empty, or an iterable read only if it has to)."""
         if self.at_goal:
             return STOP
         if action is _YIELD:
@@ -176,7 +177,7 @@ class Body:
             return self._backing_off()
         return nominal
 
-    def _waiting(self, clear_of: tuple[list[tuple[float, float]], ...] = ()) -> Command:
+    def _waiting(self, clear_of: Iterable[list[tuple[float, float]]] = ()) -> Command:
         """To the waiting point and stop there — short of it, if the point lies within d_min of
         the route of a robot it waits for, where the next step would come that close; after a
         back-off, stay where it ended."""
