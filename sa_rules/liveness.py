@@ -216,7 +216,8 @@ class Coordinator:
             held[rid] = held.get(rid, 0) + 1
             if holding and e.held_by:
                 cause = e.decision.rule or "(default)"
-                edges.extend(WaitEdge(rid, o, cause) for o in e.held_by)
+                for o in e.held_by:
+                    edges.append(WaitEdge(rid, o, cause))
             if v.intervened and v.reason == "robot" and v.against not in e.held_by:
                 edges.append(WaitEdge(rid, v.against, "safety filter"))
         if edges == self.edges:  # the same graph: the same cycles, still going on
