@@ -7,6 +7,7 @@ arithmetic does the same work without allocating geometry objects every tick.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from operator import sub
 from typing import Any, NamedTuple
 
@@ -143,6 +144,11 @@ def distances(
 ) -> list[float]:
     """Sample-by-sample distances between two tracks of equal length."""
     return list(map(math.hypot, map(sub, xs, oxs), map(sub, ys, oys)))
+
+
+def min_distance(xs: Iterable[float], ys: Iterable[float], oxs: Any, oys: Any) -> float:
+    """``min(distances(...))`` without making the list (``oxs``, ``oys``: any iterables)."""
+    return min(map(math.hypot, map(sub, xs, oxs), map(sub, ys, oys)))
 
 
 def enters_box(track: Any, box: Rect, s0: float, margin: float = 0.0) -> int | None:

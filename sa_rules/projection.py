@@ -11,9 +11,10 @@ already too close but separating are not flagged).
 from __future__ import annotations
 
 import math
+from itertools import repeat
 from operator import and_
 
-from sa_rules.geometry import distances, enters_box, signed_distance
+from sa_rules.geometry import enters_box, min_distance, signed_distance
 from sa_rules.motion import STOP, Command, Pose, Track, rollout
 from sa_rules.state import ConflictState, RobotProjection, Site, SituationState
 
@@ -85,8 +86,8 @@ def project(
             d0 = math.hypot(pi.x - pj.x, pi.y - pj.y)
             both_as_intended = ti is ui and tj is uj
             # i moving as requested against j as intended, and the other way round
-            d_i = min(distances(ti.xs, ti.ys, uj.xs, uj.ys))
-            d_j = d_i if both_as_intended else min(distances(ui.xs, ui.ys, tj.xs, tj.ys))
+            d_i = min_distance(ti.xs, ti.ys, uj.xs, uj.ys)
+            d_j = d_i if both_as_intended else min_distance(ui.xs, ui.ys, tj.xs, tj.ys)
             # some predicted distance below d_min and below the current one (closing only)
             closing_i = d_i < d_min and d_i < d0
             closing_j = d_j < d_min and d_j < d0
@@ -153,6 +154,5 @@ def project(
 
 def _closes(track: Track, other: Pose, d_min: float, d0: float) -> bool:
     """``track`` comes within ``d_min`` of a robot standing at ``other``, closer than now."""
-    n = len(track.xs)
-    d = min(distances(track.xs, track.ys, (other.x,) * n, (other.y,) * n))
+    d = min_distance(track.xs, track.ys, repeat(other.x), repeat(other.y))
     return d < d_min and d < d0
