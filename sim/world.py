@@ -296,7 +296,8 @@ class World:
             b.pose = Pose(x, y, wrap_angle(th))
             b.command = cmd
             b.action = actions[b.id]
-            b.note_position()
+            if b.action is _BACK_OFF or b.hold is not None:  # the only ones with any to note
+                b.note_position()
             b.wp = advance(b.pose, b.path, b.wp, b.gains)
             if (
                 b.arrived_s is None
