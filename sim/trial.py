@@ -81,6 +81,9 @@ def control(
     for b in bodies:
         e = evals[b.id]
         action = e.decision.action
+        if action is not _BACK_OFF and action is not _WAIT:
+            requested[b.id] = b.command_for(action, nominal[b.id])
+            continue
         away = _away(state, coordinator.edges, b.id) if action is _BACK_OFF else ()
         # a waiting robot stops short of the routes of those it waits for (worked out only if
         # it drives to where it waits)
@@ -88,7 +91,7 @@ def control(
             (route_of(state.robots[o]) for o in e.held_by) if e.held_by and action is _WAIT else ()
         )
         cmd = b.command_for(action, nominal[b.id], away, clear_of)
-        if (action is _BACK_OFF or action is _WAIT) and cmd != STOP:
+        if cmd != STOP:
             # A robot getting out of the way (backing off, or driving to where it waits) goes
             # only where it is free: not toward another robot, moving as intended or standing.
             others = [(o.id, o.pose, intended[o.id]) for o in bodies if o is not b]
@@ -169,8 +172,9 @@ def run_trial(
         metrics.update(state, evals, verdicts)
         # what this tick's decisions made of the wait-for graph (as a robot link sees it too)
         live = coordinator.liveness_state() if observer is not None else None
-        commands = {rid: v.command for rid, v in verdicts.items()}
-        actions = {rid: e.decision.action for rid, e in evals.items()}
+        commands, actions = {}, {}
+        for b in bodies:
+            commands[b.id], actions[b.id] = verdicts[b.id].command, evals[b.id].decision.action
         world.step(commands, actions, (tick + 1) * spec.dt_s)
         metrics.distance([(b.pose.x, b.pose.y) for b in bodies])
         coordinator.progress(tick + 1, _remaining(world))
