@@ -17,6 +17,7 @@ import math
 from collections.abc import Callable
 from enum import Enum
 from functools import lru_cache
+from itertools import count
 from typing import Any, NamedTuple
 
 from pydantic import BaseModel, Field
@@ -322,17 +323,15 @@ def context(
     if queue or not two:
         by_rank = rank.__getitem__
         parked = state.obstacles.parked_in_way
-        if parked:
-            defers = {
-                r: [o for o in way if not (r in parked.get(o, ()) and rank[r] < rank[o])]
-                for r, way in parked.items()
-            }
-            defers = {r: way for r, way in defers.items() if way}
+        for r, way in parked.items():
+            way = [o for o in way if not (r in parked.get(o, ()) and rank[r] < rank[o])]
+            if way:
+                defers[r] = way
         inside = sorted(z.inside, key=by_rank)
-        waiting = sorted(
-            (r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers),
-            key=by_rank,
-        )
+        waiting = [
+            r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers
+        ]
+        waiting.sort(key=by_rank)
         if len(waiting) > 1 and site is not None:
             # First those robots no other one, waiting where it is, is in the way of; when each
             # is in another's way, first one whose goal is not beside the others' routes.
@@ -344,7 +343,7 @@ def context(
         claimants = inside + waiting
         places = max(z.capacity, len(inside))
         admitted = frozenset(claimants[:places])
-        queue_at = {rid: k - places + 1 for k, rid in enumerate(claimants) if k >= places}
+        queue_at = dict(zip(claimants[places:], count(1)))
     if two:
         a, b = ids
         other = {a: b, b: a}
