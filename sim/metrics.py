@@ -129,7 +129,8 @@ class Metrics:
         if self.both_inside_at is None and len(z.inside) > self.capacity:
             self.both_inside_at = state.t_s
             self._reason(state.t_s, f"both inside the zone: {', '.join(z.inside)}")
-        if self.admitted_at is None:
+        # an admitted robot is inside or approaching: with no more of those, none to count
+        if self.admitted_at is None and len(z.inside) + len(z.approaching) > self.capacity:
             admitted = [
                 rid
                 for rid in state.robots
