@@ -112,7 +112,8 @@ def distance_to_polyline(x: float, y: float, points: list[tuple[float, float]]) 
     for (ax, ay), (bx, by) in zip(points, points[1:], strict=False):
         dx, dy = bx - ax, by - ay
         seg = dx * dx + dy * dy
-        t = 0.0 if seg == 0.0 else clip(((x - ax) * dx + (y - ay) * dy) / seg, 0.0, 1.0)
+        t = 0.0 if seg == 0.0 else ((x - ax) * dx + (y - ay) * dy) / seg
+        t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)  # clip(t, 0, 1), inlined: a hot loop
         d = math.hypot(x - ax - t * dx, y - ay - t * dy)
         if d < best:
             best = d
