@@ -74,7 +74,7 @@ def project(
         return any(map(and_, samples_in_zone(mover), samples_in_zone(other)))
 
     conflicts_with: dict[str, list[str]] = {rid: [] for rid in ids}
-    in_way: dict[str, list[str]] = {rid: [] for rid in ids}
+    in_way: dict[str, list[str]] = {}  # only the robots some robot stands in the way of
     zone_conflict = dict.fromkeys(ids, False)
     min_d = dict.fromkeys(ids, math.inf)
     for a, i in enumerate(ids):
@@ -98,9 +98,9 @@ def project(
             # and against where the other stands now (the safety filter's other outcome; the
             # check above when the other intends to stand)
             if closing_i if stands_j else d0 - ri < d_min and _closes(ti, pj, d_min, d0):
-                in_way[i].append(j)
+                in_way.setdefault(i, []).append(j)
             if closing_j if stands_i else d0 - rj < d_min and _closes(tj, pi, d_min, d0):
-                in_way[j].append(i)
+                in_way.setdefault(j, []).append(i)
             if d_i < min_d[i]:
                 min_d[i] = d_i
             if d_j < min_d[j]:
@@ -125,7 +125,7 @@ def project(
             obstacle_conflict = enters_box(path, box, s0) is not None
             if obstacle_conflict:
                 break
-        mine, way = conflicts_with[rid], in_way[rid]
+        mine, way = conflicts_with[rid], in_way.get(rid)
         robot_conflict = bool(mine)
         if way:
             mine = sorted(set(mine + way), key=ids.index)
