@@ -7,6 +7,7 @@ arithmetic does the same work without allocating geometry objects every tick.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from operator import sub
 from typing import Any, NamedTuple
 
@@ -111,7 +112,8 @@ def distance_to_polyline(x: float, y: float, points: list[tuple[float, float]]) 
     for (ax, ay), (bx, by) in zip(points, points[1:], strict=False):
         dx, dy = bx - ax, by - ay
         seg = dx * dx + dy * dy
-        t = 0.0 if seg == 0.0 else clip(((x - ax) * dx + (y - ay) * dy) / seg, 0.0, 1.0)
+        t = 0.0 if seg == 0.0 else ((x - ax) * dx + (y - ay) * dy) / seg
+        t = 0.0 if t < 0.0 else (1.0 if t > 1.0 else t)  # clip(t, 0, 1), inlined: a hot loop
         d = math.hypot(x - ax - t * dx, y - ay - t * dy)
         if d < best:
             best = d
@@ -143,6 +145,11 @@ def distances(
 ) -> list[float]:
     """Sample-by-sample distances between two tracks of equal length."""
     return list(map(math.hypot, map(sub, xs, oxs), map(sub, ys, oys)))
+
+
+def min_distance(xs: Iterable[float], ys: Iterable[float], oxs: Any, oys: Any) -> float:
+    """``min(distances(...))`` without making the list (``oxs``, ``oys``: any iterables)."""
+    return min(map(math.hypot, map(sub, xs, oxs), map(sub, ys, oys)))
 
 
 def enters_box(track: Any, box: Rect, s0: float, margin: float = 0.0) -> int | None:

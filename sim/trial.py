@@ -81,26 +81,24 @@ def control(
     for b in bodies:
         e = evals[b.id]
         action = e.decision.action
+        if action is not _BACK_OFF and action is not _WAIT:
+            requested[b.id] = b.command_for(action, nominal[b.id])
+            continue
         away = _away(state, coordinator.edges, b.id) if action is _BACK_OFF else ()
-        # a waiting robot stops short of the routes of those it waits for
+        # a waiting robot stops short of the routes of those it waits for (worked out only if
+        # it drives to where it waits)
         clear_of = (
-            tuple(route_of(state.robots[o]) for o in e.held_by)
-            if e.held_by and action is _WAIT
-            else ()
+            (route_of(state.robots[o]) for o in e.held_by) if e.held_by and action is _WAIT else ()
         )
-        free = None
-        if action is _BACK_OFF or action is _WAIT:
-            # A robot getting out of the way (backing off, or driving to where it waits) goes
-            # only where it is free: not toward another robot, moving as intended or standing.
-            others = [(o.id, o.pose, intended[o.id]) for o in bodies if o is not b]
+        # A robot getting out of the way (backing off, or driving to where it waits) goes only
+        # where it is free: not toward another robot, moving as intended or standing.
+        others = [(o.id, o.pose, intended[o.id]) for o in bodies if o is not b]
 
-            def free(pose: Pose, cmd: Command, others=others) -> bool:
-                return not filter_command(pose, cmd, others, site).intervened
+        def free(pose: Pose, cmd: Command, others=others) -> bool:
+            return not filter_command(pose, cmd, others, site).intervened
 
         cmd = b.command_for(action, nominal[b.id], away, clear_of, free)
-        if free is not None and cmd != STOP and not free(b.pose, cmd):
-            cmd = STOP
-        requested[b.id] = cmd
+        requested[b.id] = cmd if cmd == STOP or free(b.pose, cmd) else STOP
     verdicts = {
         b.id: filter_command(
             b.pose,
@@ -175,8 +173,9 @@ def run_trial(
         metrics.update(state, evals, verdicts)
         # what this tick's decisions made of the wait-for graph (as a robot link sees it too)
         live = coordinator.liveness_state() if observer is not None else None
-        commands = {rid: v.command for rid, v in verdicts.items()}
-        actions = {rid: e.decision.action for rid, e in evals.items()}
+        commands, actions = {}, {}
+        for b in bodies:
+            commands[b.id], actions[b.id] = verdicts[b.id].command, evals[b.id].decision.action
         world.step(commands, actions, (tick + 1) * spec.dt_s)
         metrics.distance([(b.pose.x, b.pose.y) for b in bodies])
         coordinator.progress(tick + 1, _remaining(world))

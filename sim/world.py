@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -87,7 +87,7 @@ class Body:
 
     def has_recovery(self) -> bool:
         """A recovery path is drawn, or one is planned around what blocks the default route."""
-        if self.spec.recovery is not None or self.on_recovery:
+        if self.spec.recovery_path or self.on_recovery:  # drawn: spec.recovery, not built here
             return True
         if not self._may_plan:  # the hot path: no obstacle to plan around
             return False
@@ -136,14 +136,15 @@ class Body:
         action: Action,
         nominal: Command | None = None,
         away: tuple[tuple[float, float], ...] = (),
-        clear_of: tuple[list[tuple[float, float]], ...] = (),
+        clear_of: Iterable[list[tuple[float, float]]] = (),
         free: Callable[[Pose, Command], bool] | None = None,
     ) -> Command:
         """Turn a decision into a requested command (``nominal``: this tick's :meth:`nominal`,
         when the caller has it already; ``away``: the points a back-off drives away from (see
         :attr:`away`); ``clear_of``: the remaining routes of the robots a waiting one waits
-        for, which it stops short of; ``free``: whether a move from a pose is clear of the
-        other robots, which a back-off looks for a way by)."""
+        for, which it stops short of: empty, or an iterable read only if it has to; ``free``:
+        whether a move from a pose is clear of the other robots, which a back-off looks for a
+        way by)."""
         if self.at_goal:
             return STOP
         if action is _YIELD:
@@ -185,7 +186,7 @@ class Body:
             return self._backing_off()
         return nominal
 
-    def _waiting(self, clear_of: tuple[list[tuple[float, float]], ...] = ()) -> Command:
+    def _waiting(self, clear_of: Iterable[list[tuple[float, float]]] = ()) -> Command:
         """To the waiting point and stop there — short of it, if the point lies within d_min of
         the route of a robot it waits for, where the next step would come that close; after a
         back-off, stay where it ended."""
@@ -338,7 +339,8 @@ class World:
             b.pose = Pose(x, y, wrap_angle(th))
             b.command = cmd
             b.action = actions[b.id]
-            b.note_position()
+            if b.action is _BACK_OFF or b.hold is not None:  # the only ones with any to note
+                b.note_position()
             b.wp = advance(b.pose, b.path, b.wp, b.gains)
             if (
                 b.arrived_s is None
