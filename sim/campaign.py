@@ -22,12 +22,7 @@ class Job:
     seed: int
     trial: int
     engine: str = "scalar"
-    """"scalar" (sim.trial.run_trial) or "batch" (sim.batch: the same record, compiled)."""
-
-
-ENGINES = ("auto", "batch", "scalar")
-"""auto: the batch engine for every cell it supports (numba installed), the scalar one for the
-rest; batch: the same, but numba must be installed; scalar: the reference engine only."""
+    """Which engine runs it: scalar (sim.trial.run_trial) or batch (sim.batch, the same record)."""
 
 
 def plan(
@@ -56,8 +51,10 @@ def plan(
 
 
 def resolve_engine(engine: str) -> str:
-    """The engine that runs the campaign, batch or scalar, for the one asked for (see
-    :data:`ENGINES`); batch asked for without numba installed is refused in one line."""
+    """The engine that runs the campaign, batch or scalar, for the one asked for: "auto" the
+    batch engine when numba is installed, else the scalar one; "batch" the same, but refused in
+    one line without numba; "scalar" the reference engine only. Either way, a cell the batch
+    engine does not support runs on the scalar one (:func:`cell_engine`)."""
     if engine == "scalar":
         return "scalar"
     from sim import batch

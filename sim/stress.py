@@ -60,8 +60,8 @@ class LayoutTask:
     steer: dict[str, list[float]] | None = None
     """A search's bucket probabilities per named draw (None: plain random sampling)."""
     engine: str = "scalar"
-    """"batch": run each trial on the batch engine where it supports the layout (the records
-    are the same; see sim.campaign.ENGINES)."""
+    """Or "batch": each trial on the batch engine where it supports the layout (the records
+    are the same; see sim.campaign.resolve_engine)."""
 
 
 def sample_layout(task: LayoutTask) -> Sample:
