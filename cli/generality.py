@@ -358,12 +358,13 @@ def _top(reasons: dict) -> str:
     help="Seeds the layouts and the sampler.",
 )
 @_pool_options
+@_engine_option
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
     help="The tuned rule file (.yaml). Default: NAME_tuned.yaml here.",
 )
-def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed, workers, dask, out) -> None:  # fmt: skip
+def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed, workers, dask, engine, out) -> None:  # fmt: skip
     """Search the numbers of the rule set RULES (weights, margins) for the highest pass rate on
     solvable layouts, then efficiency, with Optuna (seeded, ask/tell in batches of 8, so the
     same command finds the same numbers). The best is validated on held-out layouts and on the
@@ -380,10 +381,14 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
     doc = yaml.safe_load(Path(rules.source).read_text(encoding="utf-8"))
     ps = t.parse_params(params, doc)
     t.require_optuna()  # before any layout is run
+    from sim.campaign import resolve_engine
+
+    engine = resolve_engine(engine)
     with Workers(workers or os.cpu_count() or 1, dask) as pool:  # one pool for every batch
         lines, tuned_doc = _tune(
-            rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed, pool.imap
-        )
+            rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed, pool.imap,
+            engine,
+        )  # fmt: skip
     from sim.results import write_atomic
 
     header = (
@@ -397,7 +402,7 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
     click.echo(f"wrote {out}", err=True)
 
 
-def _tune(rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed, run):
+def _tune(rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed, run, engine):
     """Train, validate and check on the paper's scenarios: the report lines and the tuned file."""
     from sim import tune as t
     from sim.catalog import PAPER_SCENARIOS, resolve
@@ -416,7 +421,7 @@ def _tune(rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed
         raise SaRulesError("no training layout is solvable: nothing to tune on", field="--family")
     console = _progress_console()
     best, best_score, history = t.tune(
-        doc, ps, train, trials, budget, seed, run,
+        doc, ps, train, trials, budget, seed, run, engine=engine,
         on_batch=lambda k, v: console.print(f"  {k}/{budget} candidates, best {v:.4f}", highlight=False) if console.is_terminal else None,
     )  # fmt: skip
     start = history[0]
@@ -428,7 +433,7 @@ def _tune(rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed
     tuned_text = t.dump_rules(tuned_doc)
     if held:
         held = t.solvable_layouts(held, run)
-        v_tuned, v_orig = t.score([tuned_text, t.dump_rules(doc)], held, trials, run)
+        v_tuned, v_orig = t.score([tuned_text, t.dump_rules(doc)], held, trials, run, engine)
         lines.append(
             f"validation ({fam.name}: {n_validate} layouts, seed {seed + 1}, {len(held)} solvable): "
             f"pass {_pct(v_tuned['pass_rate'])} (the original's {_pct(v_orig['pass_rate'])})"
@@ -436,7 +441,7 @@ def _tune(rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed
     paper = t.solvable_layouts(
         [t.Layout(None, 0, 0, str(resolve("scenarios", s))) for s in PAPER_SCENARIOS], run
     )
-    on_paper = t.score([tuned_text], paper, 1, run)[0]
+    on_paper = t.score([tuned_text], paper, 1, run, engine)[0]
     lines.append(f"the paper's S1, S2, S3: pass {_pct(on_paper['pass_rate'])}")
     lines.append("best: " + ", ".join(f"{k} = {v:g}" for k, v in best.items()))
     return lines, tuned_doc

@@ -24,6 +24,7 @@ import yaml
 
 from sa_rules.errors import SaRulesError
 from sa_rules.rules import RuleSet, parse_rules
+from sim.campaign import cell_engine
 from sim.oracle import solve
 from sim.scenario import Scenario
 from sim.stress import category
@@ -144,19 +145,24 @@ def _oracle(layout: Layout) -> tuple[bool, float | None]:
     return v.solvable, v.time_s
 
 
-def _evaluate(job: tuple[str, Layout, int]) -> tuple[bool, float | None]:
-    """(passed, efficiency) of one rule text on one layout and trial."""
-    text, layout, trial = job
-    rec = run_trial(_scenario(layout), _ruleset(text), layout.seed, trial)
+def _evaluate(job: tuple[str, Layout, int, str]) -> tuple[bool, float | None]:
+    """(passed, efficiency) of one rule text on one layout and trial, on the engine given
+    (batch or scalar, as sim.campaign.resolve_engine gives it: the same record either way)."""
+    text, layout, trial, engine = job
+    scenario, rules = _scenario(layout), _ruleset(text)
+    run = run_trial
+    if cell_engine(engine, scenario, rules) == "batch":
+        from sim.batch import run_one as run
+    rec = run(scenario, rules, layout.seed, trial)
     passed = category(rec) == "pass"
     return passed, (rec["time_s"] / layout.oracle_time_s if passed else None)
 
 
 def score(
-    texts: list[str], layouts: list[Layout], trials: int, imap: Callable
+    texts: list[str], layouts: list[Layout], trials: int, imap: Callable, engine: str = "scalar"
 ) -> list[dict[str, float]]:
     """Pass rate and median efficiency of each rule text over the layouts × trials."""
-    jobs = [(t, layout, k) for t in texts for layout in layouts for k in range(trials)]
+    jobs = [(t, layout, k, engine) for t in texts for layout in layouts for k in range(trials)]
     results = list(imap(_evaluate, jobs))
     per = len(layouts) * trials
     out = []
@@ -194,6 +200,7 @@ def tune(
     seed: int,
     imap: Callable,
     on_batch: Callable[[int, float], None] | None = None,
+    engine: str = "scalar",
 ) -> tuple[dict[str, float], dict[str, float], list[dict[str, Any]]]:
     """The best values found, their training score, and every candidate tried (in order)."""
     optuna = require_optuna()
@@ -216,7 +223,7 @@ def tune(
             for t in asked
         ]
         texts = [dump_rules(with_values(doc, v, params)) for v in values]
-        scores = score(texts, train, trials, imap)
+        scores = score(texts, train, trials, imap, engine)
         for t, v, s in zip(asked, values, scores, strict=True):
             study.tell(t, s["value"])
             history.append({"values": v, **s})

@@ -298,3 +298,20 @@ def test_records_hold_only_built_in_types() -> None:
     s = load_scenario(EXAMPLES / "s2_three_robots.yaml")
     records, _ = run_cell(s, load_rules(resolve("rules", "situation_aware")), 0, range(3))
     assert all(_plain(r) for r in records)
+
+
+def test_tuning_scores_the_same_on_either_engine_and_shares_kernels() -> None:
+    """A tuning's candidates (rule texts differing in their weights) score the same on both
+    engines, and share one compiled kernel: their conditions are the same."""
+    import yaml
+
+    from sim import tune as t
+
+    doc = yaml.safe_load(resolve("rules", "situation_aware").read_text())
+    params = t.parse_params(["priority.weights.alpha=0:20"], doc)
+    texts = [t.dump_rules(t.with_values(doc, {"priority.weights.alpha": a}, params)) for a in (1.0, 15.0)]  # fmt: skip
+    family = str(resolve("families", "aisle"))
+    layouts = t.solvable_layouts([t.Layout(family, 0, i) for i in range(4)], map)
+    assert t.score(texts, layouts, 1, map, "batch") == t.score(texts, layouts, 1, map, "scalar")
+    a, b = (parse_rules(text, "candidate.yaml") for text in texts)
+    assert a.sha256 != b.sha256 and kernel(a) is kernel(b)
