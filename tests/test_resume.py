@@ -101,6 +101,8 @@ def test_ctrl_c_stops_cleanly_and_the_campaign_resumes(tmp_path):
         "2",
         "--workers",
         "2",
+        "--engine",
+        "scalar",  # slow enough to be interrupted midway (the batch engine is done in a second)
         "--out",
         str(log),
     ]
