@@ -10,6 +10,8 @@ a cell is run or checked, never at ``import sim``.
 from __future__ import annotations
 
 import importlib.util
+import sys
+import threading
 from typing import Any
 
 from sa_rules.rules import RuleSet
@@ -54,11 +56,20 @@ def run_trials(
 
 def load(rulesets: list[RuleSet]) -> None:
     """Compile (the first time; later, load from the cache) the loop and these rule sets'
-    kernels in this process: called before a pool's workers fork, so that they share them."""
-    from sim.batch.engine import kernel
+    kernels in this process: called before a pool's workers fork, so that they share them.
+    If that takes more than two seconds (numba compiling the loop, once), says so on stderr."""
+    notice = threading.Timer(
+        2.0, print, ["compiling the batch engine, once …"], {"file": sys.stderr}
+    )
+    notice.start()
+    try:
+        from sim.batch.engine import kernel
 
-    for rules in rulesets:
-        kernel(rules)
+        for rules in rulesets:
+            kernel(rules)
+    finally:
+        notice.cancel()
+        notice.join()  # no thread left when the workers fork
 
 
 def run_one(scenario: Scenario, rules: RuleSet, seed: int, trial: int) -> dict[str, Any]:
