@@ -1,6 +1,7 @@
 """The paper's campaign on the scalar engine and on the batch engine (sim.batch), side by side.
 
     python benchmarks/bench_batch.py [--trials N] [--seeds K] [--workers W]
+    python benchmarks/bench_batch.py --sizes 1 10 100 1000   # cost against batch size
 
 The campaign is what `sa-rules trials` runs (3 scenarios × 3 methods × 100 trials over 5
 base seeds = 900 trials, planned with sim.campaign.plan). The scalar engine runs it with
@@ -12,6 +13,11 @@ the earlier runs left them) and with a cold one (empty cache directories: every 
 counted). Every batch run's records must be the scalar serial ones: compared with ==, all of
 them. µs per robot-tick: wall time per simulated tick and robot (ticks a fast-forward counts
 are simulated ticks too).
+
+``--sizes`` instead times one cell (S2 × situation_aware, seed 0, trials 0..B-1) for each batch
+size B, in this process, serially, the engine loaded first: wall time per trial and per
+simulated robot-tick on each engine, and their ratio. The compiled loop runs one trial after
+another, so its cost per robot-tick should not depend on B beyond the per-call overhead.
 """
 
 from __future__ import annotations
@@ -90,13 +96,42 @@ def measure(args, workers: int, cache: Path | None) -> tuple[list[dict], int, fl
         return pickle.loads(Path(f.name).read_bytes())
 
 
+def by_size(sizes: list[int]) -> None:
+    """The table of ``--sizes``: one cell, each batch size, both engines (see the docstring)."""
+    from sim.batch import load
+    from sim.batch.engine import run_cell
+    from sim.trial import run_trial
+
+    scenario = load_scenario(resolve("scenarios", "s2_intersection"))
+    rules = load_rules(resolve("rules", "situation_aware"))
+    load([rules])
+    run_cell(scenario, rules, 0, range(1))  # warm
+    print(f"{'B':>5s} {'scalar ms/trial':>15s} {'batch ms/trial':>14s} {'scalar µs/robot-tick':>20s} "
+          f"{'batch µs/robot-tick':>19s} {'× scalar':>8s} {'records ==':>10s}")  # fmt: skip
+    for b in sizes:
+        t0 = time.perf_counter()
+        scalar = [run_trial(scenario, rules, 0, t) for t in range(b)]
+        ts = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        batch, _ = run_cell(scenario, rules, 0, range(b))
+        tb = time.perf_counter() - t0
+        robot_ticks = sum(r["ticks"] * len(r["robots"]) for r in scalar)
+        print(f"{b:5d} {ts / b * 1e3:15.2f} {tb / b * 1e3:14.3f} {ts / robot_ticks * 1e6:20.2f} "
+              f"{tb / robot_ticks * 1e6:19.2f} {ts / tb:8.1f} {str(batch == scalar):>10s}")  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, default=100, help="trials per cell (default 100)")
     ap.add_argument("--seeds", type=int, default=5, help="base seeds (default 5)")
     ap.add_argument("--workers", type=int, default=2, help="worker processes (default 2)")
+    ap.add_argument("--sizes", type=int, nargs="+", help="time one cell at these batch sizes")
     ap.add_argument("--child", nargs=2, metavar=("WORKERS", "OUT"), help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.sizes:
+        header("bench_batch --sizes: s2_intersection × situation_aware, seed 0, trials 0..B-1")
+        by_size(args.sizes)
+        return
     if args.child:
         child(args.trials, args.seeds, int(args.child[0]), args.child[1])
         return
