@@ -92,18 +92,27 @@ def test_a_rule_set_reading_many_facts_gives_the_scalar_records(scenario: str) -
 
 
 def test_trials_the_loop_cannot_finish_run_on_the_scalar_engine() -> None:
-    """Without its drawn recovery path, S3's r2 plans a detour around the pallet; in this
-    multi-robot layout, robots back off. The loop hands those trials back (which the test
-    checks), and the records are still the scalar engine's."""
+    """Without its drawn recovery path, S3's r2 plans a detour around the pallet. The loop
+    hands those trials back (which the test checks), and the records are still the scalar
+    engine's."""
     text = resolve("scenarios", "s3_blocked_path").read_text()
     lines = [ln for ln in text.splitlines() if "recovery_path" not in ln]
     planned = parse_scenario("\n".join(lines), "s3_planned.yaml")
     r = load_rules(resolve("rules", "situation_aware"))
-    multi = load_scenario(EXAMPLES / "multi_0_106.yaml")
-    for s, why in ((planned, "detour planning"), (multi, "back-off")):
-        records, handed_back = run_cell(s, r, 0, range(2))
-        assert handed_back == [(0, why), (1, why)]
-        assert records == [run_trial(s, r, 0, t) for t in range(2)]
+    records, handed_back = run_cell(planned, r, 0, range(2))
+    assert handed_back == [(0, "detour planning"), (1, "detour planning")]
+    assert records == [run_trial(planned, r, 0, t) for t in range(2)]
+
+
+def test_backing_off_robots_run_on_the_loop() -> None:
+    """In this multi-robot layout robots back off (the way away from those they hold up, the
+    turns to either side of it, waiting at the hold point after): the loop runs every trial
+    itself, and the records are the scalar engine's."""
+    s = load_scenario(EXAMPLES / "multi_0_106.yaml")
+    r = load_rules(resolve("rules", "situation_aware"))
+    records, handed_back = run_cell(s, r, 0, TRIALS)
+    assert handed_back == []
+    assert records == [run_trial(s, r, 0, t) for t in TRIALS]
 
 
 @pytest.mark.parametrize("method", PAPER_METHODS)

@@ -3,9 +3,10 @@
 :func:`run` is compiled once (``cache=True``) for every rule set: the rule set comes in as its
 kernel, a first-class function ``decide(facts, latched) -> rule index, or -1 for the default
 action`` (:mod:`sim.batch.kernels`). Every block below names the scalar function it mirrors;
-the order of the stages and of the arithmetic is theirs. What the loop does not compute yet (a
-back-off, the planning of a detour, more stop events than it keeps) ends the trial early with
-a status saying why (``layout.BAILS``): the caller then runs that trial on the scalar engine.
+the order of the stages and of the arithmetic is theirs. A back-off is computed here too
+(sim.world.Body._backing_off and its hold point). What the loop does not compute yet (the
+planning of a detour, more stop events than it keeps) ends the trial early with a status
+saying why (``layout.BAILS``): the caller then runs that trial on the scalar engine.
 
 Like run_trial, the loop fast-forwards a fixed point: a tick in which no robot moved and that
 left the dynamic state (sim.trial._dynamic_state) as it found it.
@@ -24,6 +25,7 @@ from numba import njit, types
 
 from sim.batch.core import (
     advance,
+    clip,
     distance_to_polyline,
     distance_to_rect,
     filter_command,
@@ -138,6 +140,118 @@ def _contains(items, n_items, j):
     return False
 
 
+@njit(cache=True)
+def _blocked_from(i, px, py, pth, v, w, x, y, iv, iw, itx, ity, site, boxes, scratch):
+    """``not free(probe, cmd)`` of sim.trial.control for robot i at (px, py) heading pth (a
+    back-off's probe pose)."""
+    rollout(px, py, pth, v, w, site[0], int(site[1]), scratch[0], scratch[1])
+    return filter_command(
+        i, px, py, v, w, scratch[0], scratch[1], x, y, iv, iw, itx, ity, site, boxes
+    )[0]
+
+
+@njit(cache=True)
+def _nearest_on_polyline(x, y, xs, ys, n):
+    """geometry.nearest_on_polyline."""
+    best, nx, ny = hypot(x - xs[0], y - ys[0]), xs[0], ys[0]
+    for k in range(1, n):
+        ax, ay, bx, by = xs[k - 1], ys[k - 1], xs[k], ys[k]
+        dx, dy = bx - ax, by - ay
+        seg = dx * dx + dy * dy
+        t = 0.0 if seg == 0.0 else clip(((x - ax) * dx + (y - ay) * dy) / seg, 0.0, 1.0)
+        qx, qy = ax + t * dx, ay + t * dy
+        d = hypot(x - qx, y - qy)
+        if d < best:
+            best, nx, ny = d, qx, qy
+    return nx, ny
+
+
+@njit(cache=True)
+def _toward_waiting(i, x, y, th, spec, gains, zone, dt, has_hold, hold):
+    """Body._toward_waiting (with a back-off's hold) and Body._outside_zone."""
+    if not has_hold[i]:
+        return toward_waiting(i, x, y, th, spec, gains, zone, dt)
+    hx, hy = hold[i, 0], hold[i, 1]
+    ahead = (hx - x[i]) * math.cos(th[i]) + (hy - y[i]) * math.sin(th[i])
+    if ahead <= 0.0 or hypot(x[i] - hx, y[i] - hy) <= gains[6]:
+        return 0.0, 0.0
+    v, w = track(x[i], y[i], th[i], hx, hy, gains)
+    if v <= 0.0 or inside(x[i], y[i], zone):
+        return v, w
+    nx = x[i] + v * math.cos(th[i]) * dt
+    ny = y[i] + v * math.sin(th[i]) * dt
+    return (0.0, 0.0) if inside(nx, ny, zone) else (v, w)
+
+
+@njit(cache=True)
+def _stays_out(px, py, pth, v, site, zone):
+    """Body._stays_out: the next step of (v, any omega) from (px, py, pth)."""
+    nx = px + v * math.cos(pth) * site[0]
+    ny = py + v * math.sin(pth) * site[0]
+    if site[7] != 0.0 and not inside(nx, ny, site[3:7]):
+        return False
+    return not inside(nx, ny, zone) or inside(px, py, zone)
+
+
+@njit(cache=True)
+def _back_along(i, way, x, y, th, gains, site, zone, check, iv, iw, itx, ity, boxes, scratch):
+    """Body._back_along: (found, v, omega); ``check``: with control's ``free``."""
+    xi, yi, ti = x[i], y[i], th[i]
+    err = wrap_angle(way - ti)
+    v = gains[2]
+    if abs(err) > math.pi / 2:
+        err, v = wrap_angle(err + math.pi), -v
+    pth = ti + err
+    if not _stays_out(xi, yi, pth, v, site, zone):
+        return False, 0.0, 0.0
+    if check and _blocked_from(
+        i, xi, yi, pth, v, 0.0, x, y, iv, iw, itx, ity, site, boxes, scratch
+    ):
+        return False, 0.0, 0.0
+    w_max = gains[3]
+    turn = clip(gains[1] * err, -w_max, w_max)
+    if abs(err) > _BACK_OFF_ALIGNED:
+        return True, 0.0, turn
+    if _stays_out(xi, yi, ti, v, site, zone):
+        return True, v, turn
+    return True, 0.0, turn
+
+
+_BACK_OFF_TURNS = np.array([0.0, math.pi / 6, -math.pi / 6, math.pi / 3, -math.pi / 3])
+_BACK_OFF_ALIGNED = math.pi / 6
+
+
+@njit(cache=True)
+def _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zone, check, iv,
+                 iw, itx, ity, boxes, scratch):  # fmt: skip
+    """Body._backing_off (``check``: with control's ``free``, which sets the turn taken;
+    without, the others' projection of the robot: the turn it took last)."""
+    xi, yi, ti = x[i], y[i], th[i]
+    ux = uy = 0.0
+    for k in range(n_away[i]):
+        ax, ay = away[i, k, 0], away[i, k, 1]
+        d = hypot(xi - ax, yi - ay)
+        if d == 0.0:
+            d = 1.0
+        ux, uy = ux + (xi - ax) / d, uy + (yi - ay) / d
+    way = math.atan2(uy, ux) if ux != 0.0 or uy != 0.0 else ti + math.pi
+    if not check:
+        if no_turn[i]:
+            return 0.0, 0.0
+        ok, v, w = _back_along(i, way + back_turn[i], x, y, th, gains, site, zone, False, iv,
+                               iw, itx, ity, boxes, scratch)  # fmt: skip
+        return (v, w) if ok else (0.0, 0.0)
+    no_turn[i] = True
+    for t in range(5 if n_away[i] > 0 else 1):
+        turn = _BACK_OFF_TURNS[t]
+        ok, v, w = _back_along(i, way + turn, x, y, th, gains, site, zone, True, iv, iw, itx,
+                               ity, boxes, scratch)  # fmt: skip
+        if ok:
+            back_turn[i], no_turn[i] = turn, False
+            return v, w
+    return 0.0, 0.0
+
+
 ENGINE = "08f43e2fd7fd0799"
 """sha256 of core.py, stages.py and layout.py (16 digits), so that changing them changes this
 file, and numba compiles :func:`run` again (tests/test_batch.py checks it is up to date)."""
@@ -180,6 +294,10 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
     open_cycles, found = np.zeros((n, 2), np.int64), np.zeros(n, np.int64)  # members, episode
     stopping = np.zeros(n, np.bool_)
     min_distance = np.inf
+    # a back-off: Body.hold, Body.away, Body.back_turn (no_turn: None)
+    has_hold, hold = np.zeros(n, np.bool_), np.zeros((n, 2))
+    away, n_away = np.zeros((n, n, 2)), np.zeros(n, np.int64)
+    back_turn, no_turn = np.zeros(n), np.zeros(n, np.bool_)
     # one tick's scratch
     rx, ry, rn = np.zeros((n, max_len)), np.zeros((n, max_len)), np.zeros(n, np.int64)
     cmd = np.zeros((6, n))  # the nominal, intended and requested commands (v, omega)
@@ -201,7 +319,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
     p_conf, p_way, p_min = np.zeros(n, np.int64), np.zeros(n, np.int64), np.zeros(n)
     p_zone, p_obst = np.zeros(n, np.bool_), np.zeros(n, np.bool_)
     work, reach, flags = np.zeros(n, np.int64), np.zeros(n), np.zeros((4, n), np.bool_)
-    size = 11 * n + 3 + n + 3 * len(edges)  # of a snapshot (see stages.snapshot)
+    size = 11 * n + 3 + n + 3 * len(edges) + 3 * n  # of a snapshot, and the holds
     before, after = np.zeros(size), np.zeros(size)
     n_before = -1  # the dynamic state after the last tick, when no robot moved in it
 
@@ -241,7 +359,12 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             elif at_goal[i] or a == A_YIELD:
                 iv[i], iw[i] = 0.0, 0.0
             elif a == A_WAIT:
-                iv[i], iw[i] = toward_waiting(i, x, y, th, spec, gains, zone, dt)
+                iv[i], iw[i] = _toward_waiting(i, x, y, th, spec, gains, zone, dt, has_hold, hold)
+            elif a == A_BACK_OFF:
+                iv[i], iw[i] = _backing_off(
+                    i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zone, False, iv,
+                    iw, tx[n : 2 * n], ty[n : 2 * n], boxes, scratch,
+                )  # fmt: skip
             else:
                 iv[i], iw[i] = nv[i], nw[i]
         tracks(n, x, y, th, nv, nw, dt, n_h, tx, ty, 0, nv, nw, -1)
@@ -422,8 +545,6 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             decision[i] = rule
             act[i] = rules[rule, 0] if rule >= 0 else default_action
             latch[i] = rule if rule >= 0 and rules[rule, 1] != 0 else -1
-            if act[i] == A_BACK_OFF:
-                return BAIL_BACK_OFF
             n_held_by[i] = 0
             if rule >= 0 and (act[i] == A_WAIT or act[i] == A_YIELD):
                 if rules[rule, 2] != 0:
@@ -447,9 +568,12 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             if at_goal[i] or a == A_YIELD:
                 v, w = 0.0, 0.0
             elif a == A_WAIT:
-                v, w = toward_waiting(i, x, y, th, spec, gains, zone, dt)
-                if n_held_by[i] and v > 0.0 and spec[i, SP.HAS_WAITING] != 0.0:
-                    wx, wy = spec[i, SP.WAITING_X], spec[i, SP.WAITING_Y]
+                v, w = _toward_waiting(i, x, y, th, spec, gains, zone, dt, has_hold, hold)
+                if n_held_by[i] and v > 0.0 and (has_hold[i] or spec[i, SP.HAS_WAITING] != 0.0):
+                    if has_hold[i]:
+                        wx, wy = hold[i, 0], hold[i, 1]
+                    else:
+                        wx, wy = spec[i, SP.WAITING_X], spec[i, SP.WAITING_Y]
                     sx = x[i] + v * math.cos(th[i]) * dt
                     sy = y[i] + v * math.sin(th[i]) * dt
                     for h in range(n_held_by[i]):  # a waiting point in their way is given up
@@ -478,6 +602,29 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                         boxes,
                         scratch,
                     )  # fmt: skip
+                ):
+                    v, w = 0.0, 0.0
+            elif a == A_BACK_OFF:
+                # sim.trial._away: of each robot it held up last tick, the point of its route
+                # nearest to this one (or, standing on that route, the robot itself)
+                c = 0
+                for e in range(n_edges):
+                    if edges[e, 1] != i:
+                        continue
+                    if c >= n:
+                        return BAIL_BACK_OFF
+                    j = edges[e, 0]
+                    px, py = _nearest_on_polyline(x[i], y[i], rx[j], ry[j], rn[j])
+                    if hypot(x[i] - px, y[i] - py) < 1e-6:
+                        px, py = x[j], y[j]
+                    away[i, c, 0], away[i, c, 1] = px, py
+                    c += 1
+                n_away[i] = c
+                v, w = _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site,
+                                    zone, True, iv, iw, tx[n : 2 * n], ty[n : 2 * n], boxes,
+                                    scratch)  # fmt: skip
+                if not (v == 0.0 and w == 0.0) and _blocked_move(
+                    i, x, y, th, v, w, iv, iw, tx[n : 2 * n], ty[n : 2 * n], site, boxes, scratch
                 ):
                     v, w = 0.0, 0.0
             elif a == A_RECOVER and not on_rec[i] and spec[i, SP.DRAWN_RECOVERY] != 0.0:
@@ -567,6 +714,10 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             x[i], y[i], th[i] = nx, ny, wrap_angle(th[i] + w * dt)
             cv[i], cw[i] = v, w
             action[i] = act[i]
+            if action[i] == A_BACK_OFF:  # Body.note_position
+                has_hold[i], hold[i, 0], hold[i, 1] = True, nx, ny
+            elif has_hold[i] and inside(nx, ny, zone):
+                has_hold[i] = False
             k = 1 if on_rec[i] else 0
             last = plen[i, k]
             wp[i] = advance(nx, ny, paths[i, k, :, 0], paths[i, k, :, 1], last, wp[i], gains[6])
@@ -590,6 +741,11 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         by_tick = reads_time or (reads_stall and mem[M_STALLED] < 0)  # Coordinator.key
         n_after = snapshot(after, x, y, th, cv, cw, action, wp, on_rec, arrived, latch, stopping,
                            edges, n_edges, open_cycles, mem, by_tick, tick)  # fmt: skip
+        for i in range(n):  # Body.hold (None: a zero flag)
+            after[n_after] = has_hold[i]
+            after[n_after + 1] = hold[i, 0] if has_hold[i] else 0.0
+            after[n_after + 2] = hold[i, 1] if has_hold[i] else 0.0
+            n_after += 3
         if _same(after, n_after, before, n_before) and tick < n_ticks:
             k = n_ticks - tick  # Metrics.update(..., ticks=k)
             for i in range(n):
