@@ -74,6 +74,7 @@ from sim.batch.stages import (
     settle_cycles,
     snapshot,
     toward_waiting,
+    track_outside_zone,
     tracks,
 )
 
@@ -175,12 +176,7 @@ def _toward_waiting(i, x, y, th, spec, gains, zone, dt, has_hold, hold):
     ahead = (hx - x[i]) * math.cos(th[i]) + (hy - y[i]) * math.sin(th[i])
     if ahead <= 0.0 or hypot(x[i] - hx, y[i] - hy) <= gains[6]:
         return 0.0, 0.0
-    v, w = track(x[i], y[i], th[i], hx, hy, gains)
-    if v <= 0.0 or inside(x[i], y[i], zone):
-        return v, w
-    nx = x[i] + v * math.cos(th[i]) * dt
-    ny = y[i] + v * math.sin(th[i]) * dt
-    return (0.0, 0.0) if inside(nx, ny, zone) else (v, w)
+    return track_outside_zone(i, x, y, th, hx, hy, gains, zone, dt)
 
 
 @njit(cache=True)
@@ -252,7 +248,7 @@ def _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zon
     return 0.0, 0.0
 
 
-ENGINE = "08f43e2fd7fd0799"
+ENGINE = "8eee3b445a6183e3"
 """sha256 of core.py, stages.py and layout.py (16 digits), so that changing them changes this
 file, and numba compiles :func:`run` again (tests/test_batch.py checks it is up to date)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))

@@ -44,6 +44,13 @@ def toward_waiting(i, x, y, th, spec, gains, zone, dt):
     tx, ty = spec[i, SP.WAITING_X], spec[i, SP.WAITING_Y]
     if hypot(x[i] - tx, y[i] - ty) <= gains[6]:
         return 0.0, 0.0
+    return track_outside_zone(i, x, y, th, tx, ty, gains, zone, dt)
+
+
+@njit(cache=True)
+def track_outside_zone(i, x, y, th, tx, ty, gains, zone, dt):
+    """Body._outside_zone(track(pose, target)): toward (tx, ty), or a stop if the next step
+    would take robot i from outside into the zone."""
     v, w = track(x[i], y[i], th[i], tx, ty, gains)
     if v <= 0.0 or inside(x[i], y[i], zone):
         return v, w
