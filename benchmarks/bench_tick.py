@@ -20,6 +20,9 @@ Three figures per scenario × method, over ``--trials`` trials (seed S, trial 0.
   dynamic state unchanged (robots standing still for good) ends the computing, and the
   remaining ticks are counted. Shown as wall time per *simulated* tick and the share of
   ticks computed; it is not a per-tick cost, it is what a campaign pays per simulated tick.
+- batch: the same trials on the batch engine (``sim.batch``, the ``fast`` extra; its compile
+  or cache load done before the clock starts), per simulated tick as the campaign column, and
+  per robot-tick; ``-`` without numba.
 """
 
 from __future__ import annotations
@@ -84,6 +87,21 @@ def computed_ticks(scenario, rules, seed: int, trials: int) -> int:
     return count
 
 
+def batch_mean(scenario, rules, seed: int, trials: int) -> float | None:
+    """The batch engine's wall µs per simulated tick over the same trials (None: no numba)."""
+    import sim.batch
+
+    if sim.batch.supports(scenario, rules) is not None:
+        return None
+    from sim.batch.engine import run_cell
+
+    sim.batch.load([rules])
+    run_cell(scenario, rules, seed, range(1))  # warm-up
+    t0 = time.perf_counter_ns()
+    records, _ = run_cell(scenario, rules, seed, range(trials))
+    return (time.perf_counter_ns() - t0) / 1e3 / sum(r["ticks"] for r in records)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument(
@@ -96,11 +114,12 @@ def main() -> None:
     )
     print(
         f"{'':37s} {'traced (explain=True)':>21s}  {'traced, no explain':>19s}  {'untraced':>8s}"
-        f"  {'campaign (fast-forward)':>24s}"
+        f"  {'campaign (fast-forward)':>24s}  {'batch engine':>20s}"
     )
     print(
         f"{'scenario':20s} {'method':16s} {'median':>10s} {'p99':>10s}  {'median':>9s} {'p99':>9s}"
-        f"  {'mean':>8s}  {'per sim. tick':>13s} {'computed':>10s}"
+        f"  {'mean':>8s}  {'per sim. tick':>13s} {'computed':>10s}  {'per sim. tick':>13s}"
+        f" {'/robot':>6s}"
     )
     for s in PAPER_SCENARIOS:
         sc = load_scenario(resolve("scenarios", s))
@@ -111,10 +130,17 @@ def main() -> None:
             computed = computed_ticks(sc, rs, args.seed, args.trials)
             ex = traced_ticks(sc, rs, args.seed, args.trials, explain=True)
             no = traced_ticks(sc, rs, args.seed, args.trials, explain=False)
+            batch = batch_mean(sc, rs, args.seed, args.trials)
+            n = len(sc.spec.robots)
             print(
                 f"{s:20s} {m:16s} {median(ex):10.1f} {percentile(ex, 99):10.1f}  "
                 f"{median(no):9.1f} {percentile(no, 99):9.1f}  {mean:8.1f}  {campaign:13.1f}"
-                f" {100 * computed / ticks:9.0f}%"
+                f" {100 * computed / ticks:9.0f}%  "
+                + (
+                    f"{batch:13.2f} {batch / n:6.2f}"
+                    if batch is not None
+                    else f"{'-':>13s} {'-':>6s}"
+                )
             )
     print(
         "\n# µs per tick. traced = per-tick times from the observer hook (median, p99 over ticks);"
@@ -123,7 +149,9 @@ def main() -> None:
         "# explain=True also evaluates every rule and its why-not, so it overstates; untraced mean"
     )
     print("# = whole-trial time / ticks without an observer, every tick computed; campaign = the")
-    print("# same with fast-forward, per simulated tick, and the share of ticks it computes.")
+    print("# same with fast-forward, per simulated tick, and the share of ticks it computes;")
+    print("# batch engine = the campaign column's trials on sim.batch, per simulated tick and")
+    print("# per robot-tick ('-': numba is not installed).")
 
 
 if __name__ == "__main__":

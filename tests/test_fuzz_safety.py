@@ -432,3 +432,84 @@ def test_real_filter_is_idempotent_on_its_own_output():
             others = [(o, start[o], req[o]) for o in start if o != me]
             v = filter_command(start[me], req[me], others, scenario.site)
             assert filter_command(start[me], v.command, others, scenario.site).command == v.command
+
+
+# --- the batch engine (issue 13): its every tick checked the same way ---------------------------
+
+
+def _scalar_ticks(scenario, method, seed):
+    """Every tick of run_trial's observer, in the form fz.trace_ticks gives the batch loop's."""
+    got = []
+
+    def observe(t):
+        actions = {r: e.decision.action for r, e in t.evaluations.items()}
+        before = {r: o.pose for r, o in t.state.robots.items()}
+        got.append((before, t.requested, t.verdicts, t.poses, t.nominal, actions))
+
+    rec = fz.run_trial(scenario, fz.policy_rules(method), seed=seed, trial=0, observer=observe)
+    return rec, got
+
+
+RULE_POLICIES = [p for p in fz.POLICIES if p != fz.ADVERSARIAL]
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_batch_trace_is_the_scalar_engines_every_tick(seed):
+    """The loop's trace, tick by tick and robot by robot (poses before and after, nominal and
+    requested commands, actions, the filter's verdicts with their numbers), is exactly what
+    run_trial's observer sees; the record too. A trial the loop hands back has no trace."""
+    pytest.importorskip("numba")
+    from sim.batch.engine import run_traced
+
+    scenario = fz.make_layout(seed, TIMEOUT_S)
+    traced = 0
+    for policy in RULE_POLICIES:
+        rec, trace = run_traced(scenario, fz.policy_rules(policy), seed, 0)
+        want_rec, want = _scalar_ticks(scenario, policy, seed)
+        assert rec == want_rec
+        if trace is None:
+            continue
+        traced += 1
+        got = fz.trace_ticks(scenario, trace)
+        assert len(got) == len(want) == rec["ticks"]
+        for t, (a, b) in enumerate(zip(got, want, strict=True)):
+            assert a == b, f"layout {seed} {policy}: tick {t} differs"
+    assert traced or scenario.site.obstacles  # only a detour to plan hands a trial back
+
+
+def test_fuzzer_on_the_batch_engine(capsys):
+    """``--engine batch``: the rule-set policies' ticks come from the loop, every invariant
+    holds, and the records (their digest) are the scalar engine's."""
+    pytest.importorskip("numba")
+    argv = ["--trials", "30", "--workers", "1", "--timeout", "3"]
+    assert fz.main(argv) == 0
+    scalar = capsys.readouterr().out
+    assert fz.main([*argv, "--engine", "batch"]) == 0
+    batch = capsys.readouterr().out
+    digest = next(x for x in scalar.splitlines() if x.startswith("records digest:"))
+    assert digest in batch.splitlines()
+    line = next(x for x in batch.splitlines() if x.startswith("trials checked per engine:"))
+    assert "adversarial 6" in line and ", batch " in line
+    results = [fz._job((k, 0, 1, TIMEOUT_S, "batch")) for k in range(len(fz.POLICIES) * 4)]
+    for r in results:
+        assert_clean(r)
+    assert Counter(r["engine"] for r in results)["batch"] >= 12
+
+
+def test_batch_checker_is_not_vacuous():
+    """A trace with one robot moved onto another, or a stop executed as the request, is
+    flagged: the checks read the loop's numbers, not the scalar engine's."""
+    pytest.importorskip("numba")
+    from sim.batch.engine import run_traced
+    from sim.batch.layout import T
+
+    seed = 0
+    scenario = fz.make_layout(seed, TIMEOUT_S)
+    rec, trace = run_traced(scenario, fz.policy_rules("situation_aware"), seed, 0)
+    assert not fz.check_trace(scenario, rec, trace).violations
+    bad = trace.copy()
+    bad[3, 0, [T.X_AFTER, T.Y_AFTER]] = bad[3, 1, [T.X_AFTER, T.Y_AFTER]]
+    assert fz.check_trace(scenario, rec, bad).violations["distance"] >= 1
+    bad = trace.copy()
+    bad[5, 0, T.V] += 0.05  # the world did not integrate the requested command
+    assert fz.check_trace(scenario, rec, bad).violations["command"] >= 1

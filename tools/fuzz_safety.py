@@ -1,7 +1,17 @@
 """Fuzz the safety filter's promise over random layouts (issue 5, "tested as a property").
 
-    python tools/fuzz_safety.py --trials 10000 [--seed 0] [--workers 2]
+    python tools/fuzz_safety.py --trials 10000 [--seed 0] [--workers 2] [--engine batch]
     python tools/fuzz_safety.py --layout 1234 --policy adversarial     # replay one trial
+
+Engines: by default the rule-set policies run on ``sim.trial.run_trial`` (the reference), each
+tick seen through its observer hook. ``--engine batch`` runs them on the batch engine's compiled
+loop instead (``sim.batch``, the ``fast`` extra), which writes a row per tick and robot (poses
+before and after, nominal and requested command, action, the filter's verdict) that
+:func:`trace_ticks` turns into the same types, so the same checks read the loop's own numbers.
+A trial the loop hands back (a detour to plan) is checked on the scalar engine and counted as
+such; the adversary is its own loop either way. With either engine the determinism rerun is
+``run_trial``'s, so on the batch engine it also checks that both engines give one record, and
+the printed records digest is the same for both.
 
 How trials are counted: trial ``k`` (0 <= k < --trials) runs layout number ``k // 5`` under
 policy ``POLICIES[k % 5]``: the three shipped rule sets through ``sim.trial.run_trial``, the
@@ -488,8 +498,19 @@ class Checker:
 # --- trials -----------------------------------------------------------------------------------
 
 
-def run_method(scenario: Scenario, method: str, layout_seed: int) -> tuple[dict, Checker]:
-    """``run_trial`` under a shipped rule set, every tick checked through the observer hook."""
+def run_method(
+    scenario: Scenario, method: str, layout_seed: int, engine: str = "scalar"
+) -> tuple[dict, Checker, str]:
+    """A rule-set policy's trial, every tick checked, and the engine that ran it: ``run_trial``
+    through its observer hook, or (``engine="batch"``) the batch engine's compiled loop with
+    its tick trace; a trial the loop hands back (a detour to plan) runs on the scalar engine."""
+    if engine == "batch":
+        from sim.batch.engine import run_traced
+
+        rec, trace = run_traced(scenario, policy_rules(method), layout_seed, 0)
+        if trace is not None:
+            return rec, check_trace(scenario, rec, trace), "batch"
+        engine = "scalar (handed back)"
     checker: list[Checker] = []
 
     def observe(t: Tick) -> None:
@@ -511,7 +532,59 @@ def run_method(scenario: Scenario, method: str, layout_seed: int) -> tuple[dict,
         world = World(scenario, trial_rng(layout_seed, 0))
         checker.append(Checker(scenario, {b.id: b.pose for b in world.bodies}))
     checker[0].record(rec)
-    return rec, checker[0]
+    return rec, checker[0], engine
+
+
+def trace_ticks(scenario: Scenario, trace: np.ndarray) -> list[tuple[dict, ...]]:
+    """The batch loop's trace (per tick and robot, the columns of ``sim.batch.layout.T``) as
+    the scalar engine's types, per tick: (poses before, requested commands, verdicts, poses
+    after, nominal commands, requested actions), each keyed by robot id."""
+    from sim.batch.layout import ACTIONS as LOOP_ACTIONS
+    from sim.batch.layout import STOP_OBSTACLE, STOP_ROBOT, T
+
+    ids, dt = [r.id for r in scenario.spec.robots], scenario.spec.dt_s
+    ticks = []
+    for rows in trace.tolist():
+        tick: tuple[dict, ...] = ({}, {}, {}, {}, {}, {})
+        before, requested, verdicts, after, nominal, actions = tick
+        for rid, row in zip(ids, rows, strict=True):
+            before[rid] = Pose(row[T.X], row[T.Y], row[T.THETA])
+            after[rid] = Pose(row[T.X_AFTER], row[T.Y_AFTER], row[T.THETA_AFTER])
+            req = requested[rid] = Command(row[T.V], row[T.OMEGA])
+            nominal[rid] = Command(row[T.NOMINAL_V], row[T.NOMINAL_OMEGA])
+            actions[rid] = LOOP_ACTIONS[int(row[T.ACTION])]
+            if not row[T.INTERVENED]:
+                verdicts[rid] = Verdict(False, req)
+                continue
+            reason, k = int(row[T.REASON]), int(row[T.AGAINST])
+            why, against = (
+                ("robot", ids[k])
+                if reason == STOP_ROBOT
+                else ("obstacle", f"obstacle[{k}]")
+                if reason == STOP_OBSTACLE
+                else ("wall", "workspace wall")
+            )
+            verdicts[rid] = Verdict(
+                True, STOP, why, against, row[T.PREDICTED_M], row[T.IN_STEPS] * dt
+            )
+        ticks.append(tick)
+    return ticks
+
+
+def check_trace(scenario: Scenario, rec: dict[str, Any], trace: np.ndarray) -> Checker:
+    """The checks of :func:`run_method`'s observer, on every tick of the batch loop's trace."""
+    checker = None
+    for t, (before, requested, verdicts, after, nominal, actions) in enumerate(
+        trace_ticks(scenario, trace)
+    ):
+        if checker is None:
+            checker = Checker(scenario, before)
+        checker.tick(t, before, requested, verdicts, after, {"nominal": nominal}, actions)
+    if checker is None:
+        world = World(scenario, trial_rng(rec["seed"], 0))
+        checker = Checker(scenario, {b.id: b.pose for b in world.bodies})
+    checker.record(rec)
+    return checker
 
 
 def toward(pose: Pose, target: Pose, v_max: float, omega_max: float, dt: float) -> Command:
@@ -599,29 +672,37 @@ def run_adversarial(
     }
 
 
-def run_policy(scenario: Scenario, policy: str, layout_seed: int) -> tuple[dict, Checker]:
+def run_policy(
+    scenario: Scenario, policy: str, layout_seed: int, engine: str = "scalar"
+) -> tuple[dict, Checker, str]:
+    """The trial checked, and what ran it (the adversary: its own loop, on either engine)."""
     if policy == ADVERSARIAL:
         world = World(scenario, trial_rng(layout_seed, 0))
         checker = Checker(scenario, {b.id: b.pose for b in world.bodies})
         rec = run_adversarial(scenario, layout_seed, checker)
         checker.record(rec)
-        return rec, checker
-    return run_method(scenario, policy, layout_seed)
+        return rec, checker, ADVERSARIAL
+    return run_method(scenario, policy, layout_seed, engine)
 
 
 def rerun(scenario: Scenario, policy: str, layout_seed: int) -> dict[str, Any]:
-    """The same trial again, unobserved (the way campaigns run it)."""
+    """The same trial again, unobserved, on the scalar engine (the way campaigns run it; for
+    a trial checked on the batch engine, this is also the check that both give one record)."""
     if policy == ADVERSARIAL:
         return run_adversarial(scenario, layout_seed)
     return run_trial(scenario, policy_rules(policy), seed=layout_seed, trial=0)
 
 
 def check_trial(
-    layout_seed: int, policy: str, timeout_s: float = TIMEOUT_S, rerun_it: bool = True
+    layout_seed: int,
+    policy: str,
+    timeout_s: float = TIMEOUT_S,
+    rerun_it: bool = True,
+    engine: str = "scalar",
 ) -> dict:
     """Run (layout seed, policy) with every invariant checked; a small picklable summary."""
     scenario = make_layout(layout_seed, timeout_s)
-    rec, chk = run_policy(scenario, policy, layout_seed)
+    rec, chk, ran_on = run_policy(scenario, policy, layout_seed, engine)
     text = json.dumps(rec)
     if rerun_it:
         again = rerun(scenario, policy, layout_seed)
@@ -630,6 +711,7 @@ def check_trial(
     return {
         "layout_seed": layout_seed,
         "policy": policy,
+        "engine": ran_on,
         "ticks": chk.ticks,
         "violations": dict(chk.violations),
         "messages": chk.messages,
@@ -648,15 +730,19 @@ def check_trial(
 
 
 def fuzz_trial(
-    k: int, base_seed: int = 0, rerun_every: int = 1, timeout_s: float = TIMEOUT_S
+    k: int,
+    base_seed: int = 0,
+    rerun_every: int = 1,
+    timeout_s: float = TIMEOUT_S,
+    engine: str = "scalar",
 ) -> dict:
     """Run and check trial ``k`` of the campaign (see the module docstring for the plan)."""
     layout_seed, policy = trial_plan(k, base_seed)
-    out = check_trial(layout_seed, policy, timeout_s, bool(rerun_every) and k % rerun_every == 0)
-    return {"trial": k, **out}
+    rerun_it = bool(rerun_every) and k % rerun_every == 0
+    return {"trial": k, **check_trial(layout_seed, policy, timeout_s, rerun_it, engine)}
 
 
-def _job(args: tuple[int, int, int, float]) -> dict:
+def _job(args: tuple[int, int, int, float, str]) -> dict:
     return fuzz_trial(*args)
 
 
@@ -678,6 +764,7 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
     trials_with = Counter()
     margin = {(p, c): math.inf for p in POLICIES for c in (False, True)}
     bad: list[dict] = []
+    engines = Counter(r["engine"] for r in results)
     for r in results:
         p = r["policy"]
         per_policy[p] += 1
@@ -705,6 +792,17 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
         f"fuzz_safety: {len(results)} trials = {layouts} random layouts x policies "
         f"({', '.join(POLICIES)}), trial k -> layout k // {len(POLICIES)}, policy k % {len(POLICIES)}; "
         f"base seed {args.seed}, timeout {args.timeout:g} s, {args.workers} worker(s)"
+    )
+    print(
+        "trials checked per engine: "
+        + ", ".join(f"{e} {n}" for e, n in sorted(engines.items()))
+        + (
+            " (handed back: the batch loop leaves a detour to plan to the scalar engine; the "
+            "determinism rerun is the scalar engine's, so it also checks that both engines "
+            "give one record)"
+            if "batch" in engines
+            else ""
+        )
     )
     print(
         f"ticks checked: {sum(ticks.values())}; trials by robot count: "
@@ -786,11 +884,11 @@ def replay(args: argparse.Namespace) -> int:
     scenario = make_layout(args.layout, args.timeout)
     status = 0
     for policy in [args.policy] if args.policy else POLICIES:
-        rec, chk = run_policy(scenario, policy, args.layout)
+        rec, chk, ran_on = run_policy(scenario, policy, args.layout, args.engine)
         if rerun(scenario, policy, args.layout) != rec:
             chk.fail("determinism", -1, "rerun differs")
         print(
-            f"\n{policy}: {chk.ticks} ticks, d0 {chk.d0:.6f}, min distance {chk.min_distance:.6f}, "
+            f"\n{policy} ({ran_on}): {chk.ticks} ticks, d0 {chk.d0:.6f}, min distance {chk.min_distance:.6f}, "
             f"bound {chk.bound:.6f} - slack {chk.slack:.6f}, interventions {dict(chk.interventions)}"
         )
         if chk.actions:
@@ -813,12 +911,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument(
         "--rerun-every", type=int, default=1, help="determinism rerun of every K-th trial (0: none)"
     )
+    ap.add_argument(
+        "--engine",
+        choices=("scalar", "batch"),
+        default="scalar",
+        help="what runs the rule-set policies' trials: run_trial (the reference) or the batch "
+        "engine's compiled loop (its every tick traced and checked; needs sa-rules[fast])",
+    )
     ap.add_argument("--layout", type=int, help="replay one layout seed verbosely, then exit")
     ap.add_argument("--policy", choices=POLICIES, help="with --layout: only this policy")
     args = ap.parse_args(argv)
+    if args.engine == "batch":
+        import sim.batch
+
+        if not sim.batch.installed():
+            print(f"fuzz_safety: {sim.batch.NEEDS_NUMBA}", file=sys.stderr)
+            return 2
+        sim.batch.load([policy_rules(p) for p in POLICIES if p != ADVERSARIAL])
     if args.layout is not None:
         return replay(args)
-    jobs = [(k, args.seed, args.rerun_every, args.timeout) for k in range(args.trials)]
+    jobs = [(k, args.seed, args.rerun_every, args.timeout, args.engine) for k in range(args.trials)]
     t0 = time.perf_counter()
     if args.workers <= 1:
         results = [_job(j) for j in jobs]

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from sa_rules.rules import RuleSet
 from sim.batch.kernels import kernel
 from sim.batch.layout import BAILS, OK, Cell
@@ -29,7 +31,7 @@ def run_cell(
     cell, decide = Cell(scenario, rules), kernel(rules)
     out, handed_back = [], []
     for t in trials:
-        record, bail = _run(cell, decide, seed, t)
+        record, bail, _ = _run(cell, decide, seed, t)
         out.append(record)
         if bail is not None:
             handed_back.append((t, bail))
@@ -50,15 +52,29 @@ def run_one(scenario: Scenario, rules: RuleSet, seed: int, trial: int) -> dict[s
     return _run(_CELLS[key][2], kernel(rules), seed, trial)[0]
 
 
-def _run(cell: Cell, decide, seed: int, t: int) -> tuple[dict[str, Any], str | None]:
-    """Trial ``t`` on the loop, or on the scalar engine if the loop hands it back (and why)."""
+def run_traced(
+    scenario: Scenario, rules: RuleSet, seed: int, trial: int
+) -> tuple[dict[str, Any], np.ndarray | None]:
+    """One trial's record and its every tick (rows of :data:`sim.batch.layout.T` per robot;
+    None when the loop handed the trial back to the scalar engine): the safety fuzzer's
+    view of the batch engine."""
+    cell = Cell(scenario, rules)
+    record, bail, arrays = _run(cell, kernel(rules), seed, trial, trace=True)
+    return record, None if bail is not None else arrays["o_trace"][: record["ticks"]]
+
+
+def _run(
+    cell: Cell, decide, seed: int, t: int, trace: bool = False
+) -> tuple[dict[str, Any], str | None, dict[str, np.ndarray]]:
+    """Trial ``t`` on the loop, or on the scalar engine if the loop hands it back (and why),
+    and the loop's arrays."""
     start = cell.start(seed, t)
-    arrays = cell.outputs()
+    arrays = cell.outputs(trace)
     x, y, th, wp = (a.copy() for a in start)
     status = run(
         decide, x, y, th, wp, cell.paths, cell.plen, cell.spec, cell.gains, cell.site,
         cell.zone, cell.boxes, cell.table, cell.slots, cell.n_ticks, *arrays.values(),
     )  # fmt: skip
     if status == OK:
-        return cell.record(seed, t, start, arrays), None
-    return run_trial(cell.scenario, cell.rules, seed, t), BAILS[status]
+        return cell.record(seed, t, start, arrays), None, arrays
+    return run_trial(cell.scenario, cell.rules, seed, t), BAILS[status], arrays

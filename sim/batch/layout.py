@@ -52,6 +52,17 @@ S = IntEnum(
 """Columns of the shared table: the shared facts in FIELDS order, then other.distance_m."""
 
 
+T = IntEnum(
+    "T",
+    "X Y THETA NOMINAL_V NOMINAL_OMEGA V OMEGA ACTION INTERVENED REASON AGAINST PREDICTED_M "
+    "IN_STEPS X_AFTER Y_AFTER THETA_AFTER COUNT",
+    start=0,
+)
+"""Columns of a traced tick, per robot (``Cell.outputs(trace=True)``): the pose before the
+tick, the nominal and the requested command, the action, the filter's verdict (intervened,
+reason, against, predicted, in steps of dt) and the pose after the tick."""
+
+
 class SP(IntEnum):
     """Columns of the robots' static spec array."""
 
@@ -178,8 +189,9 @@ class Cell:
             wp[i] = advance(pose, self.default_paths[i], 0, spec.controller)
         return x, y, th, wp
 
-    def outputs(self) -> dict[str, np.ndarray]:
-        """Fresh output arrays for one trial, as the loop fills them."""
+    def outputs(self, trace: bool = False) -> dict[str, np.ndarray]:
+        """Fresh output arrays for one trial, as the loop fills them; with ``trace``, room
+        for every tick's :data:`T` row per robot."""
         n, n_rules = len(self.ids), len(self.rules.rules)
         # per robot: arrival tick (-1: none), on recovery, last action, last rule (-1: the
         # default), stopped ticks, stop events
@@ -200,6 +212,7 @@ class Cell:
             "o_min": np.zeros(1),
             # per episode: kind, members, tick, resolved tick, how, who, actions (n), rules (n)
             "o_episodes": np.full((MAX_LOGGED, 6 + 2 * n), -1, np.int64),
+            "o_trace": np.zeros((self.n_ticks if trace else 0, n, T.COUNT)),
         }
 
     def record(

@@ -63,6 +63,7 @@ from sim.batch.layout import (
     STOP_ROBOT,
     R,
     S,
+    T,
 )
 from sim.batch.stages import (
     clear_first,
@@ -248,7 +249,7 @@ def _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zon
     return 0.0, 0.0
 
 
-ENGINE = "8eee3b445a6183e3"
+ENGINE = "07e7abfed2c3867a"
 """sha256 of core.py, stages.py and layout.py (16 digits), so that changing them changes this
 file, and numba compiles :func:`run` again (tests/test_batch.py checks it is up to date)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
@@ -258,16 +259,19 @@ _F2, _I2 = types.float64[:, ::1], types.int64[:, ::1]
 SIGNATURE = types.int64(
     KERNEL, _F1, _F1, _F1, _I1, types.float64[:, :, :, ::1], _I2, _F2, _F1, _F1, _F1, _F2,
     _I2, _I2, types.int64, _I2, _F2, _I2, _I2, types.int64[:, :, ::1], _F2, _I1, _F1, _I2,
+    types.float64[:, :, ::1],
 )  # fmt: skip
 
 
 @njit(SIGNATURE, cache=True)
 def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots, n_ticks,
         o_robot, o_pose, o_actions, o_rules, o_events, o_predicted, o_trial, o_min,
-        o_episodes):  # fmt: skip
+        o_episodes, o_trace):  # fmt: skip
     """One trial of the rule set ``decide`` from its initial poses (``x``, ``y``, ``th``,
     active waypoints ``wp``); fills the ``o_*`` arrays (see :meth:`sim.batch.layout.Cell.
-    outputs`); returns OK, or why the scalar engine must run the trial."""
+    outputs`); returns OK, or why the scalar engine must run the trial. An ``o_trace`` with
+    rows (one per tick: ``layout.T``'s columns per robot) is filled tick by tick, and then
+    every tick is computed (no fast-forward), as run_trial does for an observer."""
     n, n_rules, n_boxes = len(x), rules.shape[0], boxes.shape[0]
     dt, n_h, d_min = site[0], int(site[1]), site[2]
     approach, capacity, reach_parked = site[8], int(site[9]), site[10]
@@ -318,6 +322,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
     size = 11 * n + 3 + n + 3 * len(edges) + 3 * n  # of a snapshot, and the holds
     before, after = np.zeros(size), np.zeros(size)
     n_before = -1  # the dynamic state after the last tick, when no robot moved in it
+    tracing = o_trace.shape[0] > 0
 
     # run_trial before the first tick: Metrics.distance, Coordinator.progress(0, ...)
     for i in range(n):
@@ -636,6 +641,18 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                 i, x[i], y[i], qv[i], qw[i], tx[2 * n + i], ty[2 * n + i], x, y, qv, qw,
                 tx[2 * n :], ty[2 * n :], site, boxes,
             )  # fmt: skip
+        if tracing:  # the tick as the fuzzer's observer sees it (sim.trial.Tick)
+            for i in range(n):
+                row = o_trace[tick, i]
+                row[T.X], row[T.Y], row[T.THETA] = x[i], y[i], th[i]
+                row[T.NOMINAL_V], row[T.NOMINAL_OMEGA] = nv[i], nw[i]
+                row[T.V], row[T.OMEGA], row[T.ACTION] = qv[i], qw[i], act[i]
+                row[T.INTERVENED], row[T.REASON], row[T.AGAINST] = (
+                    v_int[i],
+                    v_reason[i],
+                    v_against[i],
+                )
+                row[T.PREDICTED_M], row[T.IN_STEPS] = v_pred[i], v_k[i] + 1
         # -- settle the wait-for graph: Coordinator.settle
         m_edges = 0
         for i in range(n):
@@ -709,6 +726,9 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             ny = y[i] + v * math.sin(th[i]) * dt
             x[i], y[i], th[i] = nx, ny, wrap_angle(th[i] + w * dt)
             cv[i], cw[i] = v, w
+            if tracing:
+                o_trace[tick, i, T.X_AFTER], o_trace[tick, i, T.Y_AFTER] = nx, ny
+                o_trace[tick, i, T.THETA_AFTER] = th[i]
             action[i] = act[i]
             if action[i] == A_BACK_OFF:  # Body.note_position
                 has_hold[i], hold[i, 0], hold[i, 1] = True, nx, ny
@@ -731,7 +751,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         tick += 1
         # -- run_trial's fast-forward: a tick in which no robot moved and that left the dynamic
         # state as it found it is a fixed point; the remaining ticks are counted in one go
-        if _count(_stopped(v_int, qv, qw), n) < n:
+        if tracing or _count(_stopped(v_int, qv, qw), n) < n:
             n_before = -1
             continue
         by_tick = reads_time or (reads_stall and mem[M_STALLED] < 0)  # Coordinator.key
