@@ -1,6 +1,6 @@
 """µs per tick for every shipped scenario × method: median and p99 over ticks, and the mean.
 
-    python benchmarks/bench_tick.py [--trials N] [--seed S]
+    python benchmarks/bench_tick.py [--trials N] [--seed S] [--batch B]
 
 A tick is everything a control step does for both robots: perception, projection, rule
 evaluation, decision, controller, safety filter, simulation step and metrics.
@@ -12,7 +12,7 @@ Three figures per scenario × method, over ``--trials`` trials (seed S, trial 0.
   has no predecessor and is dropped). With an observer, run_trial passes explain=True to
   evaluate, which evaluates every rule and computes why-nots, and it builds a Tick record:
   this column OVERSTATES the cost of a tick.
-- per tick, no explain: the same, with sim.trial's evaluate wrapped (in this process only)
+- per tick, no explain: the same, with the coordinator's evaluate wrapped (in this process only)
   to force explain=False, so only the Tick record and the timestamp are extra.
 - mean, untraced: whole-trial wall time / ticks with no observer and every tick computed
   (``fast_forward=False``; includes building the world and the trial record).
@@ -20,9 +20,10 @@ Three figures per scenario × method, over ``--trials`` trials (seed S, trial 0.
   dynamic state unchanged (robots standing still for good) ends the computing, and the
   remaining ticks are counted. Shown as wall time per *simulated* tick and the share of
   ticks computed; it is not a per-tick cost, it is what a campaign pays per simulated tick.
-- batch: the same trials on the batch engine (``sim.batch``, the ``fast`` extra; its compile
-  or cache load done before the clock starts), per simulated tick as the campaign column, and
-  per robot-tick; ``-`` without numba.
+- batch: ``--batch`` trials (default 100: a batch, as campaigns run the engine) of the cell on
+  the batch engine (``sim.batch``, the ``fast`` extra; its compile or cache load done before the
+  clock starts), wall time per simulated tick as the campaign column, and per robot-tick;
+  ``-`` without numba.
 """
 
 from __future__ import annotations
@@ -32,13 +33,13 @@ import time
 
 from _common import header, median, percentile
 
-import sim.trial
+import sa_rules.liveness as liveness
 from sa_rules.rules import load_rules
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
 from sim.scenario import load_scenario
 from sim.trial import run_trial
 
-_evaluate = sim.trial.evaluate
+_evaluate = liveness.evaluate
 now = time.perf_counter_ns
 
 
@@ -48,7 +49,7 @@ def _no_explain(*args, explain=False, **kwargs):
 
 def traced_ticks(scenario, rules, seed: int, trials: int, explain: bool) -> list[float]:
     """µs of every tick (but each trial's first) of ``trials`` trials, timed by the observer."""
-    sim.trial.evaluate = _evaluate if explain else _no_explain
+    liveness.evaluate = _evaluate if explain else _no_explain
     out: list[float] = []
     try:
         for k in range(trials):
@@ -56,7 +57,7 @@ def traced_ticks(scenario, rules, seed: int, trials: int, explain: bool) -> list
             run_trial(scenario, rules, seed, k, observer=lambda _t, s=stamps: s.append(now()))
             out += [(b - a) / 1e3 for a, b in zip(stamps[:-1], stamps[1:], strict=True)]
     finally:
-        sim.trial.evaluate = _evaluate
+        liveness.evaluate = _evaluate
     return out
 
 
@@ -78,12 +79,12 @@ def computed_ticks(scenario, rules, seed: int, trials: int) -> int:
         count += 1
         return _evaluate(*args, **kwargs)
 
-    sim.trial.evaluate = counting
+    liveness.evaluate = counting
     try:
         for k in range(trials):
             run_trial(scenario, rules, seed, k)
     finally:
-        sim.trial.evaluate = _evaluate
+        liveness.evaluate = _evaluate
     return count
 
 
@@ -108,9 +109,13 @@ def main() -> None:
         "--trials", type=int, default=5, help="trials per scenario × method (default 5)"
     )
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument(
+        "--batch", type=int, default=100, help="trials of the batch column (default 100)"
+    )
     args = ap.parse_args()
     header(
-        f"bench_tick: µs per tick (both robots), {args.trials} trials per cell, seed {args.seed}"
+        f"bench_tick: µs per tick (both robots), {args.trials} trials per cell ({args.batch} on"
+        f" the batch engine), seed {args.seed}"
     )
     print(
         f"{'':37s} {'traced (explain=True)':>21s}  {'traced, no explain':>19s}  {'untraced':>8s}"
@@ -130,7 +135,7 @@ def main() -> None:
             computed = computed_ticks(sc, rs, args.seed, args.trials)
             ex = traced_ticks(sc, rs, args.seed, args.trials, explain=True)
             no = traced_ticks(sc, rs, args.seed, args.trials, explain=False)
-            batch = batch_mean(sc, rs, args.seed, args.trials)
+            batch = batch_mean(sc, rs, args.seed, args.batch)
             n = len(sc.spec.robots)
             print(
                 f"{s:20s} {m:16s} {median(ex):10.1f} {percentile(ex, 99):10.1f}  "
@@ -150,8 +155,8 @@ def main() -> None:
     )
     print("# = whole-trial time / ticks without an observer, every tick computed; campaign = the")
     print("# same with fast-forward, per simulated tick, and the share of ticks it computes;")
-    print("# batch engine = the campaign column's trials on sim.batch, per simulated tick and")
-    print("# per robot-tick ('-': numba is not installed).")
+    print(f"# batch engine = {args.batch} trials on sim.batch, per simulated tick and per")
+    print("# robot-tick ('-': numba is not installed).")
 
 
 if __name__ == "__main__":
