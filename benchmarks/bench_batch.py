@@ -154,18 +154,22 @@ def main() -> None:
             with tempfile.TemporaryDirectory() as tmp:
                 records, back, wall, load = measure(args, w, None if cache == "warm" else Path(tmp))
             rows.append(("batch", cache, w, wall, load, records == reference, back))
+    scalar_on = {w: wall for engine, _, w, wall, *_ in rows if engine == "scalar"}
     print(
         f"{'engine':7s} {'cache':5s} {'workers':>7s} {'wall s':>7s} {'load s':>7s} "
-        f"{'trials/s':>9s} {'× scalar':>8s} {'µs/robot-tick':>13s} {'records ==':>10s} "
-        f"{'handed back':>11s}"
+        f"{'trials/s':>9s} {'× scalar':>8s} {'× same W':>8s} {'w/o load':>8s} "
+        f"{'µs/robot-tick':>13s} {'records ==':>10s} {'handed back':>11s}"
     )
     for engine, cache, w, wall, load, same, back in rows:
         print(
             f"{engine:7s} {cache:5s} {w:7d} {wall:7.2f} {load:7.2f} {len(jobs) / wall:9.1f} "
-            f"{scalar / wall:8.1f} {wall / robot_ticks * 1e6:13.2f} {str(same):>10s} {back:11d}"
+            f"{scalar / wall:8.1f} {scalar_on[w] / wall:8.1f} {scalar_on[w] / (wall - load):8.1f}"
+            f" {wall / robot_ticks * 1e6:13.2f} {str(same):>10s} {back:11d}"
         )
     print(
         f"\n# {robot_ticks} robot-ticks simulated; × scalar: against the scalar engine serial;"
+        "\n# × same W: against the scalar engine on as many workers; w/o load: the same, the"
+        "\n# batch run's load left out (the scalar runs' imports happened before their clocks)"
         "\n# load: of the wall time, importing numba, the loop and the kernels (compiling them, cold);"
         "\n# handed back: trials the compiled loop could not finish, run by the scalar engine"
     )
