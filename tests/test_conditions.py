@@ -6,7 +6,7 @@ import math
 import re
 
 import pytest
-from hypothesis import given
+from hypothesis import given, reject
 from hypothesis import strategies as st
 
 from sa_rules.common import ArmState
@@ -639,8 +639,14 @@ def _same(a, b) -> bool:
 
 @given(BOOLEAN, FACT_VALUES)
 def test_generated_function_equals_the_closures(text, values):
-    """Condition.fn (generated source) and the tree's closures agree, value and type."""
-    c = Condition(text, F)
+    """Condition.fn (generated source) and the tree's closures agree, value and type (a
+    condition that divides by a constant zero, which no rule file can load, is skipped)."""
+    try:
+        c = Condition(text, F)
+    except ConditionError as exc:
+        if "divides by zero" not in str(exc):
+            raise
+        reject()
     assert c.fn is not c.tree.fn  # the generated form, not the fallback
     fast, reference = c.fn(values), c.tree.fn(values)
     assert _same(fast, reference) and type(fast) is type(reference)
