@@ -25,6 +25,8 @@ from sim.trial import run_trial
 
 numba = pytest.importorskip("numba")
 
+from test_liveness import WALLED  # noqa: E402
+
 import sim.batch  # noqa: E402 - after the skip
 from sim.batch.engine import run_cell  # noqa: E402
 from sim.batch.kernels import kernel  # noqa: E402
@@ -91,15 +93,39 @@ def test_a_rule_set_reading_many_facts_gives_the_scalar_records(scenario: str) -
     assert sim.batch.run_trials(s, r, 0, trials) == [run_trial(s, r, 0, t) for t in trials]
 
 
-def test_trials_the_loop_cannot_finish_run_on_the_scalar_engine() -> None:
-    """Without its drawn recovery path, S3's r2 plans a detour around the pallet. The loop
-    hands those trials back (which the test checks), and the records are still the scalar
-    engine's."""
+def _s3_planned():
+    """S3 without its drawn recovery path: r2 plans a detour around the pallet."""
     text = resolve("scenarios", "s3_blocked_path").read_text()
     lines = [ln for ln in text.splitlines() if "recovery_path" not in ln]
-    planned = parse_scenario("\n".join(lines), "s3_planned.yaml")
+    return parse_scenario("\n".join(lines), "s3_planned.yaml")
+
+
+@pytest.mark.parametrize("method", PAPER_METHODS)
+def test_planned_detours_run_on_the_loop(method: str) -> None:
+    """A robot without a drawn recovery path plans a detour (in Python, by replay from the
+    trial's start): the loop runs every trial itself, and the records are the scalar engine's."""
+    planned, r = _s3_planned(), load_rules(resolve("rules", method))
+    records, handed_back = run_cell(planned, r, 0, TRIALS)
+    assert handed_back == []
+    assert records == [run_trial(planned, r, 0, t) for t in TRIALS]
+    if method == "situation_aware":
+        assert all(rec["robots"]["r2"]["path"] == "recovery" for rec in records)
+
+
+def test_no_plan_and_too_many_plans() -> None:
+    """A goal walled in: no plan can exist, the robot never recovers, the records agree. A
+    trial that needs more plans than a trial keeps is handed back to the scalar engine."""
+    from sim.batch import layout
+
+    walled = parse_scenario(WALLED, "walled.yaml")
     r = load_rules(resolve("rules", "situation_aware"))
-    records, handed_back = run_cell(planned, r, 0, range(2))
+    records, handed_back = run_cell(walled, r, 0, range(2))
+    assert handed_back == [] and not records[0]["success"]
+    assert records == [run_trial(walled, r, 0, t) for t in range(2)]
+    planned = _s3_planned()
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(layout, "MAX_PLANS", 0)
+        records, handed_back = run_cell(planned, r, 0, range(2))
     assert handed_back == [(0, "detour planning"), (1, "detour planning")]
     assert records == [run_trial(planned, r, 0, t) for t in range(2)]
 

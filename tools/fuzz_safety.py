@@ -8,8 +8,8 @@ tick seen through its observer hook. ``--engine batch`` runs them on the batch e
 loop instead (``sim.batch``, the ``fast`` extra), which writes a row per tick and robot (poses
 before and after, nominal and requested command, action, the filter's verdict) that
 :func:`trace_ticks` turns into the same types, so the same checks read the loop's own numbers.
-A trial the loop hands back (a detour to plan) is checked on the scalar engine and counted as
-such; the adversary is its own loop either way. With either engine the determinism rerun is
+A trial the loop hands back (more detours or stop events than it keeps) is checked on the
+scalar engine and counted as such; the adversary is its own loop either way. With either engine the determinism rerun is
 ``run_trial``'s, so on the batch engine it also checks that both engines give one record, and
 the printed records digest is the same for both.
 
@@ -503,7 +503,7 @@ def run_method(
 ) -> tuple[dict, Checker, str]:
     """A rule-set policy's trial, every tick checked, and the engine that ran it: ``run_trial``
     through its observer hook, or (``engine="batch"``) the batch engine's compiled loop with
-    its tick trace; a trial the loop hands back (a detour to plan) runs on the scalar engine."""
+    its tick trace; a trial the loop hands back runs on the scalar engine."""
     if engine == "batch":
         from sim.batch.engine import run_traced
 
@@ -797,9 +797,8 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
         "trials checked per engine: "
         + ", ".join(f"{e} {n}" for e, n in sorted(engines.items()))
         + (
-            " (handed back: the batch loop leaves a detour to plan to the scalar engine; the "
-            "determinism rerun is the scalar engine's, so it also checks that both engines "
-            "give one record)"
+            " (the determinism rerun is the scalar engine's, so it also checks that both "
+            "engines give one record; handed back: a trial the batch loop could not finish)"
             if "batch" in engines
             else ""
         )

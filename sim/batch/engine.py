@@ -9,7 +9,7 @@ import numpy as np
 
 from sa_rules.rules import RuleSet
 from sim.batch.kernels import kernel
-from sim.batch.layout import BAILS, OK, Cell
+from sim.batch.layout import BAIL_PLAN, BAILS, NEED_PLAN, OK, Cell, Plans
 from sim.batch.loop import run
 from sim.scenario import Scenario
 from sim.trial import run_trial
@@ -69,12 +69,23 @@ def _run(
     """Trial ``t`` on the loop, or on the scalar engine if the loop hands it back (and why),
     and the loop's arrays."""
     start = cell.start(seed, t)
-    arrays = cell.outputs(trace)
-    x, y, th, wp = (a.copy() for a in start)
-    status = run(
-        decide, x, y, th, wp, cell.paths, cell.plen, cell.spec, cell.gains, cell.site,
-        cell.zone, cell.boxes, cell.table, cell.slots, cell.n_ticks, *arrays.values(),
-    )  # fmt: skip
+    plans, request = Plans(cell), np.zeros(4)
+    while True:  # once, and again from the start for each detour the loop asks for
+        arrays = cell.outputs(trace)
+        x, y, th, wp = (a.copy() for a in start)
+        paths, plen = (
+            (cell.paths.copy(), cell.plen.copy()) if cell.may_plan else (cell.paths, cell.plen)
+        )
+        status = run(
+            decide, x, y, th, wp, paths, plen, cell.spec, cell.gains, cell.site, cell.zone,
+            cell.boxes, cell.table, cell.slots, cell.n_ticks, *arrays.values(), *plans.arrays(),
+            request,
+        )  # fmt: skip
+        if status != NEED_PLAN:
+            break
+        if not plans.add(request):
+            status = BAIL_PLAN
+            break
     if status == OK:
         return cell.record(seed, t, start, arrays), None, arrays
     return run_trial(cell.scenario, cell.rules, seed, t), BAILS[status], arrays

@@ -22,18 +22,23 @@ from sa_rules.geometry import wrap_angle
 from sa_rules.liveness import MAX_LOGGED
 from sa_rules.motion import Pose
 from sa_rules.perception import PARKING_MARGIN_M
+from sa_rules.planning import plan_detour
 from sa_rules.rules import RuleSet
-from sim.controller import advance
+from sim.controller import advance, tracking_margin_m
 from sim.scenario import Scenario
 from sim.trial import trial_rng
 
 ACTIONS, ARMS = list(Action), list(ArmState)
 A_PROCEED, A_YIELD, A_WAIT, A_RECOVER, A_BACK_OFF = (ACTIONS.index(a) for a in Action)
 ARM_WAITING = ARMS.index(ArmState.WAITING)
-OK, BAIL_PLAN, BAIL_BACK_OFF, BAIL_EVENTS = range(4)
-"""The loop's status: the record is complete, or the trial needs the scalar engine because a
-robot would plan a detour, back off, or have more stop events than the loop keeps."""
+OK, NEED_PLAN, BAIL_PLAN, BAIL_BACK_OFF, BAIL_EVENTS = range(5)
+"""The loop's status: the record is complete; a robot needs a detour not planned yet (see
+:class:`Plans`); or the trial needs the scalar engine because it plans more detours than a
+trial keeps, a robot backs off from more robots than there are, or it has more stop events
+than the loop keeps."""
 BAILS = {BAIL_PLAN: "detour planning", BAIL_BACK_OFF: "back-off", BAIL_EVENTS: "stop events"}
+MAX_PLANS = 32
+"""Detours planned per trial at most; a trial that needs more is left to the scalar engine."""
 EP_CYCLE, EP_NO_PROGRESS = 0, 1
 HOW_PROGRESS, HOW_MEMBERS, HOW_GRAPH_CHANGED = 0, 1, 2
 SAFETY_CAUSE = -2
@@ -91,6 +96,9 @@ def supports(scenario: Scenario, rules: RuleSet) -> str | None:
     n = len(scenario.spec.robots)
     if n > 63:
         return f"the batch engine tells at most 63 robots apart (this cell has {n})"
+    boxes = len(scenario.site.obstacles)
+    if boxes > 63 and any(r.recovery is None for r in scenario.spec.robots):
+        return f"the batch engine plans detours around at most 63 obstacles (this cell has {boxes})"
     return None
 
 
@@ -126,6 +134,9 @@ class Cell:
             ]
         )  # fmt: skip
         longest = max(max(len(r.default_path), len(r.recovery or ())) for r in spec.robots)
+        self.may_plan = bool(site.obstacles) and any(r.recovery is None for r in spec.robots)
+        if self.may_plan:  # room for a detour: box corners, then the rest of the route
+            longest = max(longest, 4 * len(site.obstacles) + longest + 1)
         self.paths = np.zeros((n, 2, longest, 2))
         self.plen = np.zeros((n, 2), np.int64)
         self.spec = np.zeros((n, SP.COUNT))
@@ -338,3 +349,45 @@ def _render(reason: int, against: int, predicted: float, in_s: float, ids: list[
         who = f"obstacle[{against}]" if reason == STOP_OBSTACLE else "workspace wall"
     what = "distance" if reason == STOP_ROBOT else "clearance"
     return f"replaced by stop: {who} {what} {float(predicted):.2f} m in {in_s:.1f} s"
+
+
+_NO_PLANS = (np.zeros((0, 4)), np.zeros((0, 1, 2)), np.zeros(0, np.int64))
+
+
+class Plans:
+    """The detours planned for one trial so far, as the loop reads them: per plan, its key
+    (robot, x, y, active waypoint), its waypoints and their number (-1: no plan could be
+    made). sim.world.Body.plan's ``plan_detour``, for the loop's requests."""
+
+    def __init__(self, cell: Cell) -> None:
+        self.cell, self.n = cell, 0
+        if not cell.may_plan:
+            self.key, self.path, self.len = _NO_PLANS
+            return
+        self.key = np.zeros((MAX_PLANS, 4))
+        self.path = np.zeros((MAX_PLANS, cell.paths.shape[2], 2))
+        self.len = np.zeros(MAX_PLANS, np.int64)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self.key[: self.n], self.path[: self.n], self.len[: self.n]
+
+    def add(self, request: np.ndarray) -> bool:
+        """Plan the loop's request (robot, x, y, active waypoint); False when there is no
+        room left for it."""
+        if self.n == MAX_PLANS:
+            return False
+        i, x, y, wp = int(request[0]), float(request[1]), float(request[2]), int(request[3])
+        spec = self.cell.scenario.spec
+        route = [(x, y), *spec.robots[i].default_path[wp:]]
+        plan = plan_detour(self.cell.scenario.site, route, tracking_margin_m(spec.controller))
+        k = self.n
+        self.key[k] = i, x, y, wp
+        if plan.path is None:
+            self.len[k] = -1
+        else:
+            if len(plan.path) > self.path.shape[1]:
+                return False
+            self.path[k, : len(plan.path)] = plan.path
+            self.len[k] = len(plan.path)
+        self.n += 1
+        return True

@@ -4,9 +4,16 @@
 kernel, a first-class function ``decide(facts, latched) -> rule index, or -1 for the default
 action`` (:mod:`sim.batch.kernels`). Every block below names the scalar function it mirrors;
 the order of the stages and of the arithmetic is theirs. A back-off is computed here too
-(sim.world.Body._backing_off and its hold point). What the loop does not compute yet (the
-planning of a detour, more stop events than it keeps) ends the trial early with a status
-saying why (``layout.BAILS``): the caller then runs that trial on the scalar engine.
+(sim.world.Body._backing_off and its hold point). What the loop does not keep room for (more
+stop events or detours than ``layout.MAX_EVENTS`` / ``layout.MAX_PLANS``) ends the trial early
+with a status saying why (``layout.BAILS``): the caller then runs that trial on the scalar
+engine.
+
+A detour is planned in Python (sa_rules.planning, with shapely), by replay: the loop takes the
+plans made so far, each keyed by where it was planned from (robot, position, active waypoint).
+When a robot needs one that is not among them, the loop writes the request (``o_request``) and
+returns NEED_PLAN; the caller plans it and runs the trial again from its start, which, the
+trial being deterministic, reaches the same request and finds the plan.
 
 Like run_trial, the loop fast-forwards a fixed point: a tick in which no robot moved and that
 left the dynamic state (sim.trial._dynamic_state) as it found it.
@@ -46,7 +53,6 @@ from sim.batch.layout import (
     ARM_WAITING,
     BAIL_BACK_OFF,
     BAIL_EVENTS,
-    BAIL_PLAN,
     EP_NO_PROGRESS,
     HOW_PROGRESS,
     M_COUNT,
@@ -57,6 +63,7 @@ from sim.batch.layout import (
     M_STALL_MEMBERS,
     M_STALLED,
     MAX_EVENTS,
+    NEED_PLAN,
     OK,
     SAFETY_CAUSE,
     SP,
@@ -150,6 +157,18 @@ def _blocked_from(i, px, py, pth, v, w, x, y, iv, iw, itx, ity, site, boxes, scr
     return filter_command(
         i, px, py, v, w, scratch[0], scratch[1], x, y, iv, iw, itx, ity, site, boxes
     )[0]
+
+
+@njit(cache=True)
+def _find_plan(i, x, y, wp, plan_key, o_request):
+    """The index of the plan made for robot i from (x, y) at active waypoint wp, or -1 after
+    writing the request for it into ``o_request``."""
+    for p in range(plan_key.shape[0]):
+        key = plan_key[p]
+        if key[0] == i and key[1] == x and key[2] == y and key[3] == wp:
+            return p
+    o_request[0], o_request[1], o_request[2], o_request[3] = i, x, y, wp
+    return -1
 
 
 @njit(cache=True)
@@ -249,7 +268,7 @@ def _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zon
     return 0.0, 0.0
 
 
-ENGINE = "07e7abfed2c3867a"
+ENGINE = "0cb356d326b025aa"
 """sha256 of core.py, stages.py and layout.py (16 digits), so that changing them changes this
 file, and numba compiles :func:`run` again (tests/test_batch.py checks it is up to date)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
@@ -259,19 +278,21 @@ _F2, _I2 = types.float64[:, ::1], types.int64[:, ::1]
 SIGNATURE = types.int64(
     KERNEL, _F1, _F1, _F1, _I1, types.float64[:, :, :, ::1], _I2, _F2, _F1, _F1, _F1, _F2,
     _I2, _I2, types.int64, _I2, _F2, _I2, _I2, types.int64[:, :, ::1], _F2, _I1, _F1, _I2,
-    types.float64[:, :, ::1],
+    types.float64[:, :, ::1], _F2, types.float64[:, :, ::1], _I1, _F1,
 )  # fmt: skip
 
 
 @njit(SIGNATURE, cache=True)
 def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots, n_ticks,
         o_robot, o_pose, o_actions, o_rules, o_events, o_predicted, o_trial, o_min,
-        o_episodes, o_trace):  # fmt: skip
+        o_episodes, o_trace, plan_key, plan_path, plan_len, o_request):  # fmt: skip
     """One trial of the rule set ``decide`` from its initial poses (``x``, ``y``, ``th``,
     active waypoints ``wp``); fills the ``o_*`` arrays (see :meth:`sim.batch.layout.Cell.
     outputs`); returns OK, or why the scalar engine must run the trial. An ``o_trace`` with
     rows (one per tick: ``layout.T``'s columns per robot) is filled tick by tick, and then
-    every tick is computed (no fast-forward), as run_trial does for an observer."""
+    every tick is computed (no fast-forward), as run_trial does for an observer. ``plan_key``
+    (robot, x, y, active waypoint), ``plan_path``, ``plan_len`` (-1: no plan could be made):
+    the detours planned so far (see the module)."""
     n, n_rules, n_boxes = len(x), rules.shape[0], boxes.shape[0]
     dt, n_h, d_min = site[0], int(site[1]), site[2]
     approach, capacity, reach_parked = site[8], int(site[9]), site[10]
@@ -298,6 +319,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
     has_hold, hold = np.zeros(n, np.bool_), np.zeros((n, 2))
     away, n_away = np.zeros((n, n, 2)), np.zeros(n, np.int64)
     back_turn, no_turn = np.zeros(n), np.zeros(n, np.bool_)
+    # a planned detour: Body.detour (an index into the plans, -1: None), Body._blockage
+    detour, blockage = np.full(n, -1), np.zeros((n, 3), np.int64)  # set, waypoint, boxes
     # one tick's scratch
     rx, ry, rn = np.zeros((n, max_len)), np.zeros((n, max_len)), np.zeros(n, np.int64)
     cmd = np.zeros((6, n))  # the nominal, intended and requested commands (v, omega)
@@ -344,9 +367,17 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             for p in range(m):
                 rx[i, 1 + p], ry[i, 1 + p] = paths[i, k, wp[i] + p, 0], paths[i, k, wp[i] + p, 1]
             if spec[i, SP.MAY_PLAN] != 0.0 and not at_goal[i] and not on_rec[i]:
-                for b in range(n_boxes):  # Body.plan would plan a detour
+                mask = 0  # Body.plan, as Body.has_recovery calls it
+                for b in range(n_boxes):
                     if polyline_hits_rect(rx[i], ry[i], rn[i], boxes[b]):
-                        return BAIL_PLAN
+                        mask |= 1 << b
+                if mask == 0:
+                    detour[i], blockage[i, 0] = -1, 0
+                elif not blockage[i, 0] or blockage[i, 1] != wp[i] or blockage[i, 2] != mask:
+                    detour[i] = _find_plan(i, x[i], y[i], wp[i], plan_key, o_request)
+                    if detour[i] < 0:
+                        return NEED_PLAN
+                    blockage[i, 0], blockage[i, 1], blockage[i, 2] = 1, wp[i], mask
             if at_goal[i]:
                 nv[i], nw[i] = 0.0, 0.0
             else:
@@ -504,7 +535,16 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             t_rob[i, R.RANK] = rank[i]
             t_rob[i, R.QUEUE_POSITION] = queue_at[i]
             t_rob[i, R.ZONE_ADMITTED] = admitted[i]
-            t_rob[i, R.ROUTE_HAS_RECOVERY] = spec[i, SP.DRAWN_RECOVERY] != 0.0 or on_rec[i]
+            t_rob[i, R.ROUTE_HAS_RECOVERY] = (
+                spec[i, SP.DRAWN_RECOVERY] != 0.0
+                or on_rec[i]
+                or (
+                    spec[i, SP.MAY_PLAN] != 0.0
+                    and not at_goal[i]
+                    and detour[i] >= 0
+                    and plan_len[detour[i]] >= 0
+                )
+            )
             t_rob[i, R.ROUTE_ON_RECOVERY] = on_rec[i]
             t_rob[i, R.ROUTE_GOAL_IN_WAY] = _count(defers[i], n)
             t_rob[i, R.ROUTE_REMAINING_M] = polyline_length(rx[i], ry[i], rn[i])
@@ -631,6 +671,30 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             elif a == A_RECOVER and not on_rec[i] and spec[i, SP.DRAWN_RECOVERY] != 0.0:
                 on_rec[i], wp[i] = True, 0
                 v, w = track(x[i], y[i], th[i], paths[i, 1, 0, 0], paths[i, 1, 0, 1], gains)
+            elif (
+                a == A_RECOVER
+                and not on_rec[i]
+                and spec[i, SP.MAY_PLAN] != 0.0
+                and detour[i] >= 0
+                and plan_len[detour[i]] >= 0
+            ):  # Body._planned_path: planned again from here if it has moved since
+                p = detour[i]
+                if hypot(x[i] - plan_key[p, 1], y[i] - plan_key[p, 2]) > gains[6]:
+                    p = detour[i] = _find_plan(i, x[i], y[i], wp[i], plan_key, o_request)
+                    if p < 0:
+                        return NEED_PLAN
+                m = plan_len[p]
+                if m >= 0:
+                    for q in range(m):
+                        paths[i, 1, q, 0], paths[i, 1, q, 1] = (
+                            plan_path[p, q, 0],
+                            plan_path[p, q, 1],
+                        )
+                    plen[i, 1] = m
+                    on_rec[i], wp[i] = True, 0
+                    v, w = track(x[i], y[i], th[i], paths[i, 1, 0, 0], paths[i, 1, 0, 1], gains)
+                else:
+                    v, w = nv[i], nw[i]
             else:
                 v, w = nv[i], nw[i]
             qv[i], qw[i] = v, w
