@@ -136,7 +136,7 @@ class Cell:
         longest = max(max(len(r.default_path), len(r.recovery or ())) for r in spec.robots)
         self.may_plan = bool(site.obstacles) and any(r.recovery is None for r in spec.robots)
         if self.may_plan:  # room for a detour: box corners, then the rest of the route
-            longest = max(longest, 4 * len(site.obstacles) + longest + 1)
+            longest += 4 * len(site.obstacles) + 1
         self.paths = np.zeros((n, 2, longest, 2))
         self.plen = np.zeros((n, 2), np.int64)
         self.spec = np.zeros((n, SP.COUNT))
@@ -374,7 +374,7 @@ class Plans:
     def add(self, request: np.ndarray) -> bool:
         """Plan the loop's request (robot, x, y, active waypoint); False when there is no
         room left for it."""
-        if self.n == MAX_PLANS:
+        if self.n == len(self.key):
             return False
         i, x, y, wp = int(request[0]), float(request[1]), float(request[2]), int(request[3])
         spec = self.cell.scenario.spec
