@@ -9,9 +9,9 @@ loop instead (``sim.batch``, the ``fast`` extra), which writes a row per tick an
 before and after, nominal and requested command, action, the filter's verdict) that
 :func:`trace_ticks` turns into the same types, so the same checks read the loop's own numbers.
 A trial the loop hands back (more detours or stop events than it keeps) is checked on the
-scalar engine and counted as such; the adversary is its own loop either way. With either engine the determinism rerun is
-``run_trial``'s, so on the batch engine it also checks that both engines give one record, and
-the printed records digest is the same for both.
+scalar engine and counted as such; the adversary is its own loop either way. With either
+engine the determinism rerun is ``run_trial``'s, so on the batch engine it also checks that both
+engines give one record, and the printed records digest is the same for both.
 
 How trials are counted: trial ``k`` (0 <= k < --trials) runs layout number ``k // 5`` under
 policy ``POLICIES[k % 5]``: the three shipped rule sets through ``sim.trial.run_trial``, the
@@ -529,8 +529,7 @@ def run_method(
 
     rec = run_trial(scenario, policy_rules(method), seed=layout_seed, trial=0, observer=observe)
     if not checker:  # no tick ran (cannot happen for valid fuzz layouts; keep the check honest)
-        world = World(scenario, trial_rng(layout_seed, 0))
-        checker.append(Checker(scenario, {b.id: b.pose for b in world.bodies}))
+        checker.append(start_checker(scenario, layout_seed))
     checker[0].record(rec)
     return rec, checker[0], engine
 
@@ -581,10 +580,15 @@ def check_trace(scenario: Scenario, rec: dict[str, Any], trace: np.ndarray) -> C
             checker = Checker(scenario, before)
         checker.tick(t, before, requested, verdicts, after, {"nominal": nominal}, actions)
     if checker is None:
-        world = World(scenario, trial_rng(rec["seed"], 0))
-        checker = Checker(scenario, {b.id: b.pose for b in world.bodies})
+        checker = start_checker(scenario, rec["seed"])
     checker.record(rec)
     return checker
+
+
+def start_checker(scenario: Scenario, layout_seed: int) -> Checker:
+    """A checker for the trial's start poses (as the world draws them)."""
+    world = World(scenario, trial_rng(layout_seed, 0))
+    return Checker(scenario, {b.id: b.pose for b in world.bodies})
 
 
 def toward(pose: Pose, target: Pose, v_max: float, omega_max: float, dt: float) -> Command:
@@ -677,8 +681,7 @@ def run_policy(
 ) -> tuple[dict, Checker, str]:
     """The trial checked, and what ran it (the adversary: its own loop, on either engine)."""
     if policy == ADVERSARIAL:
-        world = World(scenario, trial_rng(layout_seed, 0))
-        checker = Checker(scenario, {b.id: b.pose for b in world.bodies})
+        checker = start_checker(scenario, layout_seed)
         rec = run_adversarial(scenario, layout_seed, checker)
         checker.record(rec)
         return rec, checker, ADVERSARIAL
