@@ -18,6 +18,10 @@ trial being deterministic, reaches the same request and finds the plan.
 Like run_trial, the loop fast-forwards a fixed point: a tick in which no robot moved and that
 left the dynamic state (sim.trial._dynamic_state) as it found it.
 
+Counters start as ``np.int64(0)`` and constants passed on as ``np.int64(...)``, not as bare
+ints: numba compiles a callee once more for every literal argument it is given (about 40 extra
+compilations of the helpers, a sixth of the first compile's time).
+
 numba's cache does not see changes to the functions :func:`run` calls: a change to
 :mod:`sim.batch.core`, :mod:`sim.batch.stages` or the constants of :mod:`sim.batch.layout`
 must come with a change to this file: the ``ENGINE`` stamp below, their hash.
@@ -268,7 +272,7 @@ def _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zon
     return 0.0, 0.0
 
 
-ENGINE = "e3a933eda40742ba"
+ENGINE = "e5988c0babed8928"
 """sha256 of core.py, stages.py and layout.py (16 digits), so that changing them changes this
 file, and numba compiles :func:`run` again (tests/test_batch.py checks it is up to date)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
@@ -307,7 +311,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
     arrived = np.full(n, -1)
     latch = np.full(n, -1)
     edges = np.zeros((n * n + n, 3), np.int64)  # waiter, holder, cause
-    n_edges = 0
+    n_edges = np.int64(0)
     held = np.zeros(n, np.int64)
     best, best_set = np.zeros((n, 2)), np.zeros((n, 2), np.bool_)
     mem = np.zeros(M_COUNT, np.int64)
@@ -344,8 +348,9 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
     work, reach, flags = np.zeros(n, np.int64), np.zeros(n), np.zeros((4, n), np.bool_)
     size = 11 * n + 3 + n + 3 * len(edges) + 3 * n  # of a snapshot, and the holds
     before, after = np.zeros(size), np.zeros(size)
-    n_before = -1  # the dynamic state after the last tick, when no robot moved in it
+    n_before = np.int64(-1)  # the dynamic state after the last tick, when no robot moved in it
     tracing = o_trace.shape[0] > 0
+    no_progress, by_progress = np.int64(EP_NO_PROGRESS), np.int64(HOW_PROGRESS)
 
     # run_trial before the first tick: Metrics.distance, Coordinator.progress(0, ...)
     for i in range(n):
@@ -353,9 +358,9 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             d = hypot(x[i] - x[j], y[i] - y[j])
             if d < min_distance:
                 min_distance = d
-    tick = 0
+    tick = np.int64(0)
     progress(tick, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem, o_episodes,
-             deadlock_ticks, EP_NO_PROGRESS, HOW_PROGRESS)  # fmt: skip
+             deadlock_ticks, no_progress, by_progress)  # fmt: skip
     while tick < n_ticks and _count_arrived(arrived) < n:
         for i in range(n):
             at_goal[i] = arrived[i] >= 0
@@ -399,8 +404,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                 )  # fmt: skip
             else:
                 iv[i], iw[i] = nv[i], nw[i]
-        tracks(n, x, y, th, nv, nw, dt, n_h, tx, ty, 0, nv, nw, -1)
-        tracks(n, x, y, th, iv, iw, dt, n_h, tx, ty, n, nv, nw, 0)
+        tracks(n, x, y, th, nv, nw, dt, n_h, tx, ty, np.int64(0), nv, nw, np.int64(-1))
+        tracks(n, x, y, th, iv, iw, dt, n_h, tx, ty, n, nv, nw, np.int64(0))
         # -- perceive: perception.perceive
         n_inside = n_approaching = 0
         for i in range(n):
@@ -457,7 +462,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         defers[:] = 0
         admitted[:] = False
         queue_at[:] = 0
-        n_claim = 0
+        n_claim = np.int64(0)
         if queueing:
             for i in range(n):
                 for j in range(n):
@@ -699,7 +704,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                 v, w = nv[i], nw[i]
             qv[i], qw[i] = v, w
         # -- the safety filter: safety.filter_command against the others' requests
-        tracks(n, x, y, th, qv, qw, dt, n_h, tx, ty, 2 * n, nv, nw, 0)
+        tracks(n, x, y, th, qv, qw, dt, n_h, tx, ty, 2 * n, nv, nw, np.int64(0))
         for i in range(n):
             v_int[i], v_reason[i], v_against[i], v_pred[i], v_k[i] = filter_command(
                 i, x[i], y[i], qv[i], qw[i], tx[2 * n + i], ty[2 * n + i], x, y, qv, qw,
@@ -718,7 +723,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                 )
                 row[T.PREDICTED_M], row[T.IN_STEPS] = v_pred[i], v_k[i] + 1
         # -- settle the wait-for graph: Coordinator.settle
-        m_edges = 0
+        m_edges = np.int64(0)
         for i in range(n):
             holding = act[i] == A_WAIT or act[i] == A_YIELD
             if not (holding or v_int[i]) or at_goal[i]:
@@ -741,7 +746,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         if not _same(new_edges.ravel(), 3 * m_edges, edges.ravel(), 3 * n_edges):
             _copy(new_edges.ravel(), edges.ravel(), 3 * m_edges)
             n_edges = m_edges
-            n_found = cycles(edges, n_edges, n, found) if n_edges > 1 else 0
+            n_found = cycles(edges, n_edges, n, found) if n_edges > 1 else np.int64(0)
             settle_cycles(found, n_found, open_cycles, mem, o_episodes, tick, held, act, decision)
         # -- metrics: Metrics.update
         for i in range(n):
@@ -811,7 +816,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                 if d < min_distance:
                     min_distance = d
         progress(tick + 1, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem,
-                 o_episodes, deadlock_ticks, EP_NO_PROGRESS, HOW_PROGRESS)  # fmt: skip
+                 o_episodes, deadlock_ticks, no_progress, by_progress)  # fmt: skip
         tick += 1
         # -- run_trial's fast-forward: a tick in which no robot moved and that left the dynamic
         # state as it found it is a fixed point; the remaining ticks are counted in one go
@@ -838,7 +843,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                     o_events[i, o_robot[i, 5] - 1, 4] += k
             tick = n_ticks
             progress(tick, x, y, wp, on_rec, arrived, paths, plen, best, best_set, mem,
-                     o_episodes, deadlock_ticks, EP_NO_PROGRESS, HOW_PROGRESS)  # fmt: skip
+                     o_episodes, deadlock_ticks, no_progress, by_progress)  # fmt: skip
         _copy(after, before, n_after)
         n_before = n_after
     for i in range(n):

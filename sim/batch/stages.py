@@ -333,7 +333,7 @@ def settle_cycles(found, n_found, open_cycles, mem, episodes, tick, held, act, d
                 ep, kept[c] = open_cycles[c, 1], True
                 break
         if ep < 0:
-            ep = open_episode(mem, episodes, EP_CYCLE, found[f], tick)
+            ep = open_episode(mem, episodes, np.int64(EP_CYCLE), found[f], tick)
         still[f, 0], still[f, 1] = found[f], ep
     for c in range(n_open):  # ended this tick
         if kept[c]:
@@ -343,7 +343,9 @@ def settle_cycles(found, n_found, open_cycles, mem, episodes, tick, held, act, d
         for j in range(n):
             if members >> j & 1 and held[j] == 0:
                 how |= 1 << j
-        close_episode(mem, episodes, ep, tick, HOW_MEMBERS if how else HOW_GRAPH_CHANGED, how)
+        close_episode(
+            mem, episodes, ep, tick, np.int64(HOW_MEMBERS if how else HOW_GRAPH_CHANGED), how
+        )
         if ep < episodes.shape[0]:
             for j in range(n):
                 episodes[ep, 6 + j], episodes[ep, 6 + n + j] = act[j], decision[j]
