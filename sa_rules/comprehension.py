@@ -12,6 +12,7 @@ from typing import Any, NamedTuple
 from sa_rules.common import Action
 from sa_rules.conditions import WhyNot
 from sa_rules.facts import Context, Score, build_facts, context, score
+from sa_rules.motion import new_tuple
 from sa_rules.rules import Decision, RuleSet
 from sa_rules.state import Site, SituationState
 
@@ -94,10 +95,10 @@ def evaluate(
         held_by = (
             _held_by(ctx, rid, blames.get(decision.rule)) if decision.action in HOLDING else ()
         )
-        out[rid] = Evaluation(
+        out[rid] = new_tuple(Evaluation, (
             scores[rid], rank == 1, decision, latch, facts, results, rank, ctx.other[rid],
             held_by, tuple(defers[rid]) if rid in defers else (),
-        )  # fmt: skip
+        ))  # fmt: skip
     return out
 
 

@@ -25,6 +25,7 @@ from pydantic import BaseModel, Field
 from sa_rules.common import Action, ArmState
 from sa_rules.errors import did_you_mean
 from sa_rules.geometry import distance_to_polyline, polyline_length
+from sa_rules.motion import new_tuple
 from sa_rules.perception import route_of
 from sa_rules.state import LivenessState, Site, SituationState
 
@@ -228,7 +229,7 @@ def score(weights: Any, load: float, urgency: float, distance: float, cost: floa
         weights.gamma * distance,
         weights.delta * cost,
     )
-    return Score(a, b, g, d, a + b - g - d)
+    return new_tuple(Score, (a, b, g, d, a + b - g - d))
 
 
 class Context(NamedTuple):
@@ -315,7 +316,7 @@ def context(
     two = len(ids) == 2
     if two and not queue and state.liveness is None:  # what the rest makes of such a tick
         a, b = ids
-        return Context(scores, rank, [], frozenset(), {}, {a: b, b: a}, {}, {}, {})
+        return new_tuple(Context, (scores, rank, [], frozenset(), {}, {a: b, b: a}, {}, {}, {}))
     claimants: list[str] = []
     admitted: frozenset[str] = frozenset()
     queue_at: dict[str, int] = {}
@@ -358,7 +359,9 @@ def context(
         for rid, d in lv.membership.items():
             gives_way = [m for m in d.members if m not in admitted] or d.members
             lowest[rid] = max(rank[m] for m in gives_way)
-    return Context(scores, rank, claimants, admitted, queue_at, other, defers, blocked_by, lowest)
+    return new_tuple(
+        Context, (scores, rank, claimants, admitted, queue_at, other, defers, blocked_by, lowest)
+    )
 
 
 def _stands_in_way(state: SituationState, rid: str, waiting: list[str], d_min: float) -> bool:

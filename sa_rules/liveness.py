@@ -29,7 +29,7 @@ from sa_rules.comprehension import HOLDING, Evaluation, evaluate
 from sa_rules.errors import SaRulesError
 from sa_rules.facts import DEADLOCK_FACTS, HELD_FACTS
 from sa_rules.geometry import polyline_length
-from sa_rules.motion import Command
+from sa_rules.motion import Command, new_tuple
 from sa_rules.perception import perceive, route_of
 from sa_rules.projection import project
 from sa_rules.rules import RuleSet
@@ -217,9 +217,9 @@ class Coordinator:
             if holding and e.held_by:
                 cause = e.decision.rule or "(default)"
                 for o in e.held_by:
-                    edges.append(WaitEdge(rid, o, cause))
+                    edges.append(new_tuple(WaitEdge, (rid, o, cause)))
             if v.intervened and v.reason == "robot" and v.against not in e.held_by:
-                edges.append(WaitEdge(rid, v.against, "safety filter"))
+                edges.append(new_tuple(WaitEdge, (rid, v.against, "safety filter")))
         if edges == self.edges:  # the same graph: the same cycles, still going on
             return
         self.edges = edges

@@ -22,12 +22,17 @@ class Command(NamedTuple):
 
 STOP = Command(0.0, 0.0)
 
+new_tuple = tuple.__new__
+"""``new_tuple(Cls, (a, b, ...))`` is ``Cls(a, b, ...)`` for a named tuple ``Cls``, every field
+given, without the Python-level ``__new__`` a class call runs (a frame per call): for the
+named tuples the hot path makes several of per robot and tick."""
+
 
 def step(pose: Pose, cmd: Command, dt: float) -> Pose:
     """One explicit-Euler unicycle step: x += v cos θ Δt, y += v sin θ Δt, θ += ω Δt."""
     x, y, th = pose
     v, w = cmd
-    return Pose(x + v * math.cos(th) * dt, y + v * math.sin(th) * dt, th + w * dt)
+    return new_tuple(Pose, (x + v * math.cos(th) * dt, y + v * math.sin(th) * dt, th + w * dt))
 
 
 class Track(NamedTuple):
@@ -53,7 +58,7 @@ def rollout(pose: Pose, cmd: Command, dt: float, n: int) -> Track:
     x, y, th = pose
     v, w = cmd
     if v == 0.0 and w == 0.0:
-        return Track((float(x),) * n, (float(y),) * n, (float(th),) * n)
+        return new_tuple(Track, ((float(x),) * n, (float(y),) * n, (float(th),) * n))
     # step() inlined, with the very same arithmetic (a test checks bit-equality).
     cos, sin = math.cos, math.sin
     xs, ys, ths = [0.0] * n, [0.0] * n, [0.0] * n
@@ -61,4 +66,4 @@ def rollout(pose: Pose, cmd: Command, dt: float, n: int) -> Track:
     for k in range(n):
         x, y, th = x + v * cos(th) * dt, y + v * sin(th) * dt, th + w_dt
         xs[k], ys[k], ths[k] = x, y, th
-    return Track(tuple(xs), tuple(ys), tuple(ths))
+    return new_tuple(Track, (tuple(xs), tuple(ys), tuple(ths)))

@@ -17,7 +17,7 @@ import math
 from typing import NamedTuple
 
 from sa_rules.geometry import distance_to_rect, distances, enters_box, signed_distance
-from sa_rules.motion import STOP, Command, Pose, rollout
+from sa_rules.motion import STOP, Command, Pose, new_tuple, rollout
 from sa_rules.state import Site
 
 
@@ -55,7 +55,7 @@ def filter_command(
     ``others`` holds each other robot's id, pose and requested command.
     """
     if requested.v == 0.0 and requested.omega == 0.0:
-        return Verdict(False, requested)
+        return new_tuple(Verdict, (False, requested, None, None, None, None))
     n, dt, d_min = site.horizon_steps, site.dt_s, site.d_min_m
     mine = rollout(pose, requested, dt, n)
     reach = abs(requested.v) * n * dt
@@ -73,7 +73,7 @@ def filter_command(
                     continue
                 d_still = math.hypot(pose.x - theirs.xs[k], pose.y - theirs.ys[k])
                 if d < d_still - 1e-12:  # closer than standing still would be
-                    return Verdict(True, STOP, "robot", oid, d, (k + 1) * dt)
+                    return new_tuple(Verdict, (True, STOP, "robot", oid, d, (k + 1) * dt))
     for i, box in enumerate(site.inflated_obstacles):
         s0 = signed_distance(pose.x, pose.y, box)
         if s0 > reach:  # the box is farther than the horizon's travel
@@ -87,4 +87,4 @@ def filter_command(
         out = distance_to_rect(mine.xs[0], mine.ys[0], free)
         if out > 0.0 and out > distance_to_rect(pose.x, pose.y, free) + 1e-12:
             return Verdict(True, STOP, "wall", "workspace wall", -out, dt)
-    return Verdict(False, requested)
+    return new_tuple(Verdict, (False, requested, None, None, None, None))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from sa_rules.geometry import clip, wrap_angle
-from sa_rules.motion import Command, Pose
+from sa_rules.motion import Command, Pose, new_tuple
 from sim.scenario import Controller
 
 
@@ -18,7 +18,7 @@ def track(pose: Pose, target: tuple[float, float], gains: Controller) -> Command
     if abs(e_theta) > gains.heading_slowdown_rad:
         v *= gains.slowdown_factor
     w = clip(gains.k_omega * e_theta, -gains.omega_max_radps, gains.omega_max_radps)
-    return Command(v, w)
+    return new_tuple(Command, (v, w))
 
 
 def advance(pose: Pose, path: list[tuple[float, float]], index: int, gains: Controller) -> int:

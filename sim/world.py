@@ -10,7 +10,7 @@ import numpy as np
 
 from sa_rules.common import Action, ArmState
 from sa_rules.geometry import clip, distance_to_polyline, inside, wrap_angle
-from sa_rules.motion import STOP, Command, Pose, step
+from sa_rules.motion import STOP, Command, Pose, new_tuple, step
 from sa_rules.planning import Plan, blocking, plan_detour
 from sa_rules.state import RobotObservation, Site
 from sim.controller import advance, track, tracking_margin_m
@@ -336,7 +336,7 @@ class World:
         for b in self.bodies:
             cmd = commands[b.id]
             x, y, th = step(b.pose, cmd, self.dt)
-            b.pose = Pose(x, y, wrap_angle(th))
+            b.pose = new_tuple(Pose, (x, y, wrap_angle(th)))
             b.command = cmd
             b.action = actions[b.id]
             if b.action is _BACK_OFF or b.hold is not None:  # the only ones with any to note
