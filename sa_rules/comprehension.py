@@ -73,30 +73,31 @@ def evaluate(
     )
     w = ruleset.weights
     conflicts = state.conflicts.robots if state.conflicts is not None else None
+    zone_d = state.zone.distance_m
     scores = {
         rid: score(
-            w,
-            r.load,
-            r.urgency,
-            state.zone.distance_m[rid],
-            0.0 if conflicts is None else conflicts[rid].cost,
+            w, r.load, r.urgency, zone_d[rid], 0.0 if conflicts is None else conflicts[rid].cost
         )
         for rid, r in state.robots.items()
     }
     ctx = context(state, scores, ruleset.tie_margin, explain or ruleset.reads_queue, site)
     all_facts = build_facts(state, ctx, None if explain else ruleset.reads)
     blames, latching, defers = ruleset.blames, ruleset.latching, ctx.defers
+    ranks, others = ctx.rank, ctx.other
+    first_match = None if explain else ruleset.first_match  # decide()'s hot path, one call less
     out = {}
-    for rid in state.robots:
-        facts = all_facts[rid]
-        decision, results = decide(ruleset, facts, latches.get(rid), explain=explain)
+    for rid, facts in all_facts.items():
+        if first_match is not None:
+            decision, results = first_match(facts, latches.get(rid)), None
+        else:
+            decision, results = decide(ruleset, facts, latches.get(rid), explain=True)
         latch = decision.rule if decision.rule in latching else None
-        rank = ctx.rank[rid]
+        rank = ranks[rid]
         held_by = (
             _held_by(ctx, rid, blames.get(decision.rule)) if decision.action in HOLDING else ()
         )
         out[rid] = new_tuple(Evaluation, (
-            scores[rid], rank == 1, decision, latch, facts, results, rank, ctx.other[rid],
+            scores[rid], rank == 1, decision, latch, facts, results, rank, others[rid],
             held_by, tuple(defers[rid]) if rid in defers else (),
         ))  # fmt: skip
     return out

@@ -328,11 +328,12 @@ def context(
             way = [o for o in way if not (r in parked.get(o, ()) and rank[r] < rank[o])]
             if way:
                 defers[r] = way
-        inside = sorted(z.inside, key=by_rank)
+        inside = sorted(z.inside, key=by_rank) if len(z.inside) > 1 else list(z.inside)
         waiting = [
             r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers
         ]
-        waiting.sort(key=by_rank)
+        if len(waiting) > 1:
+            waiting.sort(key=by_rank)
         if len(waiting) > 1 and site is not None:
             # First those robots no other one, waiting where it is, is in the way of; when each
             # is in another's way, first one whose goal is not beside the others' routes.
@@ -342,9 +343,10 @@ def context(
                 clear = [r for r in waiting if not set(parks.get(r, ())) & set(waiting)][:1]
             waiting = clear + [r for r in waiting if r not in clear]
         claimants = inside + waiting
-        places = max(z.capacity, len(inside))
+        places = z.capacity if z.capacity >= len(inside) else len(inside)
         admitted = frozenset(claimants[:places])
-        queue_at = dict(zip(claimants[places:], count(1)))
+        if len(claimants) > places:
+            queue_at = dict(zip(claimants[places:], count(1)))
     if two:
         a, b = ids
         other = {a: b, b: a}

@@ -90,11 +90,12 @@ def control(
         clear_of = (
             (route_of(state.robots[o]) for o in e.held_by) if e.held_by and action is _WAIT else ()
         )
-        # A robot getting out of the way (backing off, or driving to where it waits) goes only
-        # where it is free: not toward another robot, moving as intended or standing.
-        others = [(o.id, o.pose, intended[o.id]) for o in bodies if o is not b]
 
-        def free(pose: Pose, cmd: Command, others=others) -> bool:
+        # A robot getting out of the way (backing off, or driving to where it waits) goes only
+        # where it is free: not toward another robot, moving as intended or standing (asked
+        # only of a move: a robot waiting where it waits requests a stop).
+        def free(pose: Pose, cmd: Command, b: Body = b) -> bool:
+            others = [(o.id, o.pose, intended[o.id]) for o in bodies if o is not b]
             return not filter_command(pose, cmd, others, site).intervened
 
         cmd = b.command_for(action, nominal[b.id], away, clear_of, free)
