@@ -14,10 +14,11 @@ reads (see :func:`fact_builder`).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from enum import Enum
 from functools import lru_cache
 from itertools import count
+from types import MappingProxyType
 from typing import Any, NamedTuple
 
 from pydantic import BaseModel, Field
@@ -237,20 +238,25 @@ class Context(NamedTuple):
 
     scores: dict[str, Score]
     rank: dict[str, int]
-    claimants: list[str]
+    claimants: Sequence[str]
     """The zone's queue: robots inside first, then those approaching it (not backing off, not
     letting another pass first), each by rank."""
     admitted: frozenset[str]
-    queue: dict[str, int]
+    queue: Mapping[str, int]
     """Queue position of each claimant not admitted (1: next)."""
     other: dict[str, str]
     """The robot ``other.*`` means, for each robot."""
-    defers: dict[str, list[str]]
+    defers: Mapping[str, list[str]]
     """The robots each robot lets pass first (see RouteFacts.goal_in_way)."""
-    blocked_by: dict[str, int]
+    blocked_by: Mapping[str, int]
     """Per robot held last tick: the index of the highest-ranked robot holding it."""
-    lowest: dict[str, int]
+    lowest: Mapping[str, int]
     """Per robot in a deadlock: deadlock.lowest_rank."""
+
+
+_NOBODY: frozenset[str] = frozenset()
+_EMPTY: Mapping[str, Any] = MappingProxyType({})
+"""What a context leaves empty, shared (read-only) rather than made afresh each tick."""
 
 
 _NO_LIVENESS = LivenessState.build(
@@ -316,10 +322,12 @@ def context(
     two = len(ids) == 2
     if two and not queue and state.liveness is None:  # what the rest makes of such a tick
         a, b = ids
-        return new_tuple(Context, (scores, rank, [], frozenset(), {}, {a: b, b: a}, {}, {}, {}))
-    claimants: list[str] = []
-    admitted: frozenset[str] = frozenset()
-    queue_at: dict[str, int] = {}
+        return new_tuple(
+            Context, (scores, rank, (), _NOBODY, _EMPTY, {a: b, b: a}, _EMPTY, _EMPTY, _EMPTY)
+        )
+    claimants: Sequence[str] = ()
+    admitted: frozenset[str] = _NOBODY
+    queue_at: Mapping[str, int] = _EMPTY
     defers: dict[str, list[str]] = {}
     if queue or not two:
         by_rank = rank.__getitem__
@@ -353,11 +361,15 @@ def context(
     else:
         other = important_others(state, rank, claimants)
     lv = state.liveness
-    blocked_by: dict[str, int] = {}
-    lowest: dict[str, int] = {}
-    if lv is not None:
-        for rid, hs in lv.holders.items():
-            blocked_by[rid] = robots[hs[0] if len(hs) == 1 else min(hs, key=rank.__getitem__)].index
+    blocked_by: Mapping[str, int] = _EMPTY
+    lowest: Mapping[str, int] = _EMPTY
+    if lv is not None and lv.holders:
+        blocked_by = {
+            rid: robots[hs[0] if len(hs) == 1 else min(hs, key=rank.__getitem__)].index
+            for rid, hs in lv.holders.items()
+        }
+    if lv is not None and lv.membership:
+        lowest = {}
         for rid, d in lv.membership.items():
             gives_way = [m for m in d.members if m not in admitted] or d.members
             lowest[rid] = max(rank[m] for m in gives_way)

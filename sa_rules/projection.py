@@ -71,7 +71,8 @@ def project(
 
     def zone_clash(mover: Track, other: Track) -> bool:
         """One robot's track as requested and another's as intended are in the zone at once."""
-        return any(map(and_, samples_in_zone(mover), samples_in_zone(other)))
+        mine = samples_in_zone(mover)
+        return True in mine and any(map(and_, mine, samples_in_zone(other)))
 
     conflicts_with: dict[str, list[str]] = {rid: [] for rid in ids}
     in_way: dict[str, list[str]] = {}  # only the robots some robot stands in the way of
