@@ -450,7 +450,7 @@ ROBOT_FACTS: dict[str, str] = {
 }
 """How each ``self.*`` / ``other.*`` fact is read off S_t: an expression over the robot's
 observation ``R`` and its id ``ID``, the tick's :class:`Context` ``c``, the zone state ``z``
-and the state ``st``."""
+and the state ``st`` (its robots: ``robots``)."""
 assert list(ROBOT_FACTS) == _ROBOT_KEYS, "ROBOT_FACTS must list every RobotFacts field in order"
 _ROLES = {
     "self": {"R": "me", "ID": "rid", "DISTANCE": "0.0"},
@@ -463,11 +463,11 @@ _ROLES = {
 SHARED_FACTS = {
     "zone": {"occupied": "z.occupied", "occupants": "len(z.inside)", "capacity": "z.capacity"},
     "others": {
-        "count": "len(st.robots) - 1",
+        "count": "len(robots) - 1",
         "any_inside": "len(z.inside) > (rid in z.inside)",
         "approaching": "len(z.approaching) - (rid in z.approaching)",
         "nearest_m": "min(hypot(o.pose.x - me.pose.x, o.pose.y - me.pose.y) "
-        "for o in st.robots.values() if o is not me)",
+        "for o in robots.values() if o is not me)",
     },
     "deadlock": {
         "members": "len(lv.membership[rid].members) if rid in lv.membership else 0",
@@ -520,7 +520,8 @@ def fact_builder(paths: frozenset[str] | None = None) -> Callable[..., dict[str,
     entries = ", ".join(f"{p!r}: {_expression(p)}" for p in selected)
     source = (
         "def build(st, rid, oid, c):\n"
-        "    me, it, z = st.robots[rid], st.robots[oid], st.zone\n"
+        "    robots = st.robots\n"
+        "    me, it, z = robots[rid], robots[oid], st.zone\n"
         + ("    p = st.conflicts.robots[rid]\n" if PROJECTION_PATHS.intersection(selected) else "")
         + ("    lv = st.liveness or NONE\n" if LIVENESS_FACTS.intersection(selected) else "")
         + f"    return {{{entries}}}\n"

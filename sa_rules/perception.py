@@ -15,7 +15,7 @@ from sa_rules.state import (
 
 def route_of(obs: RobotObservation) -> list[tuple[float, float]]:
     """The remaining route: the robot's position, then its remaining waypoints."""
-    return [(obs.pose.x, obs.pose.y), *obs.waypoints]
+    return [obs.pose[:2], *obs.waypoints]
 
 
 PARKING_MARGIN_M = 0.1
@@ -36,23 +36,25 @@ def perceive(
     zone = site.zone
     inside_ids, approaching, on_route, dist = [], [], [], {}
     blocked: dict[str, list[int]] = {}
-    routes = {}
+    routes, by_id = {}, {}
     for r in robots:
-        x, y = r.pose.x, r.pose.y
-        route = routes[r.id] = route_of(r)
+        rid, pose, at_goal = r.id, r.pose, r.at_goal  # (a model's attribute costs a lookup)
+        by_id[rid] = r
+        x, y = pose.x, pose.y
+        route = routes[rid] = route_of(r)
         d = distance_to_rect(x, y, zone)
-        dist[r.id] = d
+        dist[rid] = d
         is_in = inside(x, y, zone)
-        enters = not r.at_goal and polyline_hits_rect(route, zone)
+        enters = not at_goal and polyline_hits_rect(route, zone)
         if is_in:
-            inside_ids.append(r.id)
+            inside_ids.append(rid)
         if enters:
-            on_route.append(r.id)
+            on_route.append(rid)
             if not is_in and d <= site.approach_m:
-                approaching.append(r.id)
-        blocked[r.id] = (
+                approaching.append(rid)
+        blocked[rid] = (
             []
-            if r.at_goal
+            if at_goal
             else [
                 i for i, box in enumerate(site.inflated_obstacles) if polyline_hits_rect(route, box)
             ]
@@ -82,7 +84,7 @@ def perceive(
     return SituationState.build(
         {
             "t_s": t_s,
-            "robots": {r.id: r for r in robots},
+            "robots": by_id,
             "zone": ZoneState.build(
                 {
                     "occupied": bool(inside_ids),

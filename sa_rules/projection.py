@@ -40,8 +40,10 @@ def project(
     # the same), its reach as requested, whether it can reach the zone within the horizon
     # moving as requested / as intended, and whether it intends to stand
     moves: dict[str, tuple[Track, Track, float, bool, bool, bool]] = {}
+    poses: dict[str, Pose] = {}
     for rid in ids:
         pose, cmd, intent = robots[rid].pose, requested[rid], intended[rid]
+        poses[rid] = pose
         path = rollout(pose, cmd, dt, n)
         r = abs(cmd.v) * n * dt
         near = zone_d[rid] <= r
@@ -80,10 +82,10 @@ def project(
     min_d = dict.fromkeys(ids, math.inf)
     for a, i in enumerate(ids):
         ti, ui, ri, near_i, inear_i, stands_i = moves[i]
-        pi = robots[i].pose
+        pi = poses[i]
         for j in ids[a + 1 :]:
             tj, uj, rj, near_j, inear_j, stands_j = moves[j]
-            pj = robots[j].pose
+            pj = poses[j]
             d0 = math.hypot(pi.x - pj.x, pi.y - pj.y)
             both_as_intended = ti is ui and tj is uj
             # i moving as requested against j as intended, and the other way round
@@ -116,7 +118,7 @@ def project(
                 zone_conflict[j] = True
     out: dict[str, RobotProjection] = {}
     for rid in ids:
-        pose = robots[rid].pose
+        pose = poses[rid]
         obstacle_conflict = False
         path, _, reach = moves[rid][:3]
         for box in site.inflated_obstacles:

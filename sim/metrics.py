@@ -105,8 +105,9 @@ class Metrics:
         ticks: int = 1,
     ) -> None:
         """Account for one tick, or for ``ticks`` identical ones (a trial's fast-forward)."""
+        robots = state.robots
         for rid, tally in self.robots.items():
-            if state.robots[rid].at_goal:
+            if robots[rid].at_goal:
                 continue
             d = evals[rid].decision
             action = _NAME[d.action]

@@ -69,7 +69,7 @@ class Body:
     def observe(self) -> RobotObservation:
         return RobotObservation.build(
             {
-                "id": self.spec.id,
+                "id": self.id,
                 "index": self.index,
                 "pose": self.pose,
                 "velocity": self.command,
