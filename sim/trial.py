@@ -204,7 +204,9 @@ def run_trial(
 
 
 def _remaining(world: World) -> dict[tuple[str, bool], float]:
-    return {(b.id, b.on_recovery): b.remaining_m() for b in world.bodies if not b.at_goal}
+    return {
+        (b.id, b.on_recovery): b.remaining_m() for b in world.bodies if b.arrived_s is None
+    }  # (not b.at_goal, inlined)
 
 
 def _dynamic_state(world: World, coordinator: Coordinator, metrics: Metrics, tick: int) -> tuple:

@@ -80,7 +80,7 @@ class Body:
                 "waypoints": self.path[self.wp :],
                 "on_recovery": self.on_recovery,
                 "has_recovery": self.has_recovery(),
-                "at_goal": self.at_goal,
+                "at_goal": self.arrived_s is not None,  # at_goal, inlined (each tick)
                 "action": self.action,
             }
         )
@@ -127,7 +127,7 @@ class Body:
 
     def nominal(self) -> Command:
         """The command that proceeding along the active path would request."""
-        if self.at_goal:
+        if self.arrived_s is not None:  # at_goal
             return STOP
         return track(self.pose, self.path[self.wp], self.gains)
 
@@ -145,9 +145,7 @@ class Body:
         for, which it stops short of: empty, or an iterable read only if it has to; ``free``:
         whether a move from a pose is clear of the other robots, which a back-off looks for a
         way by)."""
-        if self.at_goal:
-            return STOP
-        if action is _YIELD:
+        if action is _YIELD or self.arrived_s is not None:  # at_goal
             return STOP
         if action is _WAIT:
             return self._waiting(clear_of)
@@ -178,7 +176,7 @@ class Body:
         a yielding robot stands, a waiting one drives to (or stands at) where it waits, one
         proceeding follows its path (``nominal``), and one backing off goes on backing off."""
         a = self.action
-        if self.at_goal or a is _YIELD:
+        if a is _YIELD or self.arrived_s is not None:  # at_goal
             return STOP
         if a is _WAIT:
             return self._waiting()
@@ -329,7 +327,7 @@ class World:
     @property
     def arrived(self) -> bool:
         """Every robot is at its goal."""
-        return all(b.at_goal for b in self.bodies)
+        return all(b.arrived_s is not None for b in self.bodies)  # at_goal, inlined
 
     def step(self, commands: dict[str, Command], actions: dict[str, Action], t_next: float) -> None:
         goal_tol = self.scenario.spec.controller.goal_tolerance_m
