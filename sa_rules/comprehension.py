@@ -68,11 +68,12 @@ def evaluate(
     its zero weight makes of it anyway. ``site`` (the map) orders the zone's queue: who
     stands in whose way, who would park in whose.
     """
-    assert state.conflicts is not None or not (explain or ruleset.uses_projection), (
+    projected = state.conflicts
+    assert projected is not None or not (explain or ruleset.uses_projection), (
         "project() must run before evaluate()"
     )
     w = ruleset.weights
-    conflicts = state.conflicts.robots if state.conflicts is not None else None
+    conflicts = projected.robots if projected is not None else None
     zone_d = state.zone.distance_m
     scores = {
         rid: score(

@@ -320,7 +320,8 @@ def context(
     rank = ranks(state, scores, tie_margin)
     ids = list(robots)
     two = len(ids) == 2
-    if two and not queue and state.liveness is None:  # what the rest makes of such a tick
+    lv = state.liveness
+    if two and not queue and lv is None:  # what the rest makes of such a tick
         a, b = ids
         return new_tuple(
             Context, (scores, rank, (), _NOBODY, _EMPTY, {a: b, b: a}, _EMPTY, _EMPTY, _EMPTY)
@@ -360,7 +361,6 @@ def context(
         other = {a: b, b: a}
     else:
         other = important_others(state, rank, claimants)
-    lv = state.liveness
     blocked_by: Mapping[str, int] = _EMPTY
     lowest: Mapping[str, int] = _EMPTY
     if lv is not None and lv.holders:

@@ -17,7 +17,8 @@ def track(pose: Pose, target: tuple[float, float], gains: Controller) -> Command
     v = clip(gains.k_v * e_d, 0.0, gains.v_max_mps)
     if abs(e_theta) > gains.heading_slowdown_rad:
         v *= gains.slowdown_factor
-    w = clip(gains.k_omega * e_theta, -gains.omega_max_radps, gains.omega_max_radps)
+    w_max = gains.omega_max_radps
+    w = clip(gains.k_omega * e_theta, -w_max, w_max)
     return new_tuple(Command, (v, w))
 
 

@@ -54,6 +54,9 @@ class Body:
 
     def __post_init__(self) -> None:
         self.id: str = self.spec.id
+        # the task's constants, read each tick (a model's attribute costs a lookup)
+        self._load, self._urgency, self._goal = self.spec.load, self.spec.urgency, self.spec.goal
+        self._drawn_recovery = bool(self.spec.recovery_path)
         self._blockage: tuple | None = None
         self._may_plan = bool(self.site and self.site.obstacles) and self.spec.recovery is None
 
@@ -73,10 +76,10 @@ class Body:
                 "index": self.index,
                 "pose": self.pose,
                 "velocity": self.command,
-                "load": self.spec.load,
+                "load": self._load,
                 "arm": self.arm,
-                "urgency": self.spec.urgency,
-                "goal": self.spec.goal,
+                "urgency": self._urgency,
+                "goal": self._goal,
                 "waypoints": self.path[self.wp :],
                 "on_recovery": self.on_recovery,
                 "has_recovery": self.has_recovery(),
@@ -87,7 +90,7 @@ class Body:
 
     def has_recovery(self) -> bool:
         """A recovery path is drawn, or one is planned around what blocks the default route."""
-        if self.spec.recovery_path or self.on_recovery:  # drawn: spec.recovery, not built here
+        if self._drawn_recovery or self.on_recovery:  # drawn: spec.recovery, not built here
             return True
         if not self._may_plan:  # the hot path: no obstacle to plan around
             return False
@@ -343,7 +346,7 @@ class World:
             if (
                 b.arrived_s is None
                 and b.wp == len(b.path) - 1
-                and math.hypot(x - b.spec.goal[0], y - b.spec.goal[1]) <= goal_tol
+                and math.hypot(x - b._goal[0], y - b._goal[1]) <= goal_tol
             ):
                 b.arrived_s = t_next
                 b.command = STOP
