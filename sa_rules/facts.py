@@ -331,16 +331,22 @@ def context(
     queue_at: Mapping[str, int] = _EMPTY
     defers: dict[str, list[str]] = {}
     if queue or not two:
+        # (loops, not comprehensions: a comprehension is a call, and these are of a robot or two)
         by_rank = rank.__getitem__
         parked = state.obstacles.parked_in_way
         for r, way in parked.items():
-            way = [o for o in way if not (r in parked.get(o, ()) and rank[r] < rank[o])]
-            if way:
-                defers[r] = way
-        inside = sorted(z.inside, key=by_rank) if len(z.inside) > 1 else list(z.inside)
-        waiting = [
-            r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers
-        ]
+            lets_pass = []
+            for o in way:
+                if not (r in parked.get(o, ()) and rank[r] < rank[o]):
+                    lets_pass.append(o)
+            if lets_pass:
+                defers[r] = lets_pass
+        inside = z.inside
+        inside = sorted(inside, key=by_rank) if len(inside) > 1 else list(inside)
+        waiting = []
+        for r in z.approaching:
+            if robots[r].action is not _BACK_OFF and r not in defers:
+                waiting.append(r)
         if len(waiting) > 1:
             waiting.sort(key=by_rank)
         if len(waiting) > 1 and site is not None:
@@ -352,7 +358,9 @@ def context(
                 clear = [r for r in waiting if not set(parks.get(r, ())) & set(waiting)][:1]
             waiting = clear + [r for r in waiting if r not in clear]
         claimants = inside + waiting
-        places = z.capacity if z.capacity >= len(inside) else len(inside)
+        places = z.capacity
+        if places < len(inside):
+            places = len(inside)
         admitted = frozenset(claimants[:places])
         if len(claimants) > places:
             queue_at = dict(zip(claimants[places:], count(1)))
@@ -364,10 +372,9 @@ def context(
     blocked_by: Mapping[str, int] = _EMPTY
     lowest: Mapping[str, int] = _EMPTY
     if lv is not None and lv.holders:
-        blocked_by = {
-            rid: robots[hs[0] if len(hs) == 1 else min(hs, key=rank.__getitem__)].index
-            for rid, hs in lv.holders.items()
-        }
+        blocked_by = {}
+        for rid, hs in lv.holders.items():
+            blocked_by[rid] = robots[hs[0] if len(hs) == 1 else min(hs, key=rank.__getitem__)].index
     if lv is not None and lv.membership:
         lowest = {}
         for rid, d in lv.membership.items():
