@@ -278,7 +278,12 @@ def ranks(state: SituationState, scores: dict[str, Score], tie_margin: float) ->
     """The priority order over all robots, 1 first: by how many others each beats (see
     :func:`beats`), then by index. A total order even where the pairwise rule is not
     transitive; with two robots, the winner of the pair ranks first."""
-    ids = list(state.robots)
+    return _ranks(state, list(state.robots), scores, tie_margin)
+
+
+def _ranks(
+    state: SituationState, ids: list[str], scores: dict[str, Score], tie_margin: float
+) -> dict[str, int]:
     if len(ids) == 2:
         a, b = ids
         return {a: 1, b: 2} if beats(state, scores, tie_margin, a, b) else {a: 2, b: 1}
@@ -317,8 +322,8 @@ def context(
     (without it: nobody is in anybody's).
     """
     robots, z = state.robots, state.zone
-    rank = ranks(state, scores, tie_margin)
     ids = list(robots)
+    rank = _ranks(state, ids, scores, tie_margin)
     two = len(ids) == 2
     lv = state.liveness
     if two and not queue and lv is None:  # what the rest makes of such a tick

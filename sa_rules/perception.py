@@ -37,9 +37,13 @@ def perceive(
     inside_ids, approaching, on_route, dist = [], [], [], {}
     blocked: dict[str, list[int]] = {}
     routes, by_id = {}, {}
+    driving = []  # the ids of the robots not at their goals
+    boxes = site.inflated_obstacles
     for r in robots:
         rid, pose, at_goal = r.id, r.pose, r.at_goal  # (a model's attribute costs a lookup)
         by_id[rid] = r
+        if not at_goal:
+            driving.append(rid)
         x, y = pose.x, pose.y
         route = routes[rid] = route_of(r)
         d = distance_to_rect(x, y, zone)
@@ -54,33 +58,28 @@ def perceive(
                 approaching.append(rid)
         blocked[rid] = (
             []
-            if at_goal
-            else [
-                i for i, box in enumerate(site.inflated_obstacles) if polyline_hits_rect(route, box)
-            ]
+            if at_goal or not boxes
+            else [i for i, box in enumerate(boxes) if polyline_hits_rect(route, box)]
         )
     parked: dict[str, list[str]] = {}
     if relations and approaching and len(robots) > 1:
         # who would be in whose way parked at its goal: asked only of the robots approaching
         # the zone, the ones the queue can hold back for it
         reach = site.d_min_m + PARKING_MARGIN_M
-        driving = [r for r in robots if not r.at_goal]
-        for r in driving:
-            if r.id not in approaching:
-                continue
-            gx, gy = r.goal
+        for rid in approaching:  # (each one driving, in the robots' order)
+            gx, gy = by_id[rid].goal
             goal_in_zone = inside(gx, gy, zone)
             way = [
-                o.id
+                o
                 for o in driving
-                if o is not r
+                if o != rid
                 and (
-                    (goal_in_zone and o.id in on_route)
-                    or distance_to_polyline(gx, gy, routes[o.id]) < reach
+                    (goal_in_zone and o in on_route)
+                    or distance_to_polyline(gx, gy, routes[o]) < reach
                 )
             ]
             if way:
-                parked[r.id] = way
+                parked[rid] = way
     return SituationState.build(
         {
             "t_s": t_s,
