@@ -70,12 +70,15 @@ def control(
     wait-for graph. Returns (state, nominal, evaluations, requested, verdicts)."""
     site = coordinator.site
     obs = [b.observe() for b in bodies] if observations is None else observations
-    nominal = {b.id: b.nominal() for b in bodies}
-    intended = (
-        {b.id: b.intent(nominal[b.id]) for b in bodies}
-        if explain or coordinator.projecting
-        else nominal
-    )
+    nominal: dict[str, Command] = {}
+    intended: dict[str, Command] = {}
+    projecting = explain or coordinator.projecting
+    for b in bodies:  # (a loop, not two comprehensions: each is a call)
+        cmd = nominal[b.id] = b.nominal()
+        if projecting:
+            intended[b.id] = b.intent(cmd)
+    if not projecting:
+        intended = nominal
     state, evals = coordinator.decide(t_s, obs, nominal, intended, explain=explain)
     requested = {}
     for b in bodies:
@@ -100,15 +103,10 @@ def control(
 
         cmd = b.command_for(action, nominal[b.id], away, clear_of, free)
         requested[b.id] = cmd if cmd == STOP or free(b.pose, cmd) else STOP
-    verdicts = {
-        b.id: filter_command(
-            b.pose,
-            requested[b.id],
-            [(o.id, o.pose, requested[o.id]) for o in bodies if o is not b],
-            site,
-        )
-        for b in bodies
-    }
+    verdicts = {}
+    for b in bodies:
+        others = [(o.id, o.pose, requested[o.id]) for o in bodies if o is not b]
+        verdicts[b.id] = filter_command(b.pose, requested[b.id], others, site)
     coordinator.settle(t_s, state, evals, verdicts)
     return state, nominal, evals, requested, verdicts
 
