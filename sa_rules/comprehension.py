@@ -12,6 +12,7 @@ from typing import Any, NamedTuple
 from sa_rules.common import Action
 from sa_rules.conditions import WhyNot
 from sa_rules.facts import Context, Score, build_facts, context, score
+from sa_rules.motion import new_tuple
 from sa_rules.rules import Decision, RuleSet
 from sa_rules.state import Site, SituationState
 
@@ -67,37 +68,39 @@ def evaluate(
     its zero weight makes of it anyway. ``site`` (the map) orders the zone's queue: who
     stands in whose way, who would park in whose.
     """
-    assert state.conflicts is not None or not (explain or ruleset.uses_projection), (
+    projected = state.conflicts
+    assert projected is not None or not (explain or ruleset.uses_projection), (
         "project() must run before evaluate()"
     )
     w = ruleset.weights
-    conflicts = state.conflicts.robots if state.conflicts is not None else None
+    conflicts = projected.robots if projected is not None else None
+    zone_d = state.zone.distance_m
     scores = {
         rid: score(
-            w,
-            r.load,
-            r.urgency,
-            state.zone.distance_m[rid],
-            0.0 if conflicts is None else conflicts[rid].cost,
+            w, r.load, r.urgency, zone_d[rid], 0.0 if conflicts is None else conflicts[rid].cost
         )
         for rid, r in state.robots.items()
     }
     ctx = context(state, scores, ruleset.tie_margin, explain or ruleset.reads_queue, site)
     all_facts = build_facts(state, ctx, None if explain else ruleset.reads)
     blames, latching, defers = ruleset.blames, ruleset.latching, ctx.defers
+    ranks, others = ctx.rank, ctx.other
+    first_match = None if explain else ruleset.first_match  # decide()'s hot path, one call less
     out = {}
-    for rid in state.robots:
-        facts = all_facts[rid]
-        decision, results = decide(ruleset, facts, latches.get(rid), explain=explain)
+    for rid, facts in all_facts.items():
+        if first_match is not None:
+            decision, results = first_match(facts, latches.get(rid)), None
+        else:
+            decision, results = decide(ruleset, facts, latches.get(rid), explain=True)
         latch = decision.rule if decision.rule in latching else None
-        rank = ctx.rank[rid]
+        rank = ranks[rid]
         held_by = (
             _held_by(ctx, rid, blames.get(decision.rule)) if decision.action in HOLDING else ()
         )
-        out[rid] = Evaluation(
-            scores[rid], rank == 1, decision, latch, facts, results, rank, ctx.other[rid],
+        out[rid] = new_tuple(Evaluation, (
+            scores[rid], rank == 1, decision, latch, facts, results, rank, others[rid],
             held_by, tuple(defers[rid]) if rid in defers else (),
-        )  # fmt: skip
+        ))  # fmt: skip
     return out
 
 

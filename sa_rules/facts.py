@@ -14,10 +14,11 @@ reads (see :func:`fact_builder`).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from enum import Enum
 from functools import lru_cache
 from itertools import count
+from types import MappingProxyType
 from typing import Any, NamedTuple
 
 from pydantic import BaseModel, Field
@@ -25,6 +26,7 @@ from pydantic import BaseModel, Field
 from sa_rules.common import Action, ArmState
 from sa_rules.errors import did_you_mean
 from sa_rules.geometry import distance_to_polyline, polyline_length
+from sa_rules.motion import new_tuple
 from sa_rules.perception import route_of
 from sa_rules.state import LivenessState, Site, SituationState
 
@@ -228,7 +230,7 @@ def score(weights: Any, load: float, urgency: float, distance: float, cost: floa
         weights.gamma * distance,
         weights.delta * cost,
     )
-    return Score(a, b, g, d, a + b - g - d)
+    return new_tuple(Score, (a, b, g, d, a + b - g - d))
 
 
 class Context(NamedTuple):
@@ -236,20 +238,25 @@ class Context(NamedTuple):
 
     scores: dict[str, Score]
     rank: dict[str, int]
-    claimants: list[str]
+    claimants: Sequence[str]
     """The zone's queue: robots inside first, then those approaching it (not backing off, not
     letting another pass first), each by rank."""
     admitted: frozenset[str]
-    queue: dict[str, int]
+    queue: Mapping[str, int]
     """Queue position of each claimant not admitted (1: next)."""
     other: dict[str, str]
     """The robot ``other.*`` means, for each robot."""
-    defers: dict[str, list[str]]
+    defers: Mapping[str, list[str]]
     """The robots each robot lets pass first (see RouteFacts.goal_in_way)."""
-    blocked_by: dict[str, int]
+    blocked_by: Mapping[str, int]
     """Per robot held last tick: the index of the highest-ranked robot holding it."""
-    lowest: dict[str, int]
+    lowest: Mapping[str, int]
     """Per robot in a deadlock: deadlock.lowest_rank."""
+
+
+_NOBODY: frozenset[str] = frozenset()
+_EMPTY: Mapping[str, Any] = MappingProxyType({})
+"""What a context leaves empty, shared (read-only) rather than made afresh each tick."""
 
 
 _NO_LIVENESS = LivenessState.build(
@@ -271,7 +278,12 @@ def ranks(state: SituationState, scores: dict[str, Score], tie_margin: float) ->
     """The priority order over all robots, 1 first: by how many others each beats (see
     :func:`beats`), then by index. A total order even where the pairwise rule is not
     transitive; with two robots, the winner of the pair ranks first."""
-    ids = list(state.robots)
+    return _ranks(state, list(state.robots), scores, tie_margin)
+
+
+def _ranks(
+    state: SituationState, ids: list[str], scores: dict[str, Score], tie_margin: float
+) -> dict[str, int]:
     if len(ids) == 2:
         a, b = ids
         return {a: 1, b: 2} if beats(state, scores, tie_margin, a, b) else {a: 2, b: 1}
@@ -310,28 +322,38 @@ def context(
     (without it: nobody is in anybody's).
     """
     robots, z = state.robots, state.zone
-    rank = ranks(state, scores, tie_margin)
     ids = list(robots)
+    rank = _ranks(state, ids, scores, tie_margin)
     two = len(ids) == 2
-    if two and not queue and state.liveness is None:  # what the rest makes of such a tick
+    lv = state.liveness
+    if two and not queue and lv is None:  # what the rest makes of such a tick
         a, b = ids
-        return Context(scores, rank, [], frozenset(), {}, {a: b, b: a}, {}, {}, {})
-    claimants: list[str] = []
-    admitted: frozenset[str] = frozenset()
-    queue_at: dict[str, int] = {}
+        return new_tuple(
+            Context, (scores, rank, (), _NOBODY, _EMPTY, {a: b, b: a}, _EMPTY, _EMPTY, _EMPTY)
+        )
+    claimants: Sequence[str] = ()
+    admitted: frozenset[str] = _NOBODY
+    queue_at: Mapping[str, int] = _EMPTY
     defers: dict[str, list[str]] = {}
     if queue or not two:
+        # (loops, not comprehensions: a comprehension is a call, and these are of a robot or two)
         by_rank = rank.__getitem__
         parked = state.obstacles.parked_in_way
         for r, way in parked.items():
-            way = [o for o in way if not (r in parked.get(o, ()) and rank[r] < rank[o])]
-            if way:
-                defers[r] = way
-        inside = sorted(z.inside, key=by_rank)
-        waiting = [
-            r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers
-        ]
-        waiting.sort(key=by_rank)
+            lets_pass = []
+            for o in way:
+                if not (r in parked.get(o, ()) and rank[r] < rank[o]):
+                    lets_pass.append(o)
+            if lets_pass:
+                defers[r] = lets_pass
+        inside = z.inside
+        inside = sorted(inside, key=by_rank) if len(inside) > 1 else list(inside)
+        waiting = []
+        for r in z.approaching:
+            if robots[r].action is not _BACK_OFF and r not in defers:
+                waiting.append(r)
+        if len(waiting) > 1:
+            waiting.sort(key=by_rank)
         if len(waiting) > 1 and site is not None:
             # First those robots no other one, waiting where it is, is in the way of; when each
             # is in another's way, first one whose goal is not beside the others' routes.
@@ -341,24 +363,31 @@ def context(
                 clear = [r for r in waiting if not set(parks.get(r, ())) & set(waiting)][:1]
             waiting = clear + [r for r in waiting if r not in clear]
         claimants = inside + waiting
-        places = max(z.capacity, len(inside))
+        places = z.capacity
+        if places < len(inside):
+            places = len(inside)
         admitted = frozenset(claimants[:places])
-        queue_at = dict(zip(claimants[places:], count(1)))
+        if len(claimants) > places:
+            queue_at = dict(zip(claimants[places:], count(1)))
     if two:
         a, b = ids
         other = {a: b, b: a}
     else:
         other = important_others(state, rank, claimants)
-    lv = state.liveness
-    blocked_by: dict[str, int] = {}
-    lowest: dict[str, int] = {}
-    if lv is not None:
+    blocked_by: Mapping[str, int] = _EMPTY
+    lowest: Mapping[str, int] = _EMPTY
+    if lv is not None and lv.holders:
+        blocked_by = {}
         for rid, hs in lv.holders.items():
             blocked_by[rid] = robots[hs[0] if len(hs) == 1 else min(hs, key=rank.__getitem__)].index
+    if lv is not None and lv.membership:
+        lowest = {}
         for rid, d in lv.membership.items():
             gives_way = [m for m in d.members if m not in admitted] or d.members
             lowest[rid] = max(rank[m] for m in gives_way)
-    return Context(scores, rank, claimants, admitted, queue_at, other, defers, blocked_by, lowest)
+    return new_tuple(
+        Context, (scores, rank, claimants, admitted, queue_at, other, defers, blocked_by, lowest)
+    )
 
 
 def _stands_in_way(state: SituationState, rid: str, waiting: list[str], d_min: float) -> bool:
@@ -433,7 +462,7 @@ ROBOT_FACTS: dict[str, str] = {
 }
 """How each ``self.*`` / ``other.*`` fact is read off S_t: an expression over the robot's
 observation ``R`` and its id ``ID``, the tick's :class:`Context` ``c``, the zone state ``z``
-and the state ``st``."""
+and the state ``st`` (its robots: ``robots``)."""
 assert list(ROBOT_FACTS) == _ROBOT_KEYS, "ROBOT_FACTS must list every RobotFacts field in order"
 _ROLES = {
     "self": {"R": "me", "ID": "rid", "DISTANCE": "0.0"},
@@ -446,11 +475,11 @@ _ROLES = {
 SHARED_FACTS = {
     "zone": {"occupied": "z.occupied", "occupants": "len(z.inside)", "capacity": "z.capacity"},
     "others": {
-        "count": "len(st.robots) - 1",
+        "count": "len(robots) - 1",
         "any_inside": "len(z.inside) > (rid in z.inside)",
         "approaching": "len(z.approaching) - (rid in z.approaching)",
         "nearest_m": "min(hypot(o.pose.x - me.pose.x, o.pose.y - me.pose.y) "
-        "for o in st.robots.values() if o is not me)",
+        "for o in robots.values() if o is not me)",
     },
     "deadlock": {
         "members": "len(lv.membership[rid].members) if rid in lv.membership else 0",
@@ -503,7 +532,8 @@ def fact_builder(paths: frozenset[str] | None = None) -> Callable[..., dict[str,
     entries = ", ".join(f"{p!r}: {_expression(p)}" for p in selected)
     source = (
         "def build(st, rid, oid, c):\n"
-        "    me, it, z = st.robots[rid], st.robots[oid], st.zone\n"
+        "    robots = st.robots\n"
+        "    me, it, z = robots[rid], robots[oid], st.zone\n"
         + ("    p = st.conflicts.robots[rid]\n" if PROJECTION_PATHS.intersection(selected) else "")
         + ("    lv = st.liveness or NONE\n" if LIVENESS_FACTS.intersection(selected) else "")
         + f"    return {{{entries}}}\n"

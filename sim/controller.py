@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from sa_rules.geometry import clip, wrap_angle
-from sa_rules.motion import Command, Pose
+from sa_rules.motion import Command, Pose, new_tuple
 from sim.scenario import Controller
 
 
@@ -17,8 +17,9 @@ def track(pose: Pose, target: tuple[float, float], gains: Controller) -> Command
     v = clip(gains.k_v * e_d, 0.0, gains.v_max_mps)
     if abs(e_theta) > gains.heading_slowdown_rad:
         v *= gains.slowdown_factor
-    w = clip(gains.k_omega * e_theta, -gains.omega_max_radps, gains.omega_max_radps)
-    return Command(v, w)
+    w_max = gains.omega_max_radps
+    w = clip(gains.k_omega * e_theta, -w_max, w_max)
+    return new_tuple(Command, (v, w))
 
 
 def advance(pose: Pose, path: list[tuple[float, float]], index: int, gains: Controller) -> int:

@@ -70,12 +70,15 @@ def control(
     wait-for graph. Returns (state, nominal, evaluations, requested, verdicts)."""
     site = coordinator.site
     obs = [b.observe() for b in bodies] if observations is None else observations
-    nominal = {b.id: b.nominal() for b in bodies}
-    intended = (
-        {b.id: b.intent(nominal[b.id]) for b in bodies}
-        if explain or coordinator.projecting
-        else nominal
-    )
+    nominal: dict[str, Command] = {}
+    intended: dict[str, Command] = {}
+    projecting = explain or coordinator.projecting
+    for b in bodies:  # (a loop, not two comprehensions: each is a call)
+        cmd = nominal[b.id] = b.nominal()
+        if projecting:
+            intended[b.id] = b.intent(cmd)
+    if not projecting:
+        intended = nominal
     state, evals = coordinator.decide(t_s, obs, nominal, intended, explain=explain)
     requested = {}
     for b in bodies:
@@ -90,24 +93,20 @@ def control(
         clear_of = (
             (route_of(state.robots[o]) for o in e.held_by) if e.held_by and action is _WAIT else ()
         )
-        # A robot getting out of the way (backing off, or driving to where it waits) goes only
-        # where it is free: not toward another robot, moving as intended or standing.
-        others = [(o.id, o.pose, intended[o.id]) for o in bodies if o is not b]
 
-        def free(pose: Pose, cmd: Command, others=others) -> bool:
+        # A robot getting out of the way (backing off, or driving to where it waits) goes only
+        # where it is free: not toward another robot, moving as intended or standing (asked
+        # only of a move: a robot waiting where it waits requests a stop).
+        def free(pose: Pose, cmd: Command, b: Body = b) -> bool:
+            others = [(o.id, o.pose, intended[o.id]) for o in bodies if o is not b]
             return not filter_command(pose, cmd, others, site).intervened
 
         cmd = b.command_for(action, nominal[b.id], away, clear_of, free)
         requested[b.id] = cmd if cmd == STOP or free(b.pose, cmd) else STOP
-    verdicts = {
-        b.id: filter_command(
-            b.pose,
-            requested[b.id],
-            [(o.id, o.pose, requested[o.id]) for o in bodies if o is not b],
-            site,
-        )
-        for b in bodies
-    }
+    verdicts = {}
+    for b in bodies:
+        others = [(o.id, o.pose, requested[o.id]) for o in bodies if o is not b]
+        verdicts[b.id] = filter_command(b.pose, requested[b.id], others, site)
     coordinator.settle(t_s, state, evals, verdicts)
     return state, nominal, evals, requested, verdicts
 
@@ -203,7 +202,9 @@ def run_trial(
 
 
 def _remaining(world: World) -> dict[tuple[str, bool], float]:
-    return {(b.id, b.on_recovery): b.remaining_m() for b in world.bodies if not b.at_goal}
+    return {
+        (b.id, b.on_recovery): b.remaining_m() for b in world.bodies if b.arrived_s is None
+    }  # (not b.at_goal, inlined)
 
 
 def _dynamic_state(world: World, coordinator: Coordinator, metrics: Metrics, tick: int) -> tuple:

@@ -10,7 +10,7 @@ import numpy as np
 
 from sa_rules.common import Action, ArmState
 from sa_rules.geometry import clip, distance_to_polyline, inside, wrap_angle
-from sa_rules.motion import STOP, Command, Pose, step
+from sa_rules.motion import STOP, Command, Pose, new_tuple, step
 from sa_rules.planning import Plan, blocking, plan_detour
 from sa_rules.state import RobotObservation, Site
 from sim.controller import advance, track, tracking_margin_m
@@ -54,6 +54,9 @@ class Body:
 
     def __post_init__(self) -> None:
         self.id: str = self.spec.id
+        # the task's constants, read each tick (a model's attribute costs a lookup)
+        self._load, self._urgency, self._goal = self.spec.load, self.spec.urgency, self.spec.goal
+        self._drawn_recovery = bool(self.spec.recovery_path)
         self._blockage: tuple | None = None
         self._may_plan = bool(self.site and self.site.obstacles) and self.spec.recovery is None
 
@@ -69,25 +72,25 @@ class Body:
     def observe(self) -> RobotObservation:
         return RobotObservation.build(
             {
-                "id": self.spec.id,
+                "id": self.id,
                 "index": self.index,
                 "pose": self.pose,
                 "velocity": self.command,
-                "load": self.spec.load,
+                "load": self._load,
                 "arm": self.arm,
-                "urgency": self.spec.urgency,
-                "goal": self.spec.goal,
+                "urgency": self._urgency,
+                "goal": self._goal,
                 "waypoints": self.path[self.wp :],
                 "on_recovery": self.on_recovery,
                 "has_recovery": self.has_recovery(),
-                "at_goal": self.at_goal,
+                "at_goal": self.arrived_s is not None,  # at_goal, inlined (each tick)
                 "action": self.action,
             }
         )
 
     def has_recovery(self) -> bool:
         """A recovery path is drawn, or one is planned around what blocks the default route."""
-        if self.spec.recovery_path or self.on_recovery:  # drawn: spec.recovery, not built here
+        if self._drawn_recovery or self.on_recovery:  # drawn: spec.recovery, not built here
             return True
         if not self._may_plan:  # the hot path: no obstacle to plan around
             return False
@@ -127,7 +130,7 @@ class Body:
 
     def nominal(self) -> Command:
         """The command that proceeding along the active path would request."""
-        if self.at_goal:
+        if self.arrived_s is not None:  # at_goal
             return STOP
         return track(self.pose, self.path[self.wp], self.gains)
 
@@ -145,9 +148,7 @@ class Body:
         for, which it stops short of: empty, or an iterable read only if it has to; ``free``:
         whether a move from a pose is clear of the other robots, which a back-off looks for a
         way by)."""
-        if self.at_goal:
-            return STOP
-        if action is _YIELD:
+        if action is _YIELD or self.arrived_s is not None:  # at_goal
             return STOP
         if action is _WAIT:
             return self._waiting(clear_of)
@@ -178,7 +179,7 @@ class Body:
         a yielding robot stands, a waiting one drives to (or stands at) where it waits, one
         proceeding follows its path (``nominal``), and one backing off goes on backing off."""
         a = self.action
-        if self.at_goal or a is _YIELD:
+        if a is _YIELD or self.arrived_s is not None:  # at_goal
             return STOP
         if a is _WAIT:
             return self._waiting()
@@ -329,14 +330,14 @@ class World:
     @property
     def arrived(self) -> bool:
         """Every robot is at its goal."""
-        return all(b.at_goal for b in self.bodies)
+        return all(b.arrived_s is not None for b in self.bodies)  # at_goal, inlined
 
     def step(self, commands: dict[str, Command], actions: dict[str, Action], t_next: float) -> None:
         goal_tol = self.scenario.spec.controller.goal_tolerance_m
         for b in self.bodies:
             cmd = commands[b.id]
             x, y, th = step(b.pose, cmd, self.dt)
-            b.pose = Pose(x, y, wrap_angle(th))
+            b.pose = new_tuple(Pose, (x, y, wrap_angle(th)))
             b.command = cmd
             b.action = actions[b.id]
             if b.action is _BACK_OFF or b.hold is not None:  # the only ones with any to note
@@ -345,7 +346,7 @@ class World:
             if (
                 b.arrived_s is None
                 and b.wp == len(b.path) - 1
-                and math.hypot(x - b.spec.goal[0], y - b.spec.goal[1]) <= goal_tol
+                and math.hypot(x - b._goal[0], y - b._goal[1]) <= goal_tol
             ):
                 b.arrived_s = t_next
                 b.command = STOP
