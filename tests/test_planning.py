@@ -38,7 +38,11 @@ def legs(plan) -> list[tuple[tuple[float, float], tuple[float, float]]]:
 
 
 def ends_clear(site: Site, start, goal, c: float) -> bool:
-    return all(
+    """Start and goal keep the plan's clearance from every box, and the start from the walls
+    (a robot that starts nearer a wall, facing it, meets the filter before it has turned)."""
+    x0, y0, x1, y1 = site.workspace
+    walls = min(start.x - x0, x1 - start.x, start.y - y0, y1 - start.y)
+    return walls >= c and all(
         min(distance_to_rect(*start[:2], o), distance_to_rect(*goal, o)) >= c
         for o in site.obstacles
     )

@@ -96,7 +96,7 @@ def test_ctrl_c_stops_cleanly_and_the_campaign_resumes(tmp_path):
         "-s",
         "s3",
         "--trials",
-        "10",
+        "40",
         "--seeds",
         "2",
         "--workers",
@@ -116,8 +116,8 @@ def test_ctrl_c_stops_cleanly_and_the_campaign_resumes(tmp_path):
     assert proc.returncode == 130
     assert "interrupted;" in err and "--resume" in err and "Traceback" not in err
     saved = log.read_text().count("\n") - 1
-    assert 3 <= saved < 30
+    assert 3 <= saved < 120
     done = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0 and f"{30 - saved} trials run, {saved} resumed" in done.stderr
+    assert done.returncode == 0 and f"{120 - saved} trials run, {saved} resumed" in done.stderr
     _, recs = records(log)
-    assert len(recs) == 30 and len(set(recs)) == 30
+    assert len(recs) == 120 and len(set(recs)) == 120
