@@ -305,6 +305,23 @@ def _anywhere(pose: Pose, cmd: Command) -> bool:
     return True
 
 
+def start_poses(scenario: Scenario, rng: np.random.Generator) -> list[Pose]:
+    """Every robot's start pose, perturbed by the trial's generator (three draws per robot,
+    in scenario order)."""
+    p = scenario.spec.perturbation
+    poses = []
+    for r in scenario.spec.robots:
+        dx, dy, dth = rng.uniform(-1.0, 1.0, size=3)
+        poses.append(
+            Pose(
+                r.start.x_m + float(dx) * p.position_m,
+                r.start.y_m + float(dy) * p.position_m,
+                wrap_angle(math.radians(r.start.heading_deg) + float(dth) * p.heading_rad),
+            )
+        )
+    return poses
+
+
 class World:
     """All bodies of a trial, created from a scenario and a per-trial random generator."""
 
@@ -312,15 +329,8 @@ class World:
         spec = scenario.spec
         self.scenario = scenario
         self.dt = spec.dt_s
-        p = spec.perturbation
         self.bodies: list[Body] = []
-        for i, r in enumerate(spec.robots):
-            dx, dy, dth = rng.uniform(-1.0, 1.0, size=3)
-            pose = Pose(
-                r.start.x_m + float(dx) * p.position_m,
-                r.start.y_m + float(dy) * p.position_m,
-                wrap_angle(math.radians(r.start.heading_deg) + float(dth) * p.heading_rad),
-            )
+        for i, (r, pose) in enumerate(zip(spec.robots, start_poses(scenario, rng), strict=True)):
             path = r.default_path
             wp = advance(pose, path, 0, spec.controller)
             self.bodies.append(

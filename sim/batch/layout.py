@@ -18,15 +18,14 @@ import numpy as np
 
 from sa_rules.common import Action, ArmState
 from sa_rules.facts import DEADLOCK_FACTS, FIELDS, HELD_FACTS, ROBOT_FACTS
-from sa_rules.geometry import wrap_angle
 from sa_rules.liveness import MAX_LOGGED
-from sa_rules.motion import Pose
 from sa_rules.perception import PARKING_MARGIN_M
 from sa_rules.planning import plan_detour
 from sa_rules.rules import RuleSet
 from sim.controller import advance, tracking_margin_m
 from sim.scenario import Scenario
 from sim.trial import trial_rng
+from sim.world import start_poses
 
 ACTIONS, ARMS = list(Action), list(ArmState)
 A_PROCEED, A_YIELD, A_WAIT, A_RECOVER, A_BACK_OFF = (ACTIONS.index(a) for a in Action)
@@ -185,17 +184,9 @@ class Cell:
     def start(self, seed: int, trial: int) -> tuple[np.ndarray, ...]:
         """The trial's initial poses and active waypoints: sim.world.World.__init__'s draw."""
         spec = self.scenario.spec
-        p = spec.perturbation
-        rng = trial_rng(seed, trial)
         n = len(spec.robots)
         x, y, th, wp = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n, np.int64)
-        for i, r in enumerate(spec.robots):
-            dx, dy, dth = rng.uniform(-1.0, 1.0, size=3)
-            pose = Pose(
-                r.start.x_m + float(dx) * p.position_m,
-                r.start.y_m + float(dy) * p.position_m,
-                wrap_angle(math.radians(r.start.heading_deg) + float(dth) * p.heading_rad),
-            )
+        for i, pose in enumerate(start_poses(self.scenario, trial_rng(seed, trial))):
             x[i], y[i], th[i] = pose
             wp[i] = advance(pose, self.default_paths[i], 0, spec.controller)
         return x, y, th, wp
