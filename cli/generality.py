@@ -9,7 +9,7 @@ from pathlib import Path
 
 import click
 
-from cli.main import _distinct, _engine_option, _output, _pool_options, _rules, main
+from cli.options import distinct, engine_option, open_rules, output_path, pool_options
 from sa_rules.errors import SaRulesError
 
 
@@ -20,7 +20,7 @@ def _family(name: str):
     return load_family(resolve("families", name))
 
 
-@main.command()
+@click.command()
 @click.argument("family")
 @click.option(
     "--n", "n", default=10, show_default=True, type=click.IntRange(min=1), help="Layouts to sample."
@@ -60,7 +60,7 @@ def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:
     )
 
 
-@main.command()
+@click.command()
 @click.argument("methods", nargs=-1, required=True, metavar="RULES...")
 @click.option(
     "--family",
@@ -91,8 +91,8 @@ def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:
     type=click.IntRange(min=1),
     help="Perturbed trials per layout and rule set.",
 )
-@_pool_options
-@_engine_option
+@pool_options
+@engine_option
 @click.option(
     "--search",
     is_flag=True,
@@ -138,11 +138,11 @@ def stress(methods, family, n, seed, trials, workers, dask, engine, search, out,
     """
     from sim.stress import StressTally
 
-    _output(out, (".json", ".jsonl"), "--out")
+    output_path(out, (".json", ".jsonl"), "--out")
     if resume and (out is None or out.suffix != ".jsonl"):
         raise SaRulesError("needs --out FILE.jsonl (the log to continue)", field="--resume")
     fam = _family(family)
-    rss = _distinct([_rules(m) for m in methods], "rule set")
+    rss = distinct([open_rules(m) for m in methods], "rule set")
     from sim.campaign import resolve_engine
 
     engine = resolve_engine(engine)
@@ -298,7 +298,7 @@ def _top(reasons: dict) -> str:
     return f"commonest: {reason} ×{count}"
 
 
-@main.command()
+@click.command()
 @click.argument("method", metavar="RULES")
 @click.option(
     "--family", "-f", "family", help="Train on layouts of this family (shipped name or file)."
@@ -357,8 +357,8 @@ def _top(reasons: dict) -> str:
     type=click.IntRange(min=0),
     help="Seeds the layouts and the sampler.",
 )
-@_pool_options
-@_engine_option
+@pool_options
+@engine_option
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
@@ -376,8 +376,8 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
 
     if (family is None) == (not scenarios):
         raise SaRulesError("give either --family F or --scenario S (repeatable)", field="tune")
-    rules = _rules(method)
-    out = _output(out or Path(f"{rules.name}_tuned.yaml"), (".yaml",), "--out")
+    rules = open_rules(method)
+    out = output_path(out or Path(f"{rules.name}_tuned.yaml"), (".yaml",), "--out")
     doc = yaml.safe_load(Path(rules.source).read_text(encoding="utf-8"))
     ps = t.parse_params(params, doc)
     t.require_optuna()  # before any layout is run
@@ -445,3 +445,68 @@ def _tune(rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed
     lines.append(f"the paper's S1, S2, S3: pass {_pct(on_paper['pass_rate'])}")
     lines.append("best: " + ", ".join(f"{k} = {v:g}" for k, v in best.items()))
     return lines, tuned_doc
+
+
+@click.command()
+@click.option(
+    "--trials",
+    default=10_000,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="Trials in all: random layouts × the five policies (three rule sets, an adversary, a back-off rule set).",
+)
+@click.option(
+    "--seed",
+    default=0,
+    show_default=True,
+    type=click.IntRange(min=0),
+    help="Base seed of the layout seeds.",
+)
+@click.option(
+    "--workers", default=2, show_default=True, type=click.IntRange(min=1), help="Worker processes."
+)
+@click.option(
+    "--timeout",
+    "timeout_s",
+    default=20.0,
+    show_default=True,
+    type=click.FloatRange(min=0, min_open=True),
+    help="timeout_s of every layout.",
+)
+@click.option(
+    "--rerun-every",
+    default=1,
+    show_default=True,
+    type=click.IntRange(min=0),
+    help="Rerun every K-th trial and compare records (determinism; 0: none).",
+)
+@click.option(
+    "--engine",
+    type=click.Choice(["scalar", "batch"]),
+    default="scalar",
+    show_default=True,
+    help="What runs the rule-set policies: the reference engine, or the batch engine's loop with its every tick traced and checked (needs the fast extra).",
+)
+@click.option(
+    "--layout", type=click.IntRange(min=0), help="Replay this one layout seed verbosely, then exit."
+)
+@click.option(
+    "--policy",
+    type=click.Choice(
+        ["independent", "fixed_priority", "situation_aware", "adversarial", "back_off_fuzz"]
+    ),
+    help="With --layout: only this policy.",
+)
+def fuzz(trials, seed, workers, timeout_s, rerun_every, engine, layout, policy) -> None:  # fmt: skip
+    """Fuzz the safety filter over random layouts: on every tick of every trial, no two robots
+    closer than the filter allows, no obstacle or wall entered, the executed command the
+    requested one or zero, every number finite, every record reproducible. Exit 1 on any
+    violation (each printed with the command that replays it)."""
+    from sim import fuzz as fz
+
+    if policy is not None and layout is None:
+        raise SaRulesError("needs --layout SEED (the layout to replay)", field="--policy")
+    if layout is not None:
+        fz.load_engine(engine)
+        sys.exit(fz.replay(layout, policy, engine, timeout_s))
+    sys.exit(fz.fuzz(fz.FuzzRun(trials, seed, workers, timeout_s, rerun_every, engine)))

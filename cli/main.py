@@ -10,6 +10,16 @@ from pathlib import Path
 
 import click
 
+from cli import generality, ros
+from cli.options import (
+    distinct,
+    engine_option,
+    one_trial,
+    open_rules,
+    open_scenario,
+    output_path,
+    pool_options,
+)
 from sa_rules.errors import SaRulesError
 
 
@@ -42,94 +52,8 @@ def main() -> None:
     """
 
 
-def _one_trial(command=None, *, rules_required: bool = True):
-    """The arguments that name one trial: SCENARIO, --rules, --seed, --trial."""
-
-    def apply(command):
-        for decorate in reversed([
-            click.argument("scenario"),
-            click.option("--rules", "-r", "rules", required=rules_required, metavar="METHOD", help="Rule set: shipped name or path."),
-            click.option("--seed", default=0, show_default=True, type=click.IntRange(min=0), help="Base seed."),
-            click.option("--trial", default=0, show_default=True, type=click.IntRange(min=0), help="Trial index within the seed."),
-        ]):  # fmt: skip
-            command = decorate(command)
-        return command
-
-    return apply(command) if command is not None else apply
-
-
-def _scenario(name: str):
-    from sim.catalog import resolve
-    from sim.scenario import load_scenario
-
-    return load_scenario(resolve("scenarios", name))
-
-
-def _distinct(items: list, noun: str) -> list:
-    """Drop repeats of the same file; refuse two files that share a name (their cells would merge)."""
-    by_name: dict[str, object] = {}
-    for item in items:
-        seen = by_name.setdefault(item.name, item)
-        if Path(seen.source).resolve() != Path(item.source).resolve():
-            raise SaRulesError(
-                f"two {noun} files are both named '{item.name}': {seen.source} and {item.source}; "
-                "rename one (the 'name' key) so their results stay apart"
-            )
-    return list(by_name.values())
-
-
-def _rules(name: str):
-    from sa_rules.rules import load_rules
-    from sim.catalog import resolve
-
-    return load_rules(resolve("rules", name))
-
-
-def _output(path: Path | None, suffixes: tuple[str, ...], option: str) -> Path | None:
-    """Check an output path before any work is done: its suffix, and a writable directory."""
-    if path is None:
-        return None
-    if path.suffix.lower() not in suffixes:
-        names = ", ".join(suffixes[:-1]) + (" or " if len(suffixes) > 1 else "") + suffixes[-1]
-        raise SaRulesError(f"must end in {names} (got '{path.name}')", field=option)
-    if not path.parent.is_dir():
-        raise SaRulesError(f"'{path.parent}' is not an existing directory", field=option)
-    if not os.access(path.parent, os.W_OK):
-        raise SaRulesError(f"directory '{path.parent}' is not writable", field=option)
-    return path
-
-
-def _check_dask(ctx, param, value: str | None) -> str | None:
-    """Refuse a missing extra or a malformed address before a log or any work is started."""
-    if value is not None:
-        from sim.parallel import check_dask
-
-        check_dask(value)
-    return value
-
-
-def _pool_options(command):
-    """--workers and --dask: where a campaign-like command's trials run."""
-    for decorate in reversed([
-        click.option("--workers", default=None, type=click.IntRange(min=1), help="Worker processes (with --dask local: the LocalCluster's). Default: the machine's cores."),
-        click.option("--dask", metavar="ADDRESS|local", callback=_check_dask, help="Run on Dask: a scheduler at tcp://HOST:PORT, or 'local' (a LocalCluster of --workers processes). Needs the dask extra."),
-    ]):  # fmt: skip
-        command = decorate(command)
-    return command
-
-
-_engine_option = click.option(
-    "--engine",
-    type=click.Choice(["auto", "batch", "scalar"]),
-    default="auto",
-    show_default=True,
-    help="batch: the compiled engine (needs the fast extra: numba), records identical to the "
-    "scalar one's; auto: batch where it is installed and supports the scenario, else scalar.",
-)
-
-
 @main.command()
-@_one_trial
+@one_trial
 @click.option("--json", "as_json", is_flag=True, help="Print the trial record as JSON.")
 @click.option(
     "--bag",
@@ -167,8 +91,8 @@ def run(scenario, rules, seed, trial, as_json, bag, cmd_type, live, host, port, 
     """Run one trial of SCENARIO under the rule set METHOD."""
     from sim.trial import run_trial
 
-    _output(bag, (".mcap", ".db3"), "--bag")
-    sc, rs = _scenario(scenario), _rules(rules)
+    output_path(bag, (".mcap", ".db3"), "--bag")
+    sc, rs = open_scenario(scenario), open_rules(rules)
     if bag is not None:
         from interop.bag import write_trial_bag
 
@@ -222,8 +146,8 @@ def run(scenario, rules, seed, trial, as_json, bag, cmd_type, live, host, port, 
     type=click.IntRange(min=1),
     help="Number of base seeds (0, 1, ...); trials are spread over them.",
 )
-@_pool_options
-@_engine_option
+@pool_options
+@engine_option
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
@@ -287,12 +211,12 @@ def trials(
     from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS
     from sim.results import TrialLog, write_results
 
-    _output(out, (".json", ".csv", ".jsonl"), "--out")
+    output_path(out, (".json", ".csv", ".jsonl"), "--out")
     if resume and (out is None or out.suffix != ".jsonl"):
         raise SaRulesError("needs --out FILE.jsonl (the trial log to continue)", field="--resume")
-    _output(plot_path, (".png",), "--plot")
-    scs = _distinct([_scenario(s) for s in scenarios or PAPER_SCENARIOS], "scenario")
-    rss = _distinct([_rules(m) for m in methods or PAPER_METHODS], "rule set")
+    output_path(plot_path, (".png",), "--plot")
+    scs = distinct([open_scenario(s) for s in scenarios or PAPER_SCENARIOS], "scenario")
+    rss = distinct([open_rules(m) for m in methods or PAPER_METHODS], "rule set")
     base_seeds = list(range(min(seeds, trials)))
     jobs = plan(scs, rss, trials, base_seeds, engine)
     workers = workers or os.cpu_count() or 1
@@ -368,7 +292,7 @@ def trials(
 
 
 @main.command()
-@_one_trial(rules_required=False)
+@one_trial(rules_required=False)
 @click.option(
     "--out",
     type=click.Path(dir_okay=False, path_type=Path),
@@ -387,8 +311,8 @@ def trials(
 def plot(scenario, rules, seed, trial, out, gif, scenario_only) -> None:
     """Draw one trial of SCENARIO under METHOD: where each robot went, what it decided where,
     where the safety filter stopped it, and how close the robots came."""
-    _output(out, (".png",), "--out")
-    _output(gif, (".gif",), "--gif")
+    output_path(out, (".png",), "--out")
+    output_path(gif, (".gif",), "--gif")
     if scenario_only:
         if gif is not None or rules is not None:
             bad = "--gif" if gif is not None else "--rules"
@@ -399,8 +323,8 @@ def plot(scenario, rules, seed, trial, out, gif, scenario_only) -> None:
         raise SaRulesError("give the rule set to run (or --scenario-only)", field="--rules")
     elif out is None and gif is None:
         raise SaRulesError("give --out FILE.png, --gif FILE.gif, or both", field="plot")
-    sc = _scenario(scenario)
-    rs = None if scenario_only else _rules(rules)
+    sc = open_scenario(scenario)
+    rs = None if scenario_only else open_rules(rules)
     from cli import pictures
 
     if rs is None:
@@ -450,7 +374,7 @@ def _window(text: str | None, option: str, cast: type) -> tuple | None:
 
 
 @main.command()
-@_one_trial
+@one_trial
 @click.option("--robot", help="Only this robot.")
 @click.option(
     "--ticks",
@@ -486,7 +410,7 @@ def explain(
     from sa_rules.errors import did_you_mean
     from sim.explain import first_divergence, select, trace_trial
 
-    sc, rs = _scenario(scenario), _rules(rules)
+    sc, rs = open_scenario(scenario), open_rules(rules)
     ids = [r.id for r in sc.spec.robots]
     if robot is not None and robot not in ids:
         raise SaRulesError(
@@ -509,7 +433,7 @@ def explain(
         )
     console = Console()
     if other is not None:
-        ro = _rules(other)
+        ro = open_rules(other)
         ha, ea, ra = trace_trial(sc, rs, seed, trial)
         hb, eb, rb = trace_trial(sc, ro, seed, trial)
         tick = first_divergence(ea, eb, robot)
@@ -629,5 +553,12 @@ def test_cmd(paths: tuple[Path, ...], show_coverage: bool, min_coverage: float |
     sys.exit(1 if failed else 0)
 
 
-# Commands that live in modules of their own register themselves on `main` when imported.
-from cli import generality, ros  # noqa: E402, F401
+for command in (
+    generality.generate,
+    generality.stress,
+    generality.tune,
+    generality.fuzz,
+    ros.replay,
+    ros.bridge,
+):
+    main.add_command(command)

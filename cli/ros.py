@@ -12,7 +12,7 @@ from typing import Any
 
 import click
 
-from cli.main import _rules, _scenario, main
+from cli.options import open_rules, open_scenario
 from sa_rules.errors import SaRulesError
 
 
@@ -43,7 +43,7 @@ def _site_and_rules(command):
     return command
 
 
-@main.command()
+@click.command()
 @click.argument("bag", type=click.Path(path_type=Path))
 @_site_and_rules
 @click.option(
@@ -76,7 +76,7 @@ def replay(bag, site, rules, topic_map, fmt, robot, changes) -> None:  # fmt: sk
     from interop.replay import Summary, entry_extras, grid, read_bag
     from interop.replay import replay as run_replay
 
-    sc, rs = _scenario(site), _rules(rules)
+    sc, rs = open_scenario(site), open_rules(rules)
     ids = [r.id for r in sc.spec.robots]
     if robot is not None and robot not in ids:
         raise SaRulesError(
@@ -168,7 +168,7 @@ def _print_summary(h: dict[str, Any], s: dict[str, Any]) -> None:
         )
 
 
-@main.command()
+@click.command()
 @click.option(
     "--rosbridge",
     "url",
@@ -208,7 +208,7 @@ def bridge(url, site, rules, topic_map, cmd_type, stale_s) -> None:  # fmt: skip
     from interop.replay import load_topic_map
     from interop.rosbridge import Bridge
 
-    sc, rs = _scenario(site), _rules(rules)
+    sc, rs = open_scenario(site), open_rules(rules)
     tmap = None if topic_map is None else load_topic_map(topic_map, sc)
     b = Bridge(Link(sc, rs), url, topic_map=tmap, cmd_type=cmd_type, stale_s=stale_s)
     ids = ", ".join(b.link.ids)

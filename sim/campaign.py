@@ -52,18 +52,23 @@ def plan(
 
 def resolve_engine(engine: str) -> str:
     """The engine that runs the campaign, batch or scalar, for the one asked for: "auto" the
-    batch engine when numba is installed, else the scalar one; "batch" the same, but refused in
-    one line without numba; "scalar" the reference engine only. Either way, a cell the batch
-    engine does not support runs on the scalar one (:func:`cell_engine`)."""
+    batch engine when numba is installed and the loop is compiled, else the scalar one (with
+    numba but no compiled loop, it starts compiling it in the background for the next
+    command); "batch" the batch engine, compiling it first if need be, refused in one line
+    without numba; "scalar" the reference engine only. Either way, a cell the batch engine
+    does not support runs on the scalar one (:func:`cell_engine`)."""
     if engine == "scalar":
         return "scalar"
     from sim import batch
 
-    if batch.installed():
-        return "batch"
-    if engine == "batch":
-        raise SaRulesError(batch.NEEDS_NUMBA, field="--engine")
-    return "scalar"
+    if not batch.installed():
+        if engine == "batch":
+            raise SaRulesError(batch.NEEDS_NUMBA, field="--engine")
+        return "scalar"
+    if engine == "auto" and not batch.ready():
+        batch.start_background_compile()
+        return "scalar"
+    return "batch"
 
 
 def cell_engine(engine: str, scenario: Scenario, rules: RuleSet) -> str:

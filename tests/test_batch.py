@@ -1,12 +1,11 @@
 """The batch engine (sim.batch) gives the scalar engine's records, and says what it cannot run.
 
-The first test of a fresh environment compiles the loop (tens of seconds); numba's cache keeps
-it for later runs. The whole paper campaign is compared in benchmarks/bench_batch.py.
+On a machine without the compiled loop, tests/conftest.py compiles it in the background while
+the other tests run, and runs this module's tests last; the machine's cache keeps it. The whole paper campaign is compared in benchmarks/bench_batch.py.
 """
 
 from __future__ import annotations
 
-import hashlib
 import importlib.util
 import subprocess
 import sys
@@ -28,9 +27,17 @@ numba = pytest.importorskip("numba")
 from test_liveness import WALLED  # noqa: E402
 
 import sim.batch  # noqa: E402 - after the skip
-from sim.batch.engine import run_cell  # noqa: E402
 from sim.batch.kernels import kernel  # noqa: E402
 from sim.batch.layout import fact_slots  # noqa: E402
+
+
+def run_cell(*args):
+    """sim.batch.engine.run_cell, imported when a test first runs the loop (not when the
+    module is collected: the suite compiles the loop in the background meanwhile)."""
+    from sim.batch.engine import run_cell as run
+
+    return run(*args)
+
 
 TRIALS = range(10)
 EXAMPLES = Path(__file__).parents[1] / "scenarios" / "examples"
@@ -263,18 +270,6 @@ def test_sampled_layouts_give_the_scalar_records(family: str) -> None:
         for method in PAPER_METHODS:
             r = load_rules(resolve("rules", method))
             assert sim.batch.run_trials(s, r, 0, [0]) == [run_trial(s, r, 0, 0)]
-
-
-def test_the_loops_engine_stamp_is_the_hash_of_the_helpers_it_calls() -> None:
-    """numba's cache of the loop sees only loop.py: the stamp makes a change to the helpers
-    change loop.py too (set ENGINE to the value this test names)."""
-    from sim.batch import loop
-
-    here = Path(loop.__file__).parent
-    digest = hashlib.sha256()
-    for name in ("core.py", "stages.py", "layout.py"):
-        digest.update((here / name).read_bytes())
-    assert loop.ENGINE == digest.hexdigest()[:16]
 
 
 # --- the engine option of trials and stress ----------------------------------------------------

@@ -44,9 +44,9 @@ def assert_picture(path: Path, size: tuple[int, int]) -> None:
 
 @pytest.fixture(scope="module")
 def s1():
-    from cli.main import _rules, _scenario
+    from cli.options import open_rules, open_scenario
 
-    return _scenario("s1"), _rules("situation_aware")
+    return open_scenario("s1"), open_rules("situation_aware")
 
 
 def test_plot_writes_the_trial_picture(tmp_path):
@@ -93,10 +93,10 @@ def test_drawn_trajectory_is_the_recorded_one(s1):
 
 def test_interventions_are_marked_where_the_filter_stopped():
     """In S2 independent the filter holds both robots, and the map marks them where it did."""
-    from cli.main import _rules, _scenario
+    from cli.options import open_rules, open_scenario
 
-    sc = _scenario("s2")
-    rec = pictures.record_trial(sc, _rules("independent"))
+    sc = open_scenario("s2")
+    rec = pictures.record_trial(sc, open_rules("independent"))
     fig = pictures.trial_figure(sc, rec)
     marks = {ln.get_gid(): ln for ax in fig.axes for ln in ax.get_lines() if ln.get_gid()}
     for rid in rec.ids:
@@ -146,10 +146,10 @@ def test_trials_plot_writes_the_summary_chart(tmp_path):
 
 def test_summary_overall_pools_every_trial():
     """The 'overall' bars are the mean and population std over all of a method's trials."""
-    from cli.main import _rules, _scenario
+    from cli.options import open_rules, open_scenario
 
-    scs = [_scenario("s1"), _scenario("s3")]
-    jobs = plan(scs, [_rules("independent")], 3, [0, 1])
+    scs = [open_scenario("s1"), open_scenario("s3")]
+    jobs = plan(scs, [open_rules("independent")], 3, [0, 1])
     records = run_jobs(jobs)
     cells, overall = aggregate(records)
     _, _, data = pictures.summary_table(cells, overall)
@@ -220,19 +220,19 @@ def _lines(fig) -> dict:
 def test_a_planned_detour_is_drawn_from_where_it_was_planned():
     """S3 without its drawn path: the map draws r2's plan, from its origin through its corners;
     S3 itself (a drawn recovery path) has no planned detour to draw."""
-    from cli.main import _rules, _scenario
+    from cli.options import open_rules, open_scenario
 
     sc = _s3_without_recovery()
-    rec = pictures.record_trial(sc, _rules("situation_aware"))
+    rec = pictures.record_trial(sc, open_rules("situation_aware"))
     (plan,) = rec.detours["r2"]
     line = _lines(pictures.trial_figure(sc, rec))["detour:r2"]
     assert list(zip(line.get_xdata(), line.get_ydata(), strict=True)) == [plan.origin, *plan.path]
     assert line.get_linestyle() == "--"  # the drawn recovery path is dash-dotted
-    s3 = _scenario("s3")
+    s3 = open_scenario("s3")
     assert not any(
         g.startswith("detour:")
         for g in _lines(
-            pictures.trial_figure(s3, pictures.record_trial(s3, _rules("situation_aware")))
+            pictures.trial_figure(s3, pictures.record_trial(s3, open_rules("situation_aware")))
         )
     )
 

@@ -20,9 +20,9 @@ ROBOTS = ("r1", "r2")
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory) -> dict[str, tuple[Path, dict]]:
     """S1 under situation_aware written once in each storage."""
-    from cli.main import _rules, _scenario
+    from cli.options import open_rules, open_scenario
 
-    sc, rs = _scenario("s1"), _rules("situation_aware")
+    sc, rs = open_scenario("s1"), open_rules("situation_aware")
     out = tmp_path_factory.mktemp("bags")
     return {s: (out / f"s1.{s}", write_trial_bag(sc, rs, out / f"s1.{s}")) for s in ("mcap", "db3")}
 

@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from cli.main import _rules, _scenario
+from cli.options import open_rules, open_scenario
 from interop.link import Link, Observation
 from interop.rosbridge import Bridge
 from sa_rules.geometry import wrap_angle
@@ -109,7 +109,7 @@ class FakeRosbridge:
 
 @pytest.fixture()
 def s2():
-    sc = _scenario("s2")
+    sc = open_scenario("s2")
     server = FakeRosbridge(sc)
     yield sc, server
     server.close()
@@ -118,7 +118,7 @@ def s2():
 def test_bridge_drives_s2_to_success_under_situation_aware(s2):
     """Odometry in, filtered commands out, until both robots are at their goals; then zeros."""
     sc, server = s2
-    bridge = Bridge(Link(sc, _rules("situation_aware")), f"ws://127.0.0.1:{server.port}")
+    bridge = Bridge(Link(sc, open_rules("situation_aware")), f"ws://127.0.0.1:{server.port}")
     try:
         out = bridge.run(period_s=0.01)
     finally:
@@ -134,7 +134,7 @@ def test_stale_odometry_stops_every_robot_within_the_limit(s2):
     """Odometry stops arriving: the bridge sends zeros to both robots once it is too old."""
     sc, server = s2
     bridge = Bridge(
-        Link(sc, _rules("situation_aware")), f"ws://127.0.0.1:{server.port}", stale_s=0.2
+        Link(sc, open_rules("situation_aware")), f"ws://127.0.0.1:{server.port}", stale_s=0.2
     )
 
     def kill_after_20(step) -> None:
@@ -156,7 +156,7 @@ def test_stale_odometry_stops_every_robot_within_the_limit(s2):
 def test_ctrl_c_or_an_error_sends_zeros_to_every_robot(s2, interrupt):
     """Ctrl-C or an exception mid-run: every robot's last command is zero, then it propagates."""
     sc, server = s2
-    bridge = Bridge(Link(sc, _rules("situation_aware")), f"ws://127.0.0.1:{server.port}")
+    bridge = Bridge(Link(sc, open_rules("situation_aware")), f"ws://127.0.0.1:{server.port}")
 
     def stop_at_10(step) -> None:
         if bridge.link.ticks == 10:
@@ -172,7 +172,7 @@ def test_ctrl_c_or_an_error_sends_zeros_to_every_robot(s2, interrupt):
 def test_lost_connection_ends_the_bridge(s2):
     """The server goes away: the bridge says so instead of carrying on."""
     sc, server = s2
-    bridge = Bridge(Link(sc, _rules("situation_aware")), f"ws://127.0.0.1:{server.port}")
+    bridge = Bridge(Link(sc, open_rules("situation_aware")), f"ws://127.0.0.1:{server.port}")
 
     def close_after_5(step) -> None:
         if bridge.link.ticks == 5:
@@ -194,14 +194,16 @@ def test_no_server_is_one_line():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    sc = _scenario("s2")
+    sc = open_scenario("s2")
     with pytest.raises(SaRulesError, match="no rosbridge server answered at ws://127.0.0.1:"):
-        Bridge(Link(sc, _rules("situation_aware")), f"ws://127.0.0.1:{port}", connect_timeout_s=0.5)
+        Bridge(
+            Link(sc, open_rules("situation_aware")), f"ws://127.0.0.1:{port}", connect_timeout_s=0.5
+        )
 
 
 def test_link_never_returns_an_unfiltered_command():
     """Driving two robots head-on: the link's commands are the filter's, stops included."""
-    sc, rs = _scenario("s1"), _rules("independent")
+    sc, rs = open_scenario("s1"), open_rules("independent")
     link = Link(sc, rs)
     s = link.step(
         {"r1": Observation(Pose(1.5, 2.0, 0.0)), "r2": Observation(Pose(1.9, 2.0, math.pi))}

@@ -10,6 +10,7 @@ a cell is run or checked, never at ``import sim``.
 from __future__ import annotations
 
 import importlib.util
+import os
 import sys
 import threading
 from typing import Any
@@ -23,6 +24,38 @@ NEEDS_NUMBA = "the batch engine needs numba: pip install 'sa-rules[fast]'"
 def installed() -> bool:
     """numba is installed (the batch engine's one extra dependency)."""
     return importlib.util.find_spec("numba") is not None
+
+
+def ready() -> bool:
+    """The loop is compiled for this source (:mod:`sim.batch.cache`): using it costs no compile."""
+    from sim.batch.cache import ready as compiled
+
+    return compiled()
+
+
+_NOTICE: list[str] = []
+
+
+def start_background_compile() -> None:
+    """Start compiling the loop in a background process for the next command (unless one is,
+    or it is switched off), and say so on stderr once per process."""
+    if _NOTICE:
+        return
+    from sim.batch.cache import NO_BACKGROUND, compile_in_background
+
+    if compile_in_background():
+        _NOTICE.append(
+            "compiling the batch engine in the background (about a minute of one core); this run uses the scalar engine, whose records are the same"
+        )
+    elif os.environ.get(NO_BACKGROUND):
+        _NOTICE.append(
+            f"the batch engine is not compiled yet and {NO_BACKGROUND} is set; this run uses the scalar engine, whose records are the same"
+        )
+    else:
+        _NOTICE.append(
+            "the batch engine is being compiled by another process; this run uses the scalar engine, whose records are the same"
+        )
+    print(_NOTICE[0], file=sys.stderr)
 
 
 def supports(scenario: Scenario, rules: RuleSet) -> str | None:

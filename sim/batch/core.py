@@ -5,7 +5,8 @@ Each function names the scalar function it mirrors; the arithmetic is written in
 order, so that the floats are the same bits (numba's ``math.sin/cos/atan2`` are libm's, which
 is what :mod:`math` calls; :func:`hypot` is CPython's own ``math.hypot``). A box is a float
 array ``[xmin, ymin, xmax, ymax]``; a polyline is a pair of coordinate arrays and a length.
-Importing this module imports numba: only :mod:`sim.batch.engine` does.
+Importing this module imports numba (and points numba's cache at :mod:`sim.batch.cache`):
+only :mod:`sim.batch.engine` and :func:`sim.batch.supports` do.
 """
 
 from __future__ import annotations
@@ -16,7 +17,10 @@ from functools import lru_cache
 import numpy as np
 from numba import njit
 
+from sim.batch.cache import install_locator
 from sim.batch.layout import STOP_OBSTACLE, STOP_ROBOT, STOP_WALL
+
+install_locator()  # before the first @njit(cache=True)
 
 
 @njit(cache=True)
@@ -24,7 +28,7 @@ def hypot(a, b):
     """CPython 3.11's ``math.hypot(a, b)`` (and ``math.dist``) for finite floats:
     ``vector_norm`` in Modules/mathmodule.c — frexp scaling, error-free squares (Dekker's
     product, exact like the C code's fma), a compensated sum and one correction step. libm's
-    hypot differs from it in the last bit for ~0.6 % of inputs (see benchmarks/SPIKE_BATCH.md)."""
+    hypot differs from it in the last bit for ~0.6 % of inputs."""
     a, b = abs(a), abs(b)
     mx = a if a > b else b
     if mx == 0.0:

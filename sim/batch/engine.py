@@ -8,11 +8,14 @@ from typing import Any
 import numpy as np
 
 from sa_rules.rules import RuleSet
+from sim.batch.cache import compiling
 from sim.batch.kernels import kernel
 from sim.batch.layout import BAIL_PLAN, BAILS, NEED_PLAN, OK, Cell, Plans
-from sim.batch.loop import run
 from sim.scenario import Scenario
 from sim.trial import run_trial
+
+with compiling():  # `python -m sim.batch.engine` is the background compile of sim.batch.cache
+    from sim.batch.loop import run
 
 
 def run_trials(

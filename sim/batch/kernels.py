@@ -26,6 +26,7 @@ from pathlib import Path
 
 from sa_rules.conditions import Binary, BoolChain, Call, ListLiteral, Literal, Node, PathRef, Unary
 from sa_rules.rules import RuleSet
+from sim.batch import cache
 from sim.batch.layout import fact_slots
 
 _CMP = {"<": "<", "<=": "<=", ">": ">", ">=": ">=", "==": "==", "!=": "!="}
@@ -109,9 +110,8 @@ def kernel_source(rules: RuleSet) -> str:
 
 
 def cache_dir() -> Path:
-    """Where the kernel modules go: ``$SA_RULES_CACHE/batch``, else ``~/.cache/sa-rules/batch``."""
-    root = os.environ.get("SA_RULES_CACHE") or Path.home() / ".cache" / "sa-rules"
-    return Path(root) / "batch"
+    """Where the kernel modules go: ``batch`` in the machine's cache (:mod:`sim.batch.cache`)."""
+    return cache.cache_dir() / "batch"
 
 
 _LOADED: dict[str, Callable] = {}

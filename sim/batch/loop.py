@@ -22,9 +22,8 @@ Counters start as ``np.int64(0)`` and constants passed on as ``np.int64(...)``, 
 ints: numba compiles a callee once more for every literal argument it is given (about 40 extra
 compilations of the helpers, a sixth of the first compile's time).
 
-numba's cache does not see changes to the functions :func:`run` calls: a change to
-:mod:`sim.batch.core`, :mod:`sim.batch.stages` or the constants of :mod:`sim.batch.layout`
-must come with a change to this file: the ``ENGINE`` stamp below, their hash.
+numba's own cache would not see a change to the functions :func:`run` calls; the cache of
+:mod:`sim.batch.cache` is keyed by the text of every module of this package, so it does.
 """
 
 from __future__ import annotations
@@ -272,9 +271,6 @@ def _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zon
     return 0.0, 0.0
 
 
-ENGINE = "262c0acd4fa63a7d"
-"""sha256 of core.py, stages.py and layout.py (16 digits), so that changing them changes this
-file, and numba compiles :func:`run` again (tests/test_batch.py checks it is up to date)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
 """A rule set's compiled kernel, as :func:`run` takes it."""
 _F1, _I1 = types.float64[::1], types.int64[::1]

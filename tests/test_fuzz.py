@@ -1,6 +1,6 @@
 """The safety filter's promise, as a property over random layouts (issue 5).
 
-A fast derandomized subset of ``python tools/fuzz_safety.py --trials 10000``: the same layout
+A fast derandomized subset of ``sa-rules fuzz --trials 10000``: the same layout
 generator (two robots, and a third of the layouts with three or four), the same per-tick
 invariants (separation of every pair, obstacles, walls, command = requested or zero,
 idempotence, finiteness, determinism), over a few dozen layouts with a short timeout, under
@@ -20,13 +20,15 @@ from concurrent.futures import ProcessPoolExecutor
 from itertools import combinations
 
 import pytest
-from fuzz_layouts import fuzz_safety as fz
+from click.testing import CliRunner
 from fuzz_layouts import layout_seeds
 from hypothesis import HealthCheck, given, settings
 
+from cli.main import main
 from sa_rules.geometry import inside, signed_distance, wrap_angle
 from sa_rules.motion import STOP, Command, Pose
 from sa_rules.safety import Verdict, filter_command
+from sim import fuzz as fz
 
 TIMEOUT_S = 6.0
 """Short trials for the suite; the tool's campaign uses fz.TIMEOUT_S (20 s)."""
@@ -45,7 +47,7 @@ def assert_clean(summary: dict) -> None:
     assert not summary["violations"], (
         f"layout {summary['layout_seed']} {summary['policy']}: {summary['violations']}\n"
         + "\n".join(summary["messages"])
-        + f"\nreproduce: python tools/fuzz_safety.py --layout {summary['layout_seed']} "
+        + f"\nreproduce: sa-rules fuzz --layout {summary['layout_seed']} "
         f"--policy {summary['policy']} --timeout {TIMEOUT_S:g}"
     )
     assert summary["ticks"] > 0
@@ -154,7 +156,7 @@ def test_invariants_random_layouts_situation_aware(seed):
     assert_clean(fz.check_trial(seed, "situation_aware", TIMEOUT_S))
 
 
-def test_campaign_plan_and_cli(capsys):
+def test_campaign_plan_and_cli():
     """Trial k runs layout k // 5 under policy k % 5; the CLI prints the counts and exits 0."""
     assert [fz.trial_plan(k, 0) for k in range(6)] == [
         (0, "independent"),
@@ -165,9 +167,12 @@ def test_campaign_plan_and_cli(capsys):
         (1, "independent"),
     ]
     assert fz.trial_plan(8, 3) == (3_000_001, "adversarial")
-    assert fz.main(["--trials", "15", "--workers", "1", "--timeout", "3"]) == 0
-    out = capsys.readouterr().out
-    assert "fuzz_safety: 15 trials = 3 random layouts" in out
+    result = CliRunner().invoke(
+        main, ["fuzz", "--trials", "15", "--workers", "1", "--timeout", "3"]
+    )
+    assert result.exit_code == 0, result.output
+    out = result.output
+    assert "fuzz: 15 trials = 3 random layouts" in out
     assert "trials by robot count: 2 robots 10, 3 robots 5" in out
     assert (
         "violations: distance 0, obstacle 0, wall 0, command 0, idempotent 0, finite 0, determinism 0"
@@ -194,7 +199,7 @@ def test_small_run_with_multi_robot_layouts_and_back_off(capsys):
         back_off_multi[r["policy"]] += r["robots"] > 2 and r["actions"].get("back_off", 0)
     assert back_off_multi[fz.BACK_OFF_FUZZ] > 0
     assert back_off["independent"] == back_off["fixed_priority"] == 0
-    args = fz.argparse.Namespace(seed=0, timeout=TIMEOUT_S, workers=1)
+    args = fz.FuzzRun(seed=0, timeout_s=TIMEOUT_S, workers=1)
     assert fz.summarise(results, 1.0, args) == 0
     out = capsys.readouterr().out
     assert "3 robots 10, 4 robots 10" in out
@@ -208,7 +213,7 @@ def test_coverage_check_fails_loudly(capsys, monkeypatch):
     results = [fz._job((k, 0, 0, TIMEOUT_S)) for k in range(len(fz.POLICIES) * 12)]
     # these short trials never take a recovery path: count one, so that only back_off is missing
     results[2] = {**results[2], "actions": {**results[2]["actions"], "recover": 1}}
-    args = fz.argparse.Namespace(seed=0, timeout=TIMEOUT_S, workers=1)
+    args = fz.FuzzRun(seed=0, timeout_s=TIMEOUT_S, workers=1)
     monkeypatch.setattr(fz, "COVERAGE_MIN_TRIALS", len(results))
     stripped = [
         {
@@ -477,15 +482,16 @@ def test_batch_trace_is_the_scalar_engines_every_tick(seed):
     assert traced or scenario.site.obstacles  # only a detour to plan hands a trial back
 
 
-def test_fuzzer_on_the_batch_engine(capsys):
+def test_fuzzer_on_the_batch_engine():
     """``--engine batch``: the rule-set policies' ticks come from the loop, every invariant
     holds, and the records (their digest) are the scalar engine's."""
     pytest.importorskip("numba")
-    argv = ["--trials", "30", "--workers", "1", "--timeout", "3"]
-    assert fz.main(argv) == 0
-    scalar = capsys.readouterr().out
-    assert fz.main([*argv, "--engine", "batch"]) == 0
-    batch = capsys.readouterr().out
+    argv = ["fuzz", "--trials", "30", "--workers", "1", "--timeout", "3"]
+    scalar = CliRunner().invoke(main, argv)
+    assert scalar.exit_code == 0, scalar.output
+    batch = CliRunner().invoke(main, [*argv, "--engine", "batch"])
+    assert batch.exit_code == 0, batch.output
+    scalar, batch = scalar.output, batch.output
     digest = next(x for x in scalar.splitlines() if x.startswith("records digest:"))
     assert digest in batch.splitlines()
     line = next(x for x in batch.splitlines() if x.startswith("trials checked per engine:"))

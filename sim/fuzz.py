@@ -1,7 +1,7 @@
-"""Fuzz the safety filter's promise over random layouts (issue 5, "tested as a property").
+"""Fuzz the safety filter's promise over random layouts: ``sa-rules fuzz``.
 
-    python tools/fuzz_safety.py --trials 10000 [--seed 0] [--workers 2] [--engine batch]
-    python tools/fuzz_safety.py --layout 1234 --policy adversarial     # replay one trial
+    sa-rules fuzz --trials 10000 [--seed 0] [--workers 2] [--engine batch]
+    sa-rules fuzz --layout 1234 --policy adversarial     # replay one trial
 
 Engines: by default the rule-set policies run on ``sim.trial.run_trial`` (the reference), each
 tick seen through its observer hook. ``--engine batch`` runs them on the batch engine's compiled
@@ -64,36 +64,31 @@ Exit status 1 when any invariant was violated (or, see above, coverage is missin
 
 from __future__ import annotations
 
-import argparse
 import hashlib
 import json
 import math
-import sys
 import time
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
 from functools import cache, lru_cache
 from itertools import combinations
-from pathlib import Path
 from typing import Any
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+import numpy as np
+from pydantic import BaseModel
 
-import numpy as np  # noqa: E402
-from pydantic import BaseModel  # noqa: E402
-
-from sa_rules.common import Action, ArmState  # noqa: E402
-from sa_rules.geometry import distance_to_rect, signed_distance, wrap_angle  # noqa: E402
-from sa_rules.loading import Located  # noqa: E402
-from sa_rules.motion import STOP, Command, Pose, step  # noqa: E402
-from sa_rules.rules import RuleSet, load_rules, parse_rules  # noqa: E402
-from sa_rules.safety import Verdict, filter_command  # noqa: E402
-from sim.catalog import PAPER_METHODS, resolve  # noqa: E402
-from sim.scenario import Scenario, ScenarioFile, geometry_problems  # noqa: E402
-from sim.trial import Tick, run_trial, trial_rng  # noqa: E402
-from sim.world import Body, World  # noqa: E402
+from sa_rules.common import Action, ArmState
+from sa_rules.errors import SaRulesError
+from sa_rules.geometry import distance_to_rect, signed_distance, wrap_angle
+from sa_rules.loading import Located
+from sa_rules.motion import STOP, Command, Pose, step
+from sa_rules.rules import RuleSet, load_rules, parse_rules
+from sa_rules.safety import Verdict, filter_command
+from sim.catalog import PAPER_METHODS, resolve
+from sim.scenario import Scenario, ScenarioFile, geometry_problems
+from sim.trial import Tick, run_trial, trial_rng
+from sim.world import Body, World
 
 ADVERSARIAL = "adversarial"
 BACK_OFF_FUZZ = "back_off_fuzz"
@@ -101,7 +96,7 @@ POLICIES = (*PAPER_METHODS, ADVERSARIAL, BACK_OFF_FUZZ)
 BACK_OFF_FUZZ_RULES = """\
 name: back_off_fuzz
 description: >
-  Fuzzing only (tools/fuzz_safety.py): drive the new back_off action far more often than the
+  Fuzzing only (sim/fuzz.py): drive the new back_off action far more often than the
   shipped rules do. A robot backs off, back or ahead at full speed, whenever another
   robot is within 1 m or it has been held for half a second, until it is 1.5 m clear or has
   stopped (at a wall, or stopped by the filter); else it proceeds.
@@ -287,7 +282,7 @@ def make_layout(layout_seed: int, timeout_s: float = TIMEOUT_S) -> Scenario:
 def policy_rules(method: str) -> RuleSet:
     """The rule set of a rule-set policy: a shipped one, or the back-off fuzz rule set."""
     if method == BACK_OFF_FUZZ:
-        return parse_rules(BACK_OFF_FUZZ_RULES, "<fuzz_safety.BACK_OFF_FUZZ_RULES>")
+        return parse_rules(BACK_OFF_FUZZ_RULES, "<sim.fuzz.BACK_OFF_FUZZ_RULES>")
     return load_rules(resolve("rules", method))
 
 
@@ -752,7 +747,7 @@ def _job(args: tuple[int, int, int, float, str]) -> dict:
 # --- the command line -------------------------------------------------------------------------
 
 
-def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> int:
+def summarise(results: list[dict], wall_s: float, args: FuzzRun) -> int:
     total = Counter()
     ticks = Counter()
     inter = Counter()
@@ -792,9 +787,9 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
     digest = hashlib.sha256("".join(r["digest"] for r in results).encode()).hexdigest()
     layouts = len({r["layout_seed"] for r in results})
     print(
-        f"fuzz_safety: {len(results)} trials = {layouts} random layouts x policies "
+        f"fuzz: {len(results)} trials = {layouts} random layouts x policies "
         f"({', '.join(POLICIES)}), trial k -> layout k // {len(POLICIES)}, policy k % {len(POLICIES)}; "
-        f"base seed {args.seed}, timeout {args.timeout:g} s, {args.workers} worker(s)"
+        f"base seed {args.seed}, timeout {args.timeout_s:g} s, {args.workers} worker(s)"
     )
     print(
         "trials checked per engine: "
@@ -868,8 +863,8 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
         for m in r["messages"][:3]:
             print(f"    {m}")
         print(
-            f"    reproduce: python tools/fuzz_safety.py --layout {r['layout_seed']} "
-            f"--policy {r['policy']} --timeout {args.timeout:g}"
+            f"    reproduce: sa-rules fuzz --layout {r['layout_seed']} "
+            f"--policy {r['policy']} --timeout {args.timeout_s:g}"
         )
     if len(bad) > 20:
         print(f"... and {len(bad) - 20} more violating trials")
@@ -879,18 +874,19 @@ def summarise(results: list[dict], wall_s: float, args: argparse.Namespace) -> i
     return 1 if bad or coverage_failed else 0
 
 
-def replay(args: argparse.Namespace) -> int:
-    text, attempts = layout_doc(args.layout, args.timeout)
-    print(f"layout {args.layout} (valid after {attempts} candidate(s)):")
+def replay(layout: int, policy: str | None, engine: str, timeout_s: float) -> int:
+    """One layout seed, verbosely: the layout, then each policy's ticks, bounds and violations."""
+    text, attempts = layout_doc(layout, timeout_s)
+    print(f"layout {layout} (valid after {attempts} candidate(s)):")
     print(json.dumps(json.loads(text), indent=1))
-    scenario = make_layout(args.layout, args.timeout)
+    scenario = make_layout(layout, timeout_s)
     status = 0
-    for policy in [args.policy] if args.policy else POLICIES:
-        rec, chk, ran_on = run_policy(scenario, policy, args.layout, args.engine)
-        if rerun(scenario, policy, args.layout) != rec:
+    for name in [policy] if policy else POLICIES:
+        rec, chk, ran_on = run_policy(scenario, name, layout, engine)
+        if rerun(scenario, name, layout) != rec:
             chk.fail("determinism", -1, "rerun differs")
         print(
-            f"\n{policy} ({ran_on}): {chk.ticks} ticks, d0 {chk.d0:.6f}, min distance {chk.min_distance:.6f}, "
+            f"\n{name} ({ran_on}): {chk.ticks} ticks, d0 {chk.d0:.6f}, min distance {chk.min_distance:.6f}, "
             f"bound {chk.bound:.6f} - slack {chk.slack:.6f}, interventions {dict(chk.interventions)}"
         )
         if chk.actions:
@@ -902,50 +898,42 @@ def replay(args: argparse.Namespace) -> int:
     return status
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument(
-        "--trials", type=int, default=10_000, help="total trials (layouts x 5 policies)"
-    )
-    ap.add_argument("--seed", type=int, default=0, help="base seed of the layout seeds")
-    ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--timeout", type=float, default=TIMEOUT_S, help="timeout_s of every layout")
-    ap.add_argument(
-        "--rerun-every", type=int, default=1, help="determinism rerun of every K-th trial (0: none)"
-    )
-    ap.add_argument(
-        "--engine",
-        choices=("scalar", "batch"),
-        default="scalar",
-        help="what runs the rule-set policies' trials: run_trial (the reference) or the batch "
-        "engine's compiled loop (its every tick traced and checked; needs sa-rules[fast])",
-    )
-    ap.add_argument("--layout", type=int, help="replay one layout seed verbosely, then exit")
-    ap.add_argument("--policy", choices=POLICIES, help="with --layout: only this policy")
-    args = ap.parse_args(argv)
-    if args.engine == "batch":
+@dataclass(frozen=True)
+class FuzzRun:
+    """One fuzz campaign: ``trials`` trials (layouts x the five policies) from base ``seed``."""
+
+    trials: int = 10_000
+    seed: int = 0
+    workers: int = 2
+    timeout_s: float = TIMEOUT_S
+    rerun_every: int = 1
+    """Rerun every K-th trial for determinism (0: none)."""
+    engine: str = "scalar"
+
+
+def load_engine(engine: str) -> None:
+    """Load the batch engine's loop and the rule-set policies' kernels before workers fork."""
+    if engine == "batch":
         import sim.batch
 
         if not sim.batch.installed():
-            print(f"fuzz_safety: {sim.batch.NEEDS_NUMBA}", file=sys.stderr)
-            return 2
+            raise SaRulesError(sim.batch.NEEDS_NUMBA, field="--engine")
         sim.batch.load([policy_rules(p) for p in POLICIES if p != ADVERSARIAL])
-    if args.layout is not None:
-        return replay(args)
-    jobs = [(k, args.seed, args.rerun_every, args.timeout, args.engine) for k in range(args.trials)]
+
+
+def fuzz(run: FuzzRun) -> int:
+    """Run the campaign, print its report; 1 if an invariant was violated or coverage is missing."""
+    load_engine(run.engine)
+    jobs = [(k, run.seed, run.rerun_every, run.timeout_s, run.engine) for k in range(run.trials)]
     t0 = time.perf_counter()
-    if args.workers <= 1:
+    if run.workers <= 1:
         results = [_job(j) for j in jobs]
     else:
         # whole layouts per chunk (5 consecutive trials share one cached layout)
         chunk = max(
             len(POLICIES),
-            min(40, len(jobs) // (args.workers * 16)) // len(POLICIES) * len(POLICIES),
+            min(40, len(jobs) // (run.workers * 16)) // len(POLICIES) * len(POLICIES),
         )
-        with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        with ProcessPoolExecutor(max_workers=run.workers) as pool:
             results = list(pool.map(_job, jobs, chunksize=chunk))
-    return summarise(results, time.perf_counter() - t0, args)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+    return summarise(results, time.perf_counter() - t0, run)
