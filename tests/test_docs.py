@@ -91,7 +91,9 @@ def test_named_subcommands_exist(words):
     """`sa-rules SUB --help` exits 0 for each subcommand a page shows (schema KIND prints)."""
     args = list(words) if words[0] == "schema" else [*words, "--help"]
     result = CliRunner().invoke(main, args)
-    assert result.exit_code == 0, f"{named_commands()[words]}: sa-rules {' '.join(args)}: {result.output}"
+    assert result.exit_code == 0, (
+        f"{named_commands()[words]}: sa-rules {' '.join(args)}: {result.output}"
+    )
 
 
 def test_named_scripts_and_modules_exist():
@@ -111,4 +113,4 @@ def test_named_scripts_and_modules_exist():
                 ok = importlib.util.find_spec(top) is not None
             if not ok:
                 missing.append(f"{rel(page)}: python -m {module}")
-    assert not missing, "\n".join(missing)
+    assert not missing, "\n".join(sorted(set(missing)))
