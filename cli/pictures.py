@@ -498,7 +498,7 @@ def summary_table(
         "stops": {},
         "conflicts": {},
     }
-    fields = {"time_s": "time_s", "stops": "stops_issued", "conflicts": "conflicts"}  # as Table I
+    fields = {"time_s": "time_s", "stops": "stops", "conflicts": "conflicts"}  # as Table I
     for c in cells:
         g = (c["scenario"], c["method"])
         data["success"][g] = (100 * c["success_rate"], 0.0)

@@ -18,7 +18,7 @@ def _best(cells: list[dict[str, Any]]) -> dict[str, set[tuple[str, str]]]:
     values = {
         "success": lambda c: c["success_rate"],
         "time": lambda c: c["time_s"]["mean"],
-        "stops": lambda c: c["stops_issued"]["mean"],
+        "stops": lambda c: c["stops"]["mean"],
         "conflicts": lambda c: c["conflicts"]["mean"],
         "min_distance": lambda c: c["min_distance_m"]["mean"],
     }
@@ -47,8 +47,8 @@ def _delta(ours: float, theirs: float) -> str:
 def table_rows(
     cells: list[dict[str, Any]], paper: bool, events: bool = False
 ) -> tuple[list[str], list[list[tuple[str, bool]]]]:
-    """Table I's rows; ``Stops`` counts stops as the paper does (``stops_issued``), and with
-    ``events`` a ``Stop events`` column gives the filter's stop events beside it."""
+    """Table I's rows; ``Stops`` counts stops as the paper does (``stops``), and with
+    ``events`` a ``Stop events`` column gives the filter's stop events (``stop_events``)."""
     best = _best(cells)
     head = ["Scenario", "Method", "Success", "Time (s)", "Stops"]
     head += ["Stop events"] if events else []
@@ -64,8 +64,8 @@ def table_rows(
             (c["method"], False),
             (f"{100 * c['success_rate']:.1f}%", key in best["success"]),
             (_ms(c["time_s"]), key in best["time"]),
-            (_ms(c["stops_issued"]), key in best["stops"]),
-            *([(_ms(c["stops"]), False)] if events else []),
+            (_ms(c["stops"]), key in best["stops"]),
+            *([(_ms(c["stop_events"]), False)] if events else []),
             (_ms(c["conflicts"]), key in best["conflicts"]),
             (_ms(c["min_distance_m"]), key in best["min_distance"]),
             (f"{c['deadlocks']['detected']} ({c['deadlocks']['resolved']})", False),
@@ -80,7 +80,7 @@ def table_rows(
                     (f"{p[1]:.2f} ± {p[2]:.2f}", False),
                     (_delta(c["time_s"]["mean"], p[1]), False),
                     (f"{p[3]:.2f} ± {p[4]:.2f}", False),
-                    (_delta(c["stops_issued"]["mean"], p[3]), False),
+                    (_delta(c["stops"]["mean"], p[3]), False),
                     (f"{p[5]:.2f}", False),
                 ]
         rows.append(row)
@@ -136,8 +136,8 @@ def print_trial(console: Console, rec: dict[str, Any]) -> None:
     console.print(
         f"[bold]{rec['scenario']}[/bold] × [bold]{rec['method']}[/bold]  seed {rec['seed']} trial {rec['trial']}: "
         f"{ok} in {rec['time_s']:.2f} s, min distance {rec['min_distance_m']:.2f} m, "
-        f"{rec['stops']} safety stops ({rec['stops_issued']} as the paper counts them, "
-        f"{rec['stopped_s']:.1f} s stopped), conflict {rec['conflict']}"
+        f"{rec['stops']} safety stops as the paper counts them ({rec['stop_events']} stop "
+        f"events, {rec['stopped_s']:.1f} s stopped), conflict {rec['conflict']}"
         + (
             f" at {rec['conflict_at_s']:.1f} s ({rec['conflict_reason']})"
             if rec["conflict"]

@@ -141,8 +141,8 @@ def aggregate(
                 "trials": len(rs),
                 "success_rate": round(sum(r["success"] for r in rs) / len(rs), 6),
                 "time_s": _mean_std([r["time_s"] for r in rs]),
+                "stop_events": _mean_std([r["stop_events"] for r in rs]),
                 "stops": _mean_std([r["stops"] for r in rs]),
-                "stops_issued": _mean_std([r["stops_issued"] for r in rs]),
                 "conflicts": _mean_std([r["conflict"] for r in rs]),
                 "min_distance_m": _mean_std([r["min_distance_m"] for r in rs]),
                 "deadlocks": {

@@ -6,15 +6,15 @@ Definitions (also in the README):
 * **time_s** — the last robot's arrival time, or the timeout when the trial failed.
 * **min_distance_m** — the smallest centre-to-centre distance between any two robots over the
   trial (initial poses included).
-* **stops** — safety stops: the number of times the safety filter *began* replacing a robot's
-  non-zero requested command with zero (one event per uninterrupted run of interventions, per
-  robot). ``stopped_s`` is the total robot-time spent under such interventions. A coordinated
-  yield or wait requests zero itself and is never a safety stop.
-* **stops_issued** — safety stops as the paper counts them (Table I's ``Stops``): a stop is
-  issued when the filter begins replacing a robot's command and re-issued every
-  ``stop_hold_s`` (a scenario parameter) for as long as it goes on doing so, each issue
-  counted; a stop event lasting ``d`` seconds counts ``ceil(d / stop_hold_s)``. It is a way of
-  counting, not of filtering: the filter still decides every tick afresh.
+* **stop_events** — safety stop events: the number of times the safety filter *began*
+  replacing a robot's non-zero requested command with zero (one event per uninterrupted run of
+  interventions, per robot). ``stopped_s`` is the total robot-time spent under such
+  interventions. A coordinated yield or wait requests zero itself and is never a safety stop.
+* **stops** — safety stops as the paper counts them (Table I's ``Stops``): a stop is issued
+  when the filter begins replacing a robot's command and re-issued every ``stop_hold_s`` (a
+  scenario parameter) for as long as it goes on doing so, each issue counted; a stop event
+  lasting ``d`` seconds counts ``ceil(d / stop_hold_s)``. It is a way of counting, not of
+  filtering: the filter still decides every tick afresh.
 * **deadlock_at_s** — the first time a deadlock was detected (:mod:`sa_rules.liveness`): a
   cycle in the wait-for graph, or no robot's progress for ``deadlock_s`` (the rule set's or the
   scenario's) while not every robot had arrived; a robot makes progress when its remaining
@@ -45,11 +45,7 @@ _NAME = {a: a.value for a in Action}
 
 @dataclass
 class RobotTally:
-    @property
-    def stops(self) -> int:
-        return len(self.stop_events)
-
-    def stops_issued(self, dt: float, stop_hold_s: float) -> int:
+    def stops(self, dt: float, stop_hold_s: float) -> int:
         """One issue when each stop event begins and one more every ``stop_hold_s`` it lasts."""
         issues = (math.ceil(round(n * dt / stop_hold_s, 9)) for n in self.stop_event_ticks)
         return sum(max(1, k) for k in issues)  # an infinite hold: one issue per event
@@ -87,8 +83,9 @@ class Metrics:
         self.both_inside_at: float | None = None
         self.admitted_at: float | None = None
 
-    def stops_issued(self, rid: str) -> int:
-        return self.robots[rid].stops_issued(self.dt, self.stop_hold_s)
+    def stops(self, rid: str) -> int:
+        """Robot ``rid``'s safety stops as the paper counts them."""
+        return self.robots[rid].stops(self.dt, self.stop_hold_s)
 
     def distance(self, poses: list[tuple[float, float]]) -> None:
         for i in range(len(poses)):

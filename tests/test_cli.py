@@ -98,7 +98,7 @@ def test_trials_writes_json_with_cells_overall_and_trials(tmp_path):
         "success_rate",
         "time_s",
         "stops",
-        "stops_issued",
+        "stop_events",
         "conflicts",
         "min_distance_m",
     }

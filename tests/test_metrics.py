@@ -77,9 +77,9 @@ def test_stop_counted_once_per_run_of_interventions():
             for x in pattern
         ],
     )
-    assert m.robots["r1"].stops == 2
+    assert len(m.robots["r1"].stop_events) == 2
     assert m.robots["r1"].stopped_ticks == 5
-    assert (m.robots["r2"].stops, m.robots["r2"].stopped_ticks) == (0, 0)
+    assert (len(m.robots["r2"].stop_events), m.robots["r2"].stopped_ticks) == (0, 0)
 
 
 def test_every_stop_event_is_recorded():
@@ -92,7 +92,7 @@ def test_every_stop_event_is_recorded():
         {"t_s": 0.1, "until_s": 0.2, "reason": INTERVENED.render()},
         {"t_s": 0.3, "until_s": None, "reason": other.render()},
     ]
-    assert m.robots["r1"].stops == 2
+    assert len(m.robots["r1"].stop_events) == 2
 
 
 def test_runs_are_per_robot():
@@ -106,8 +106,8 @@ def test_runs_are_per_robot():
             ((Action.PROCEED, ACCEPTED), (Action.PROCEED, INTERVENED)),
         ],
     )
-    assert (m.robots["r1"].stops, m.robots["r1"].stopped_ticks) == (1, 2)
-    assert (m.robots["r2"].stops, m.robots["r2"].stopped_ticks) == (1, 2)
+    assert (len(m.robots["r1"].stop_events), m.robots["r1"].stopped_ticks) == (1, 2)
+    assert (len(m.robots["r2"].stop_events), m.robots["r2"].stopped_ticks) == (1, 2)
 
 
 @pytest.mark.parametrize("action", [Action.WAIT, Action.YIELD])
@@ -115,7 +115,7 @@ def test_coordinated_stop_is_not_a_safety_stop(action):
     """A wait or yield requests zero itself; the filter accepts it, so nothing is counted."""
     m = Metrics(["r1", "r2"], DT)
     _run(m, [((action, Verdict(False, STOP)), (Action.PROCEED, ACCEPTED))] * 5)
-    assert (m.robots["r1"].stops, m.robots["r1"].stopped_ticks) == (0, 0)
+    assert (len(m.robots["r1"].stop_events), m.robots["r1"].stopped_ticks) == (0, 0)
     assert m.robots["r1"].stop_events == []
     assert m.robots["r1"].action_ticks[action.value] == 5
 
@@ -128,7 +128,7 @@ def test_ticks_at_goal_are_not_counted():
         [((Action.YIELD, INTERVENED), (Action.PROCEED, ACCEPTED))] * 3,
         state_fn=lambda t: _state(t, at_goal1=True),
     )
-    assert (m.robots["r1"].stops, m.robots["r1"].stopped_ticks) == (0, 0)
+    assert (len(m.robots["r1"].stop_events), m.robots["r1"].stopped_ticks) == (0, 0)
     assert sum(m.robots["r1"].action_ticks.values()) == 0
     assert m.robots["r2"].action_ticks["proceed"] == 3
 
@@ -233,15 +233,15 @@ def _poses(tick):
 @pytest.mark.parametrize("method", METHOD_NAMES)
 @pytest.mark.parametrize("name", SCENARIO_NAMES)
 def test_trial_stops_match_runs_of_interventions(name, method):
-    """Per robot, stops = runs of consecutive intervened ticks and stopped_s = their time."""
+    """Per robot, stop events = runs of consecutive intervened ticks, stopped_s = their time."""
     rec, ticks = observed(name, method)
     dt = scenario(name).spec.dt_s
     for rid, r in rec["robots"].items():
         flags = [t.verdicts[rid].intervened for t in ticks if not t.state.robots[rid].at_goal]
         runs = sum(1 for i, f in enumerate(flags) if f and (i == 0 or not flags[i - 1]))
-        assert r["stops"] == runs
+        assert len(r["stop_events"]) == runs
         assert r["stopped_s"] == pytest.approx(sum(flags) * dt)
-    assert rec["stops"] == sum(r["stops"] for r in rec["robots"].values())
+    assert rec["stop_events"] == sum(len(r["stop_events"]) for r in rec["robots"].values())
 
 
 @pytest.mark.parametrize("method", METHOD_NAMES)

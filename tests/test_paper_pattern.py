@@ -35,8 +35,8 @@ def test_stops_and_conflicts_are_present_where_the_paper_has_them(records, cell)
     """Safety stops and zone conflicts appear in exactly the cells where the paper reports them."""
     _, _, _, stops, _, conflicts = TABLE_I[cell]
     for r in records[cell]:
+        assert (r["stop_events"] > 0) == (stops > 0)
         assert (r["stops"] > 0) == (stops > 0)
-        assert (r["stops_issued"] > 0) == (stops > 0)
         assert r["conflict"] == conflicts
 
 

@@ -1,5 +1,5 @@
-"""Safety stops as the paper counts them (``stops_issued``): one issue when a stop begins and
-one more every ``stop_hold_s`` it lasts; the filter's events (``stops``) are kept beside it."""
+"""Safety stops as the paper counts them (``stops``): one issue when a stop begins and one more
+every ``stop_hold_s`` it lasts; the filter's events (``stop_events``) are kept beside it."""
 
 from __future__ import annotations
 
@@ -68,17 +68,17 @@ def test_a_robot_held_three_seconds_with_a_half_second_hold_gets_six_stops():
     """Held 30 ticks of 0.1 s = 3.0 s, re-issued every 0.5 s: issues at 0, 0.5, ..., 2.5 s = 6."""
     m = Metrics(["r1", "r2"], DT, stop_hold_s=0.5)
     _feed(m, [True] * 30)
-    assert (m.robots["r1"].stops, m.robots["r1"].stopped_ticks) == (1, 30)
-    assert m.stops_issued("r1") == 6
-    assert m.stops_issued("r2") == 0
+    assert (len(m.robots["r1"].stop_events), m.robots["r1"].stopped_ticks) == (1, 30)
+    assert m.stops("r1") == 6
+    assert m.stops("r2") == 0
 
 
 def test_a_stop_lasting_past_a_re_issue_is_issued_again():
     """3.1 s held with a 0.5 s hold: a seventh issue at 3.0 s; 0.1 s held: one issue."""
     m = Metrics(["r1", "r2"], DT, stop_hold_s=0.5)
     _feed(m, [True] * 31 + [False] + [True])
-    assert m.robots["r1"].stops == 2
-    assert m.stops_issued("r1") == 7 + 1
+    assert len(m.robots["r1"].stop_events) == 2
+    assert m.stops("r1") == 7 + 1
 
 
 def test_the_paper_default_counts_a_held_minute():
@@ -88,14 +88,14 @@ def test_the_paper_default_counts_a_held_minute():
     for ticks, issued in ((585, 100), (586, 101)):
         m = Metrics(["r1", "r2"], DT, stop_hold_s=hold)
         _feed(m, [True] * ticks)
-        assert m.stops_issued("r1") == issued
+        assert m.stops("r1") == issued
 
 
 def test_an_infinite_hold_counts_the_filter_events():
     """Without re-issue (stop_hold_s = ∞, the Metrics default) each event is one stop."""
     m = Metrics(["r1", "r2"], DT)
     _feed(m, [True, True, False, True, True, True, False])
-    assert m.stops_issued("r1") == m.robots["r1"].stops == 2
+    assert m.stops("r1") == len(m.robots["r1"].stop_events) == 2
 
 
 def test_fast_forwarded_ticks_count_as_computed_ones():
@@ -113,7 +113,7 @@ def test_fast_forwarded_ticks_count_as_computed_ones():
     )
     ev = Evaluation(Score(0.0, 0.0, 0.0, 0.0, 0.0), False, Decision(Action.PROCEED, None), None, {})
     b.update(state, {"r1": ev, "r2": ev}, {"r1": INTERVENED, "r2": ACCEPTED}, ticks=19)
-    assert a.stops_issued("r1") == b.stops_issued("r1") == 7
+    assert a.stops("r1") == b.stops("r1") == 7
 
 
 @pytest.mark.parametrize("cell", STOPPING_CELLS)
@@ -124,8 +124,8 @@ def test_trial_issues_follow_the_stop_events(cell):
     hold = sc.spec.stop_hold_s
     for r in rec["robots"].values():
         durations = [(e["until_s"] or rec["time_s"]) - e["t_s"] for e in r["stop_events"]]
-        assert r["stops_issued"] == sum(math.ceil(round(d / hold, 9)) for d in durations)
-    assert rec["stops_issued"] == sum(r["stops_issued"] for r in rec["robots"].values())
+        assert r["stops"] == sum(math.ceil(round(d / hold, 9)) for d in durations)
+    assert rec["stops"] == sum(r["stops"] for r in rec["robots"].values())
 
 
 @pytest.mark.parametrize("cell", STOPPING_CELLS)
@@ -133,36 +133,36 @@ def test_the_hold_changes_the_count_and_nothing_else(cell):
     """stop_hold_s is a way of counting: another value leaves every other field as it was."""
     a = run_trial(scenario(cell[0]), ruleset(cell[1]), 0, 0)
     b = run_trial(scenario(cell[0], 1.0), ruleset(cell[1]), 0, 0)
-    assert b["stops_issued"] < a["stops_issued"]
+    assert b["stops"] < a["stops"]
     for rec in (a, b):
-        rec.pop("stops_issued")
+        rec.pop("stops")
         for r in rec["robots"].values():
-            r.pop("stops_issued")
+            r.pop("stops")
     assert a == b
 
 
 @pytest.mark.parametrize("cell", list(TABLE_I))
-def test_stops_issued_are_within_ten_percent_of_the_paper(cell):
+def test_stops_are_within_ten_percent_of_the_paper(cell):
     """With the fitted stop_hold_s every cell's count is the paper's mean ± 10 % (0 where 0)."""
     paper = TABLE_I[cell][3]
     recs = [run_trial(scenario(cell[0]), ruleset(cell[1]), seed, 0) for seed in (0, 1)]
     for r in recs:
         if paper == 0:
-            assert r["stops_issued"] == 0
+            assert r["stops"] == 0
         else:
-            assert abs(r["stops_issued"] - paper) / paper <= 0.10
+            assert abs(r["stops"] - paper) / paper <= 0.10
 
 
 def test_table_i_shows_the_paper_count_and_markdown_the_events_beside_it():
-    """Stops = stops_issued; markdown adds Stop events; --paper adds the difference per cell."""
+    """Stops = stops (the paper's count); markdown adds Stop events; --paper adds the difference per cell."""
     recs = [run_trial(scenario("s3_blocked_path"), ruleset("independent"), 0, 0)]
     cells, overall = aggregate(recs)
     head, rows = table_rows(cells, paper=True)
     values = dict(zip(head, (v for v, _ in rows[0]), strict=True))
     assert "Stop events" not in head
-    assert values["Stops"] == f"{recs[0]['stops_issued']:.2f} ± 0.00"
+    assert values["Stops"] == f"{recs[0]['stops']:.2f} ± 0.00"
     assert values["Paper stops"] == "117.39 ± 0.84"
-    ours = recs[0]["stops_issued"]
+    ours = recs[0]["stops"]
     assert values["Δ stops"] == f"{100 * (ours - 117.39) / 117.39:+.1f}%"
     md = markdown_table(cells, overall, paper=True).splitlines()
     assert "| Stops | Stop events |" in md[0]
@@ -177,9 +177,9 @@ def test_a_paper_zero_shows_an_absolute_difference():
 
 
 def test_csv_rows_carry_both_counts():
-    """The CSV keeps stops (events) and stopped_s and adds stops_issued."""
+    """The CSV carries the paper's stops beside the stop events and stopped_s."""
     rec = run_trial(scenario("s2_intersection"), ruleset("independent"), 0, 0)
     (values,) = csv.DictReader(io.StringIO(csv_text([rec])))
-    assert values["stops"] == str(rec["stops"]) == "2"
-    assert values["stops_issued"] == str(rec["stops_issued"])
+    assert values["stop_events"] == str(rec["stop_events"]) == "2"
+    assert values["stops"] == str(rec["stops"])
     assert values["stopped_s"] == str(rec["stopped_s"])

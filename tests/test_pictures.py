@@ -153,7 +153,7 @@ def test_summary_overall_pools_every_trial():
     records = run_jobs(jobs)
     cells, overall = aggregate(records)
     _, _, data = pictures.summary_table(cells, overall)
-    for key, field in (("time_s", "time_s"), ("stops", "stops_issued"), ("conflicts", "conflict")):
+    for key, field in (("time_s", "time_s"), ("stops", "stops"), ("conflicts", "conflict")):
         xs = [r[field] for r in records]
         mean = sum(xs) / len(xs)
         std = math.sqrt(sum((x - mean) ** 2 for x in xs) / len(xs))
