@@ -23,6 +23,7 @@ from sim.scenario import load_scenario, parse_scenario, scenario_from_mapping
 from sim.trial import run_trial
 
 numba = pytest.importorskip("numba")
+pytestmark = pytest.mark.batch
 
 from test_liveness import WALLED  # noqa: E402
 

@@ -458,6 +458,7 @@ def _scalar_ticks(scenario, method, seed):
 RULE_POLICIES = [p for p in fz.POLICIES if p != fz.ADVERSARIAL]
 
 
+@pytest.mark.batch
 @pytest.mark.parametrize("seed", SEEDS)
 def test_batch_trace_is_the_scalar_engines_every_tick(seed):
     """The loop's trace, tick by tick and robot by robot (poses before and after, nominal and
@@ -482,6 +483,7 @@ def test_batch_trace_is_the_scalar_engines_every_tick(seed):
     assert traced or scenario.site.obstacles  # only a detour to plan hands a trial back
 
 
+@pytest.mark.batch
 def test_fuzzer_on_the_batch_engine():
     """``--engine batch``: the rule-set policies' ticks come from the loop, every invariant
     holds, and the records (their digest) are the scalar engine's."""
@@ -502,6 +504,7 @@ def test_fuzzer_on_the_batch_engine():
     assert Counter(r["engine"] for r in results)["batch"] >= 12
 
 
+@pytest.mark.batch
 def test_batch_checker_is_not_vacuous():
     """A trace with one robot moved onto another, or a stop executed as the request, is
     flagged: the checks read the loop's numbers, not the scalar engine's."""

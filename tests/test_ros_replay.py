@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 from click.testing import CliRunner
 
-from cli.main import _rules, _scenario, main
+from cli.main import main
+from cli.options import open_rules, open_scenario
 from interop.bag import EPOCH_NS, write_trial_bag
 from interop.messages import ODOMETRY, STRING, TF, TWIST, Builder
 from interop.replay import grid, read_bag, replay
@@ -50,7 +51,7 @@ def odometry(b: Builder, t_ns: int, rid: str, pose: tuple, frame: str = "map", v
 def cells(tmp_path_factory) -> dict[tuple[str, str], Path]:
     out = tmp_path_factory.mktemp("cells")
     return {
-        (s, m): write_trial_bag(_scenario(s), _rules(m), out / f"{s}-{m}.mcap")
+        (s, m): write_trial_bag(open_scenario(s), open_rules(m), out / f"{s}-{m}.mcap")
         and out / f"{s}-{m}.mcap"
         for s, m in CELLS
     }
@@ -59,7 +60,7 @@ def cells(tmp_path_factory) -> dict[tuple[str, str], Path]:
 @pytest.mark.parametrize("cell", CELLS, ids=[f"{s[:2]}-{m}" for s, m in CELLS])
 def test_replaying_a_trial_bag_decides_what_the_trial_decided(cells, cell):
     """Every tick's explain entry — situation, score, rules, decision, filter — is the trial's."""
-    sc, rs = _scenario(cell[0]), _rules(cell[1])
+    sc, rs = open_scenario(cell[0]), open_rules(cell[1])
     _, expected, record = trace_trial(sc, rs)
     got = []
     for rt in replay(read_bag(cells[cell], sc), sc, rs):
@@ -71,7 +72,7 @@ def test_replaying_a_trial_bag_decides_what_the_trial_decided(cells, cell):
 
 def test_replay_without_explaining_decides_the_same(cells):
     """The fast path (summary) takes the same decisions as the explained one."""
-    sc, rs = _scenario("s2"), _rules("situation_aware")
+    sc, rs = open_scenario("s2"), open_rules("situation_aware")
     rec = read_bag(cells[("s2_intersection", "situation_aware")], sc)
     fast = [rt.step.decisions for rt in replay(rec, sc, rs, explain=False)]
     slow = [rt.step.decisions for rt in replay(rec, sc, rs, explain=True)]
@@ -99,7 +100,7 @@ def jittered_bag(path: Path) -> tuple[Path, list[int]]:
 
 def test_jittered_30hz_odometry_with_a_gap_replays_with_its_sample_ages(tmp_path):
     """Zero-order hold onto the 10 Hz grid: each tick uses the latest sample, its age reported."""
-    sc, rs = _scenario("s1"), _rules("situation_aware")
+    sc, rs = open_scenario("s1"), open_rules("situation_aware")
     path, stamps = jittered_bag(tmp_path / "jitter.mcap")
     rec = read_bag(path, sc)
     start, dt_ns, n = grid(rec, sc.spec.dt_s)
@@ -140,7 +141,7 @@ def test_a_rosbag2_directory_replays_too(tmp_path):
     }
     bag = write_bag(tmp_path / "rec.mcap", topics, directory=True)
     assert bag.is_dir() and (bag / "metadata.yaml").exists()
-    sc, rs = _scenario("s1"), _rules("situation_aware")
+    sc, rs = open_scenario("s1"), open_rules("situation_aware")
     assert len(list(replay(read_bag(bag, sc), sc, rs))) == 3
 
 
@@ -166,7 +167,7 @@ def test_topic_map_offset_places_odometry_in_the_map(tmp_path):
         "  r1: {odom: /a/odom, arm: /a/arm, offset: [0.25, 2.3, 0]}\n"
         "  r2: {odom: /b/odom, load: /b/load, offset: [3.8, 1.7, 180]}\n"
     )
-    sc, rs = _scenario("s1"), _rules("situation_aware")
+    sc, rs = open_scenario("s1"), open_rules("situation_aware")
     (first, *_) = replay(read_bag(path, sc, tmap), sc, rs)
     r1_, r2_ = (first.step.tick.state.robots[r] for r in ("r1", "r2"))
     assert (r1_.pose.x, r1_.pose.y) == (0.25, 2.3) and r1_.arm.value == "sensing"
@@ -218,7 +219,7 @@ def bad(tmp_path_factory, cells) -> dict[str, tuple[list[str], str]]:
     good = cells[("s1_loaded_priority", "situation_aware")]
     data = good.read_bytes()
     (tmp_path / "truncated.mcap").write_bytes(data[: len(data) // 2])
-    write_trial_bag(_scenario("s1"), _rules("independent"), tmp_path / "whole.db3")
+    write_trial_bag(open_scenario("s1"), open_rules("independent"), tmp_path / "whole.db3")
     (tmp_path / "truncated.db3").write_bytes((tmp_path / "whole.db3").read_bytes()[:50_000])
     (tmp_path / "corrupt.mcap").write_bytes(b"\x89MCAP0\r\n" + bytes(range(256)) * 10)
     (tmp_path / "map.yaml").write_text("robots:\n  r1: {odom: /r1/odom}\n  r9: {odom: /r9/odom}\n")

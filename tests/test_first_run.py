@@ -1,0 +1,112 @@
+"""The first run on a machine: `--engine auto` never waits for the batch engine's compile.
+
+On a cold cache a command runs on the scalar engine (the same records) and starts the compile
+in a background process, once, saying so once on stderr; the compiled loop is kept once per
+machine, under a key of the package's sources (sim.batch.cache).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+pytest.importorskip("numba")
+
+import sim.batch  # noqa: E402 - after the skip
+from cli.main import main  # noqa: E402
+from sim.batch import cache  # noqa: E402
+
+CAMPAIGN = ["trials", "-s", "s2", "--trials", "2", "--seeds", "1", "--workers", "1"]
+
+
+class Spawned(list):
+    """Stands in for subprocess.Popen: records each command instead of starting it."""
+
+    def __call__(self, args, **kwargs):
+        self.append(args)
+
+
+@pytest.fixture
+def cold(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Spawned:
+    """An empty cache directory, no background process started, no notice printed yet."""
+    monkeypatch.setenv("SA_RULES_CACHE", str(tmp_path / "cache"))
+    monkeypatch.delenv(cache.NO_BACKGROUND, raising=False)
+    monkeypatch.setattr(sim.batch, "_NOTICE", [])
+    spawned = Spawned()
+    monkeypatch.setattr(cache.subprocess, "Popen", spawned)
+    return spawned
+
+
+def _campaign(out: Path, *extra: str) -> tuple[list[dict], str]:
+    res = CliRunner().invoke(main, [*CAMPAIGN, "--out", str(out), *extra])
+    assert res.exit_code == 0, res.output
+    return json.loads(out.read_text())["trials"], res.stderr
+
+
+def test_a_cold_cache_runs_scalar_and_starts_one_background_compile(cold, tmp_path):
+    """auto on a cold cache: the scalar engine's records, one compile started, said once."""
+    auto, err = _campaign(tmp_path / "auto.json")
+    scalar, _ = _campaign(tmp_path / "scalar.json", "--engine", "scalar")
+    assert auto == scalar
+    assert cold == [[sys.executable, "-m", "sim.batch.engine"]]
+    assert err.count("compiling the batch engine in the background") == 1
+    assert "this run uses the scalar engine" in err
+    _campaign(tmp_path / "again.json")  # the same process again: no second notice or process
+    assert len(cold) == 1
+
+
+def test_a_compile_under_way_is_not_started_again(cold, capsys):
+    """While another process holds the compile lock, none is started; the notice says why."""
+    with cache._locked(blocking=True):
+        assert cache.compile_in_background() is False
+        sim.batch.start_background_compile()
+    assert cold == []
+    assert "being compiled by another process" in capsys.readouterr().err
+
+
+def test_the_background_compile_can_be_switched_off(cold, monkeypatch, capsys):
+    """SA_RULES_NO_BACKGROUND_COMPILE: no process, and the notice names the variable."""
+    monkeypatch.setenv(cache.NO_BACKGROUND, "1")
+    sim.batch.start_background_compile()
+    assert cold == []
+    assert cache.NO_BACKGROUND in capsys.readouterr().err
+
+
+def test_the_cache_key_follows_every_source_of_the_package(tmp_path, monkeypatch):
+    """A change to any module of sim/batch, not only the loop's, is a new key; undone, the old."""
+    copy = tmp_path / "batch"
+    shutil.copytree(cache.PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(cache, "PACKAGE", copy)
+    key = cache.source_key()
+    assert key == cache.source_key() and len(key) == 16
+    core = copy / "core.py"
+    text = core.read_text()
+    core.write_text(text + "# a comment\n")
+    assert cache.source_key() != key
+    core.write_text(text)
+    assert cache.source_key() == key
+    assert cache.loop_dir() == cache.cache_dir() / "loop" / key
+
+
+def test_an_unready_cache_is_not_taken_for_a_compiled_one(cold):
+    """A lock file or a half-filled directory is not the ready mark."""
+    cache.loop_dir().mkdir(parents=True)
+    (cache.loop_dir() / "lock").touch()
+    assert not sim.batch.ready()
+    (cache.loop_dir() / "ready").touch()
+    assert sim.batch.ready()
+
+
+@pytest.mark.batch
+def test_the_compiled_loop_gives_the_cold_runs_records(cold, tmp_path, monkeypatch):
+    """The batch engine, from the machine's cache, writes what the cold run wrote."""
+    auto, _ = _campaign(tmp_path / "auto.json")
+    monkeypatch.undo()  # the machine's own cache, where the loop is compiled
+    batch, err = _campaign(tmp_path / "batch.json", "--engine", "batch")
+    assert batch == auto
+    assert sim.batch.ready() and "scalar engine" not in err
