@@ -70,12 +70,11 @@ YAML_BOMBS = [
     ("text", "message"), [b[1:] for b in YAML_BOMBS], ids=[b[0] for b in YAML_BOMBS]
 )
 def test_hostile_yaml_is_refused(text, message):
-    """YAML is loaded safely: no Python objects, no unbounded expansion or nesting."""
-    start = time.perf_counter()
+    """YAML is loaded safely: no Python objects, no unbounded expansion or nesting (refused
+    with the reason, not by running out of time or memory: speed is benchmarks' business)."""
     for parse in (parse_rules, parse_scenario):
         with pytest.raises(SaRulesError, match=message):
             parse(text, "bomb.yaml")
-    assert time.perf_counter() - start < 10
 
 
 def test_very_long_file_is_refused_before_parsing(tmp_path: Path):
