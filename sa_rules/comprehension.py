@@ -94,8 +94,11 @@ def evaluate(
             decision, results = decide(ruleset, facts, latches.get(rid), explain=True)
         latch = decision.rule if decision.rule in latching else None
         rank = ranks[rid]
+        rule = decision.rule  # None: the default action, which no rule blames anyone for
         held_by = (
-            _held_by(ctx, rid, blames.get(decision.rule)) if decision.action in HOLDING else ()
+            _held_by(ctx, rid, None if rule is None else blames.get(rule))
+            if decision.action in HOLDING
+            else ()
         )
         out[rid] = new_tuple(Evaluation, (
             scores[rid], rank == 1, decision, latch, facts, results, rank, others[rid],
@@ -112,7 +115,7 @@ def _held_by(ctx: Context, rid: str, blame: tuple[bool, bool] | None) -> tuple[s
     if blame is None:
         return ()
     by_other, by_queue = blame
-    out = (ctx.other[rid],) if by_other else ()
+    out: tuple[str, ...] = (ctx.other[rid],) if by_other else ()
     if by_queue:
         if rid in ctx.claimants:
             ahead = ctx.claimants[: ctx.claimants.index(rid)]
@@ -135,8 +138,9 @@ def decide(
     decision: Decision | None = None
     results: list[RuleResult] = []
     for rule in ruleset.rules:
-        held = rule.id == latched and rule.hold_until is not None
-        released = held and rule.hold_until(facts)
+        hold_until = rule.hold_until if rule.id == latched else None
+        held = hold_until is not None
+        released = hold_until is not None and hold_until(facts)
         now = rule.when(facts)
         fired = now or (held and not released)
         if fired and decision is None:

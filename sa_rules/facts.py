@@ -163,8 +163,8 @@ NAMESPACES: dict[str, type[BaseModel]] = {
 }
 
 
-def _flatten(model: type[BaseModel], prefix: str) -> dict[str, tuple[type, str]]:
-    out: dict[str, tuple[type, str]] = {}
+def _flatten(model: type[BaseModel], prefix: str) -> dict[str, tuple[type[Any], str]]:
+    out: dict[str, tuple[type[Any], str]] = {}
     for name, info in model.model_fields.items():
         t: Any = info.annotation
         if isinstance(t, type) and issubclass(t, BaseModel):
@@ -174,7 +174,7 @@ def _flatten(model: type[BaseModel], prefix: str) -> dict[str, tuple[type, str]]
     return out
 
 
-FIELDS: dict[str, tuple[type, str]] = {
+FIELDS: dict[str, tuple[type[Any], str]] = {
     path: spec
     for ns, model in NAMESPACES.items()
     for path, spec in _flatten(model, ns + ".").items()
@@ -407,7 +407,7 @@ def _stands_in_way(state: SituationState, rid: str, waiting: list[str], d_min: f
 
 
 def important_others(
-    state: SituationState, rank: dict[str, int], claimants: list[str]
+    state: SituationState, rank: dict[str, int], claimants: Sequence[str]
 ) -> dict[str, str]:
     """The robot that matters most to each robot: the highest-ranked one it is predicted to
     collide with; else, when it is in the zone's queue, the robot at the head of the queue
@@ -538,7 +538,7 @@ def fact_builder(paths: frozenset[str] | None = None) -> Callable[..., dict[str,
         + ("    lv = st.liveness or NONE\n" if LIVENESS_FACTS.intersection(selected) else "")
         + f"    return {{{entries}}}\n"
     )
-    namespace = {
+    namespace: dict[str, Any] = {
         "__builtins__": {"len": len, "bool": bool, "min": min},
         "hypot": math.hypot,
         "polyline_length": polyline_length,
@@ -571,11 +571,12 @@ def default_facts(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     Rule unit tests give only the facts that matter: ``default_facts({"self.loaded": True})``.
     """
     base: dict[str, Any] = {}
+    enums: dict[type[Enum], Enum] = {ArmState: ArmState.SAFE_LOCOMOTION, Action: Action.PROCEED}
     for path, (t, _) in FIELDS.items():
         if t is bool:
             base[path] = False
         elif isinstance(t, type) and issubclass(t, Enum):
-            base[path] = {ArmState: ArmState.SAFE_LOCOMOTION, Action: Action.PROCEED}[t]
+            base[path] = enums[t]
         else:
             base[path] = t(0)
     base.update(

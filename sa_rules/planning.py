@@ -161,7 +161,9 @@ def _shortest(
     free = box(*workspace.inflated(-r)).difference(blocked)
     prepare(free)
     nodes = [start, target, *corners]
-    dist, prev, done = {0: 0.0}, {}, set()
+    dist: dict[int, float] = {0: 0.0}
+    prev: dict[int, int] = {}
+    done: set[int] = set()
     heap = [(0.0, 0)]
     while heap:
         d, i = heapq.heappop(heap)

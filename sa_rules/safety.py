@@ -78,10 +78,10 @@ def filter_command(
         s0 = signed_distance(pose.x, pose.y, box)
         if s0 > reach:  # the box is farther than the horizon's travel
             continue
-        k = enters_box(mine, box, s0, margin=1e-12)
-        if k is not None:
-            s = signed_distance(mine.xs[k], mine.ys[k], box)
-            return Verdict(True, STOP, "obstacle", f"obstacle[{i}]", s, (k + 1) * dt)
+        entry = enters_box(mine, box, s0, margin=1e-12)
+        if entry is not None:
+            s = signed_distance(mine.xs[entry], mine.ys[entry], box)
+            return Verdict(True, STOP, "obstacle", f"obstacle[{i}]", s, (entry + 1) * dt)
     free = site.free_space
     if free is not None:  # walls are static and a kinematic robot stops at once: one step ahead
         out = distance_to_rect(mine.xs[0], mine.ys[0], free)

@@ -47,13 +47,84 @@ MAX_EVENTS = 256
 STOP_ROBOT, STOP_OBSTACLE, STOP_WALL = 0, 1, 2
 """Why the safety filter stopped a robot (safety.Verdict.reason)."""
 
-R = IntEnum("R", [name.upper().replace(".", "_") for name in ROBOT_FACTS] + ["COUNT"], start=0)
-"""Columns of the robot table: ROBOT_FACTS in order."""
+# R and S are written out so that a type checker (and a reader) sees their members; the
+# asserts below keep them in step with the facts they are the columns of.
+
+
+class R(IntEnum):
+    """Columns of the robot table: ROBOT_FACTS in order, then COUNT."""
+
+    INDEX = 0
+    X_M = 1
+    Y_M = 2
+    HEADING_RAD = 3
+    V_MPS = 4
+    OMEGA_RADPS = 5
+    DISTANCE_M = 6
+    LOADED = 7
+    LOAD = 8
+    ARM = 9
+    URGENCY = 10
+    AT_GOAL = 11
+    ACTION = 12
+    SCORE = 13
+    HAS_PRIORITY = 14
+    RANK = 15
+    QUEUE_POSITION = 16
+    IN_DEADLOCK = 17
+    BLOCKED_BY = 18
+    BLOCKING = 19
+    HELD_S = 20
+    ZONE_INSIDE = 21
+    ZONE_APPROACHING = 22
+    ZONE_ON_ROUTE = 23
+    ZONE_DISTANCE_M = 24
+    ZONE_ADMITTED = 25
+    ROUTE_BLOCKED = 26
+    ROUTE_OBSTACLES = 27
+    ROUTE_HAS_RECOVERY = 28
+    ROUTE_ON_RECOVERY = 29
+    ROUTE_GOAL_IN_WAY = 30
+    ROUTE_REMAINING_M = 31
+    ROUTE_WAYPOINTS_LEFT = 32
+    COUNT = 33
+
+
+class S(IntEnum):
+    """Columns of the shared table: the shared facts in FIELDS order, then other.distance_m and
+    COUNT."""
+
+    OTHERS_COUNT = 0
+    OTHERS_ANY_INSIDE = 1
+    OTHERS_APPROACHING = 2
+    OTHERS_NEAREST_M = 3
+    ZONE_OCCUPIED = 4
+    ZONE_OCCUPANTS = 5
+    ZONE_CAPACITY = 6
+    PROJECTION_ROBOT_CONFLICT = 7
+    PROJECTION_CONFLICTS = 8
+    PROJECTION_STANDING_CONFLICT = 9
+    PROJECTION_OBSTACLE_CONFLICT = 10
+    PROJECTION_ZONE_CONFLICT = 11
+    PROJECTION_MIN_DISTANCE_M = 12
+    PROJECTION_COST = 13
+    DEADLOCK_MEMBERS = 14
+    DEADLOCK_LOWEST_RANK = 15
+    OTHER_DISTANCE_M = 16
+    COUNT = 17
+
+
+def _column(path: str) -> str:
+    return path.upper().replace(".", "_")
+
+
 _SHARED = [p for p in FIELDS if p.split(".")[0] in ("others", "zone", "projection", "deadlock")]
-S = IntEnum(
-    "S", [p.upper().replace(".", "_") for p in _SHARED] + ["OTHER_DISTANCE_M", "COUNT"], start=0
+assert [c.name for c in R] == [_column(p) for p in ROBOT_FACTS] + ["COUNT"], (
+    "R must list ROBOT_FACTS in order"
 )
-"""Columns of the shared table: the shared facts in FIELDS order, then other.distance_m."""
+assert [c.name for c in S] == [_column(p) for p in _SHARED] + ["OTHER_DISTANCE_M", "COUNT"], (
+    "S must list the shared facts of FIELDS in order"
+)
 
 
 T = IntEnum(
@@ -111,9 +182,9 @@ def fact_slots(rules: RuleSet) -> tuple[list[str], np.ndarray]:
         if p == "other.distance_m":
             slots[k] = 2, S.OTHER_DISTANCE_M
         elif ns in ("self", "other"):
-            slots[k] = (0 if ns == "self" else 1), R[name.upper().replace(".", "_")]
+            slots[k] = (0 if ns == "self" else 1), R[_column(name)]
         else:
-            slots[k] = 2, S[p.upper().replace(".", "_")]
+            slots[k] = 2, S[_column(p)]
     return paths, slots
 
 
@@ -226,12 +297,14 @@ class Cell:
         ro, tr = out["o_robot"], out["o_trial"]
         x0, y0, th0, _ = start
         arrived = [None if ro[i, 0] < 0 else int(ro[i, 0]) * dt for i in range(len(ids))]
-        success = all(a is not None for a in arrived)
-        time_s = max(arrived) if success else spec.timeout_s
+        arrivals = [a for a in arrived if a is not None]
+        success = len(arrivals) == len(arrived)
+        time_s = max(arrivals) if success else spec.timeout_s
         rule_names = [*rules.ids, "(default)"]
-        robots = {}
+        robots: dict[str, dict[str, Any]] = {}
         for i, rid in enumerate(ids):
-            events, issued = [], 0
+            events: list[dict[str, Any]] = []
+            issued = 0
             for e in out["o_events"][i, : ro[i, 5]]:
                 tick, until, reason, against, ticks, k = (int(v) for v in e)
                 events.append(
@@ -247,10 +320,10 @@ class Cell:
                 ACTIONS[a].value: int(c) for a, c in enumerate(out["o_actions"][i]) if c
             }
             rule_ticks = {rule_names[k]: int(c) for k, c in enumerate(out["o_rules"][i]) if c}
-            pose = out["o_pose"][i]
+            pose, arrival = out["o_pose"][i], arrived[i]
             robots[rid] = {
-                "arrived": arrived[i] is not None,
-                "arrival_s": None if arrived[i] is None else round(arrived[i], 6),
+                "arrived": arrival is not None,
+                "arrival_s": None if arrival is None else round(arrival, 6),
                 "path": "recovery" if ro[i, 1] else "default",
                 "final_pose": [round(float(v), 6) for v in pose],
                 "initial_pose": [round(float(x0[i]), 6), round(float(y0[i]), 6),
@@ -265,12 +338,12 @@ class Cell:
                 "rule_ticks": dict(sorted(rule_ticks.items())),
             }  # fmt: skip
         both, admitted = _t(tr[1], dt), _t(tr[3], dt)
-        reason = None
+        conflict: str | None = None
         if both is not None and (admitted is None or tr[1] <= tr[3]):
-            reason = f"both inside the zone: {', '.join(_names(tr[2], ids))}"
+            conflict = f"both inside the zone: {', '.join(_names(tr[2], ids))}"
         elif admitted is not None:
-            reason = f"admitted to the zone without a yield: {', '.join(_names(tr[4], ids))}"
-        conflict_at = min(t for t in (both, admitted) if t is not None) if reason else None
+            conflict = f"admitted to the zone without a yield: {', '.join(_names(tr[4], ids))}"
+        conflict_at = min(t for t in (both, admitted) if t is not None) if conflict else None
         return {
             "scenario": self.scenario.name,
             "method": rules.name,
@@ -284,7 +357,7 @@ class Cell:
             "stops_issued": sum(r["stops_issued"] for r in robots.values()),
             "conflict": int(conflict_at is not None),
             "conflict_at_s": None if conflict_at is None else round(conflict_at, 6),
-            "conflict_reason": reason,
+            "conflict_reason": conflict,
             "both_inside_at_s": None if both is None else round(both, 6),
             "admitted_at_s": None if admitted is None else round(admitted, 6),
             "deadlock_at_s": None if tr[7] < 0 else round(int(tr[7]) * dt, 6),

@@ -484,7 +484,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                     n_claim += 1
             if n_claim - n_in > 1:
                 clear_first(n_in, n_claim, claim, x, y, rx, ry, rn, d_min, spec)
-            places = max(capacity, n_in)
+            places = max(capacity, int(n_in))
             for k in range(n_claim):
                 if k < places:
                     admitted[claim[k]] = True
@@ -821,7 +821,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         # -- run_trial's fast-forward: a tick in which no robot moved and that left the dynamic
         # state as it found it is a fixed point; the remaining ticks are counted in one go
         if tracing or _count(_stopped(v_int, qv, qw), n) < n:
-            n_before = -1
+            n_before = np.int64(-1)
             continue
         by_tick = reads_time or (reads_stall and mem[M_STALLED] < 0)  # Coordinator.key
         n_after = snapshot(after, x, y, th, cv, cw, action, wp, on_rec, arrived, latch, stopping,
