@@ -9,6 +9,7 @@ feeds the engine exactly the poses the simulator saw.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from functools import lru_cache
 from typing import Any
 
@@ -137,11 +138,11 @@ class Builder:
         mid: int,
         kind: str,
         *,
-        pose: tuple = (0.0, 0.0, 0.0),
+        pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
         z_m: float = 0.0,
         scale: tuple = (1.0, 1.0, 1.0),
         rgba: tuple = (1.0, 1.0, 1.0, 1.0),
-        points: list[tuple[float, float]] = (),  # type: ignore[assignment]
+        points: Sequence[tuple[float, float]] = (),
         text: str = "",
         lifetime_ns: int = 0,
     ) -> Any:

@@ -350,8 +350,8 @@ class Summary:
 
     def __init__(self, ids: list[str]) -> None:
         self.ticks = 0
-        self.decisions = {rid: Counter() for rid in ids}
-        self.predicted = {rid: Counter() for rid in ids}
+        self.decisions: dict[str, Counter[str]] = {rid: Counter() for rid in ids}
+        self.predicted: dict[str, Counter[str]] = {rid: Counter() for rid in ids}
         self.stopped = {rid: 0 for rid in ids}
         self.recorded = {rid: 0 for rid in ids}
         self.unsafe: dict[str, list[int]] = {rid: [] for rid in ids}

@@ -112,7 +112,7 @@ class _Rand:
         return a + min(int(u * (b - a + 1)), b - a)
 
 
-RANDOM = {
+RANDOM: dict[str, Callable[..., Any]] = {
     "uniform": _Rand.uniform,
     "normal": _Rand.normal,
     "choice": _Rand.choice,

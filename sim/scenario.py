@@ -10,7 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validato
 from sa_rules.common import ArmState
 from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, distance_to_polyline, distance_to_rect, inside
-from sa_rules.loading import Located, expect_kind, parse_yaml, read_yaml, validate
+from sa_rules.loading import Located, Path_, expect_kind, parse_yaml, read_yaml, validate
 from sa_rules.perception import PARKING_MARGIN_M
 from sa_rules.state import Site
 from sa_rules.text import Description, RobotId, ScenarioName, Title
@@ -115,8 +115,9 @@ class RobotSpec(_Strict):
 
 
 def _ending_at(points: list[Point], goal: Point) -> list[Point]:
-    pts = [tuple(p) for p in points]
-    return pts if math.dist(pts[-1], goal) < 1e-9 else [*pts, tuple(goal)]
+    pts = [(x, y) for x, y in points]  # validated 2-tuples (a list from code works too)
+    gx, gy = goal
+    return pts if math.dist(pts[-1], goal) < 1e-9 else [*pts, (gx, gy)]
 
 
 class ScenarioFile(_Strict):
@@ -292,19 +293,20 @@ def geometry_problems(spec: ScenarioFile, doc: Located) -> list[SaRulesError]:
                         f"lies inside obstacles[{k}] inflated by the footprint (got {list(start)})",
                     )
                 )
-            for where, p in [
+            points: list[tuple[Path_, Point | None]] = [  # the waiting point is optional
                 (("robots", i, "waiting_point"), r.waiting_point),
                 *((("robots", i, "waypoints", j), p) for j, p in enumerate(r.waypoints)),
                 *(
                     (("robots", i, "recovery_path", j), p)
                     for j, p in enumerate(r.recovery_path or [])
                 ),
-            ]:
-                if p is not None and p != r.goal and inside(*p, box):
+            ]
+            for where, point in points:
+                if point is not None and point != r.goal and inside(*point, box):
                     problems.append(
                         doc.error(
                             where,
-                            f"lies inside obstacles[{k}] inflated by the footprint (got {list(p)})",
+                            f"lies inside obstacles[{k}] inflated by the footprint (got {list(point)})",
                         )
                     )
             if inside(*r.goal, box):

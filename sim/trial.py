@@ -178,7 +178,7 @@ def run_trial(
         world.step(commands, actions, (tick + 1) * spec.dt_s)
         metrics.distance([(b.pose.x, b.pose.y) for b in bodies])
         coordinator.progress(tick + 1, _remaining(world))
-        if live is not None:
+        if observer is not None and live is not None:  # live is None without an observer
             poses = {b.id: b.pose for b in world.bodies}
             detours = {b.id: b.detour for b in bodies if b.detour is not None}
             observer(
