@@ -12,7 +12,7 @@ import logging
 import re
 import signal
 from collections import deque
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import ExitStack
 from typing import Any, TypeVar
@@ -25,7 +25,7 @@ R = TypeVar("R")
 
 def imap(
     fn: Callable[[T], R], tasks: Iterable[T], workers: int = 1, *, dask: str | None = None
-) -> Iterator[R]:
+) -> Generator[R, None, None]:
     """``fn(task)`` for every task, yielded in task order, as soon as each is known.
 
     ``workers`` ≤ 1 runs in this process; more runs a process pool of that size (tasks are
@@ -57,7 +57,7 @@ class Workers:
             self.pool.shutdown(wait=kind is None, cancel_futures=kind is not None)
         self.stack.close()
 
-    def imap(self, fn: Callable[[T], R], tasks: Iterable[T]) -> Iterator[R]:
+    def imap(self, fn: Callable[[T], R], tasks: Iterable[T]) -> Generator[R, None, None]:
         """``fn`` over ``tasks``, in task order (see :func:`imap`)."""
         tasks = list(tasks)
         if self.address is not None:
@@ -73,11 +73,12 @@ class Workers:
         yield from self.pool.map(fn, tasks, chunksize=chunk)  # closed early: the rest cancelled
 
     def _connect(self) -> Any:
-        check_dask(self.address)
+        address = self.address
+        assert address is not None, "only a Dask pool connects"
+        check_dask(address)
         import dask
         from distributed import Client, LocalCluster
 
-        address = self.address
         scheduler: Any = address
         if address == "local":
             # the workers' profiler samples every thread's stack each 10 ms: ~3 % of the trials
@@ -108,7 +109,7 @@ class Workers:
             ) from None
         return client
 
-    def _dask_imap(self, fn: Callable[[T], R], tasks: list[T]) -> Iterator[R]:
+    def _dask_imap(self, fn: Callable[[T], R], tasks: list[T]) -> Generator[R, None, None]:
         """Chunks of tasks, a bounded window of chunks in flight, results in task order.
 
         Workers import ``fn`` by name, so remote workers need the same sa-rules installed (and

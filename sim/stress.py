@@ -26,10 +26,11 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
-from sa_rules.rules import load_rules
+from sa_rules.rules import RuleSet, load_rules
 from sim.campaign import cell_engine, load_once
 from sim.families import Family, Sample, load_family
 from sim.oracle import solve
+from sim.scenario import Scenario
 from sim.trial import run_trial
 
 CATEGORIES = ("conflict", "stopped", "deadlock", "too_slow")
@@ -82,7 +83,7 @@ def run_layout(task: LayoutTask) -> dict[str, Any]:
     results = []
     for path in task.rules:
         rules = load_once(path, load_rules)
-        run = run_trial
+        run: Callable[[Scenario, RuleSet, int, int], dict[str, Any]] = run_trial
         if cell_engine(task.engine, sample.scenario, rules) == "batch":
             from sim.batch import run_one as run
         for k in range(task.trials):

@@ -18,7 +18,7 @@ import re
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from functools import cache
-from typing import Any
+from typing import Any, TypedDict
 
 import yaml
 
@@ -126,6 +126,7 @@ def _scenario(layout: Layout) -> Scenario:
 
     if layout.scenario is not None:
         return load_scenario(layout.scenario)
+    assert layout.family is not None, "a layout is a family sample or a scenario file"
     return load_once(layout.family, load_family).sample(layout.seed, layout.index).scenario
 
 
@@ -150,7 +151,7 @@ def _evaluate(job: tuple[str, Layout, int, str]) -> tuple[bool, float | None]:
     (batch or scalar, as sim.campaign.resolve_engine gives it: the same record either way)."""
     text, layout, trial, engine = job
     scenario, rules = _scenario(layout), _ruleset(text)
-    run = run_trial
+    run: Callable[[Scenario, RuleSet, int, int], dict[str, Any]] = run_trial
     if cell_engine(engine, scenario, rules) == "batch":
         from sim.batch import run_one as run
     rec = run(scenario, rules, layout.seed, trial)
@@ -158,14 +159,22 @@ def _evaluate(job: tuple[str, Layout, int, str]) -> tuple[bool, float | None]:
     return passed, (rec["time_s"] / layout.oracle_time_s if passed else None)
 
 
+class Score(TypedDict):
+    """One rule text's score (:func:`score`): efficiency None when no trial passed."""
+
+    pass_rate: float
+    median_efficiency: float | None
+    value: float
+
+
 def score(
     texts: list[str], layouts: list[Layout], trials: int, imap: Callable, engine: str = "scalar"
-) -> list[dict[str, float]]:
+) -> list[Score]:
     """Pass rate and median efficiency of each rule text over the layouts × trials."""
     jobs = [(t, layout, k, engine) for t in texts for layout in layouts for k in range(trials)]
     results = list(imap(_evaluate, jobs))
     per = len(layouts) * trials
-    out = []
+    out: list[Score] = []
     for i in range(len(texts)):
         chunk = results[i * per : (i + 1) * per]
         passed = sum(p for p, _ in chunk)
@@ -201,14 +210,14 @@ def tune(
     imap: Callable,
     on_batch: Callable[[int, float], None] | None = None,
     engine: str = "scalar",
-) -> tuple[dict[str, float], dict[str, float], list[dict[str, Any]]]:
+) -> tuple[dict[str, float], Score, list[dict[str, Any]]]:
     """The best values found, their training score, and every candidate tried (in order)."""
     optuna = require_optuna()
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(direction="maximize", sampler=optuna.samplers.TPESampler(seed=seed))
     study.enqueue_trial({p.name: _get(doc, p.path) for p in params}, skip_if_exists=True)
     history: list[dict[str, Any]] = []
-    best: tuple[float, dict[str, float], dict[str, float]] | None = None
+    best: tuple[float, dict[str, float], Score] | None = None
     while len(history) < budget:
         asked = [study.ask() for _ in range(min(BATCH, budget - len(history)))]
         values = [
@@ -230,6 +239,7 @@ def tune(
             if best is None or s["value"] > best[0]:
                 best = (s["value"], v, s)
         if on_batch is not None:
+            assert best is not None  # a batch asks at least one candidate
             on_batch(len(history), best[0])
     assert best is not None
     return best[1], best[2], history
