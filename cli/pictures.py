@@ -12,10 +12,10 @@ import io
 import math
 import os
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import matplotlib
 
@@ -37,6 +37,9 @@ from sim.scenario import Scenario  # noqa: E402
 from sim.trial import Tick, run_trial  # noqa: E402
 from sim.world import start_detours  # noqa: E402
 
+if TYPE_CHECKING:
+    from matplotlib.typing import RcKeyType
+
 DPI = 100
 TRIAL_SIZE_IN = (15.0, 8.0)
 LAYOUT_SIZE_IN = (8.0, 5.8)
@@ -57,10 +60,21 @@ assert set(DECISION_COLORS) == {*Action, AT_GOAL}, "every action needs a colour"
 ROBOT_COLORS = ("#222222", "#9467bd", "#8c564b", "#e377c2")
 ROBOT_LINESTYLES = ("-", "--", "-.", ":")
 METHOD_COLORS = ("#8c8c8c", "#e6a23c", "#2a9d8f", "#6a4c93", "#c44e52")
-STOP_MARKER = {"marker": "X", "ms": 10, "color": "black", "mfc": "#ff3030", "zorder": 5}
-STOP_BAR = {"fc": "#ff3030", "ec": "black", "lw": 0.8}
+STOP_MARKER: dict[str, Any] = {
+    "marker": "X",
+    "ms": 10,
+    "color": "black",
+    "mfc": "#ff3030",
+    "zorder": 5,
+}
+STOP_BAR: dict[str, Any] = {"fc": "#ff3030", "ec": "black", "lw": 0.8}
 ZONE_COLOR, OBSTACLE_COLOR = "#f2d16b", "#7f7f7f"
-FONT = {"font.size": 11, "axes.titlesize": 12, "axes.labelsize": 11, "legend.fontsize": 9.5}
+FONT: dict[RcKeyType, Any] = {
+    "font.size": 11,
+    "axes.titlesize": 12,
+    "axes.labelsize": 11,
+    "legend.fontsize": 9.5,
+}
 
 
 @dataclass
@@ -200,6 +214,7 @@ def draw_detours(ax, scenario: Scenario, detours: dict[str, list[Plan]]) -> list
     plans = [(rid, p) for rid, ps in detours.items() for p in ps]
     for rid, plan in plans:
         c = ROBOT_COLORS[ids.index(rid) % len(ROBOT_COLORS)]
+        assert plan.path is not None  # only plans that are ok are drawn (Recording, layout_figure)
         xs, ys = zip(plan.origin, *plan.path, strict=True)
         ax.plot(xs, ys, ls="--", marker="D", ms=4, color=c, lw=1.6, gid=f"detour:{rid}")
     if not plans:
@@ -226,9 +241,12 @@ def _heading(pose: Pose, radius: float) -> tuple[list[float], list[float]]:
     return [x, x + radius * math.cos(th)], [y, y + radius * math.sin(th)]
 
 
-def _runs(labels: list[str]) -> list[tuple[int, int, str]]:
+L = TypeVar("L")
+
+
+def _runs(labels: Sequence[L]) -> list[tuple[int, int, L]]:
     """Maximal runs of equal labels as (first index, end index exclusive, label)."""
-    out: list[tuple[int, int, str]] = []
+    out: list[tuple[int, int, L]] = []
     for k, lab in enumerate(labels):
         if out and out[-1][2] == lab:
             out[-1] = (out[-1][0], k + 1, lab)
@@ -438,7 +456,9 @@ def gif_frames(scenario: Scenario, rec: Recording) -> list:
                 flags = rec.intervened[rid]
                 stopped = flags[min(k, len(flags) - 1)]
                 label.set_text(f"{rid}: {act}" + (" · filter stop" if stopped else ""))
-                label.get_bbox_patch().set_edgecolor(DECISION_COLORS[act])
+                bbox = label.get_bbox_patch()
+                assert bbox is not None  # the labels are made with a bbox
+                bbox.set_edgecolor(DECISION_COLORS[act])
                 occupied |= inside(p.x, p.y, spec.zone.rect)
             zone.set_visible(occupied)
             clock.set_text(f"t = {rec.t_s[k]:5.1f} s" + ("   zone occupied" if occupied else ""))
