@@ -272,7 +272,7 @@ def _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zon
     return 0.0, 0.0
 
 
-ENGINE = "262c0acd4fa63a7d"
+ENGINE = "33b286a4c2dcd5d2"
 """sha256 of core.py, stages.py and layout.py (16 digits), so that changing them changes this
 file, and numba compiles :func:`run` again (tests/test_batch.py checks it is up to date)."""
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
