@@ -341,10 +341,16 @@ def plot(scenario, rules, seed, trial, out, gif, scenario_only) -> None:
 
 
 @main.command()
-@click.argument("kind", type=click.Choice(["rules", "scenario", "family"]))
+@click.argument("kind", type=click.Choice(["rules", "scenario", "family", "results"]))
 def schema(kind: str) -> None:
     """Print the JSON Schema of a rule set, scenario or scenario family file (editors use it
-    to check YAML)."""
+    to check YAML), or of the result files that trials and stress write with --out (results:
+    a .json file, or any line of a .jsonl log)."""
+    if kind == "results":
+        from sim.result_files import results_schema
+
+        click.echo(json.dumps(results_schema(), indent=2))
+        return
     from sa_rules.rules import RuleSetFile
     from sim.families import FamilyFile
     from sim.scenario import ScenarioFile

@@ -19,6 +19,7 @@ ROOT = Path(__file__).parents[1]
         ("rules", "rules.schema.json"),
         ("scenario", "scenario.schema.json"),
         ("family", "family.schema.json"),
+        ("results", "results.schema.json"),
     ],
 )
 def test_committed_schema_is_current(kind, file):
