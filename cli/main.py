@@ -351,11 +351,18 @@ def schema(kind: str) -> None:
 
         click.echo(json.dumps(results_schema(), indent=2))
         return
+    from pydantic import BaseModel
+
     from sa_rules.rules import RuleSetFile
     from sim.families import FamilyFile
     from sim.scenario import ScenarioFile
 
-    model = {"rules": RuleSetFile, "scenario": ScenarioFile, "family": FamilyFile}[kind]
+    models: dict[str, type[BaseModel]] = {
+        "rules": RuleSetFile,
+        "scenario": ScenarioFile,
+        "family": FamilyFile,
+    }
+    model = models[kind]
     click.echo(json.dumps(model.model_json_schema(), indent=2))
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -36,7 +37,7 @@ def open_scenario(name: str):
 
 def distinct(items: list, noun: str) -> list:
     """Drop repeats of the same file; refuse two files that share a name (their cells would merge)."""
-    by_name: dict[str, object] = {}
+    by_name: dict[str, Any] = {}
     for item in items:
         seen = by_name.setdefault(item.name, item)
         if Path(seen.source).resolve() != Path(item.source).resolve():

@@ -109,7 +109,7 @@ def replay(bag, site, rules, topic_map, fmt, robot, changes) -> None:  # fmt: sk
             f"[bold]{bag.name}[/bold] replayed on {sc.name} under [bold]{rs.name}[/bold] "
             f"({Path(rs.source).name}, sha256 {rs.sha256[:12]}): {n} ticks of {sc.spec.dt_s} s"
         )
-    last: dict[str, tuple] = {}
+    last: dict[str, dict[str, Any]] = {}
     for rt in run_replay(rec, sc, rs, explain=True):
         summary.add(rt)
         entries = tick_entries(rt.step.tick)

@@ -169,7 +169,7 @@ def _draw_layout(
         return [a[0] + d * math.cos(bearing), a[1] + d * math.sin(bearing)]
 
     zl, zw = u(0.3, 2.0), u(0.3, 2.0)
-    zone = {
+    zone: dict[str, Any] = {
         "center": [u(zl / 2, WORKSPACE - zl / 2), u(zw / 2, WORKSPACE - zw / 2)],
         "length_m": zl,
         "width_m": zw,
@@ -379,6 +379,8 @@ class Checker:
         boxes = site.inflated_obstacles
         self.box0 = {r: [signed_distance(p.x, p.y, box) for box in boxes] for r, p in start.items()}
         free = site.free_space
+        assert free is not None  # every fuzz layout has its workspace
+        self.free = free
         self.wall0 = {r: distance_to_rect(p.x, p.y, free) for r, p in start.items()}
         for r, p in start.items():
             self._finite(f"start pose {r}", p, -1)
@@ -447,17 +449,17 @@ class Checker:
                 )
             # (b) obstacles, and the walls
             p = after[r]
-            for i, box in enumerate(site.inflated_obstacles):
-                s, s0 = signed_distance(p.x, p.y, box), self.box0[r][i]
+            for k, box in enumerate(site.inflated_obstacles):
+                s, s0 = signed_distance(p.x, p.y, box), self.box0[r][k]
                 if s < min(0.0, s0) - TOL:
                     what = "entered" if s0 >= 0.0 else f"went deeper (start {s0:.6f}) into"
                     self.fail(
                         "obstacle",
                         tick,
-                        f"{r} {what} inflated obstacles[{i}] {box}: signed distance {s:.6f} at "
+                        f"{r} {what} inflated obstacles[{k}] {box}: signed distance {s:.6f} at "
                         f"({p.x:.6f}, {p.y:.6f})",
                     )
-            out, out0 = distance_to_rect(p.x, p.y, site.free_space), self.wall0[r]
+            out, out0 = distance_to_rect(p.x, p.y, self.free), self.wall0[r]
             if out > out0 + TOL:
                 self.fail(
                     "wall", tick, f"{r} {out:.6f} m outside the free space (start {out0:.6f})"
@@ -465,8 +467,8 @@ class Checker:
         # (a) robot separation, every pair
         strict = False
         for i, j in self.pairs:
-            a, b = after[i], after[j]
-            d = math.hypot(a.x - b.x, a.y - b.y)
+            pa, pb = after[i], after[j]
+            d = math.hypot(pa.x - pb.x, pa.y - pb.y)
             bound = self.bound_pair[(i, j)]
             self.min_distance = min(self.min_distance, d)
             close = self.close_pair[(i, j)]
@@ -748,18 +750,18 @@ def _job(args: tuple[int, int, int, float, str]) -> dict:
 
 
 def summarise(results: list[dict], wall_s: float, args: FuzzRun) -> int:
-    total = Counter()
-    ticks = Counter()
-    inter = Counter()
-    strict = Counter()
-    close = Counter()
-    near = Counter()
-    success = Counter()
-    per_policy = Counter()
-    by_robots = Counter()
-    actions = Counter()
-    action_stops = Counter()
-    trials_with = Counter()
+    total: Counter[Any] = Counter()
+    ticks: Counter[Any] = Counter()
+    inter: Counter[Any] = Counter()
+    strict: Counter[Any] = Counter()
+    close: Counter[Any] = Counter()
+    near: Counter[Any] = Counter()
+    success: Counter[Any] = Counter()
+    per_policy: Counter[Any] = Counter()
+    by_robots: Counter[Any] = Counter()
+    actions: Counter[Any] = Counter()
+    action_stops: Counter[Any] = Counter()
+    trials_with: Counter[Any] = Counter()
     margin = {(p, c): math.inf for p in POLICIES for c in (False, True)}
     bad: list[dict] = []
     engines = Counter(r["engine"] for r in results)

@@ -138,6 +138,6 @@ def install_locator() -> None:
     (before any of them is decorated: :mod:`sim.batch.core` calls this first)."""
     from numba.core import caching
 
-    impl = getattr(caching, "CacheImpl", None) or caching._CacheImpl  # the name before 0.62
+    impl = vars(caching).get("CacheImpl") or vars(caching)["_CacheImpl"]  # _: before 0.62
     if SharedLocator not in impl._locator_classes:
         impl._locator_classes.insert(0, SharedLocator)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -15,7 +16,10 @@ from sim.scenario import Scenario
 from sim.trial import run_trial
 
 with compiling():  # `python -m sim.batch.engine` is the background compile of sim.batch.cache
-    from sim.batch.loop import run
+    from sim.batch import loop
+
+run: Callable[..., int] = loop.run
+"""The compiled loop (a numba dispatcher, called with the arrays of its signature)."""
 
 
 def run_trials(
