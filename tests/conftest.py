@@ -43,7 +43,7 @@ def pytest_sessionstart(session: pytest.Session) -> None:
         from sim.batch.cache import compile_in_background, ready
 
         if not ready():
-            compile_in_background()
+            compile_in_background(low_priority=False)  # a fair share beside the workers
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

@@ -53,7 +53,7 @@ def test_a_cold_cache_runs_scalar_and_starts_one_background_compile(cold, tmp_pa
     auto, err = _campaign(tmp_path / "auto.json")
     scalar, _ = _campaign(tmp_path / "scalar.json", "--engine", "scalar")
     assert auto == scalar
-    assert cold == [[sys.executable, "-m", "sim.batch.engine"]]
+    assert cold == [[sys.executable, "-c", "import os; os.nice(19); import sim.batch.engine"]]
     assert err.count("compiling the batch engine in the background") == 1
     assert "this run uses the scalar engine" in err
     _campaign(tmp_path / "again.json")  # the same process again: no second notice or process

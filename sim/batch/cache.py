@@ -81,17 +81,20 @@ def compiling() -> Iterator[None]:
         (loop_dir() / "ready").touch()
 
 
-def compile_in_background() -> bool:
+def compile_in_background(low_priority: bool = True) -> bool:
     """Start a process that compiles the loop into the cache, unless one is compiling it now
-    or ``$SA_RULES_NO_BACKGROUND_COMPILE`` is set; True if one was started."""
+    or ``$SA_RULES_NO_BACKGROUND_COMPILE`` is set; True if one was started. At low priority
+    (nice 19) it takes only the CPU the command that started it leaves idle, so that command
+    runs as fast as it would on the scalar engine alone."""
     if os.environ.get(NO_BACKGROUND):
         return False
     with _locked(blocking=False) as free:
         if not free:
             return False
+    nice = "os.nice(19); " if low_priority else ""
     log = open(cache_dir() / "loop" / f"{source_key()}.log", "w")
     subprocess.Popen(
-        [sys.executable, "-m", "sim.batch.engine"],
+        [sys.executable, "-c", f"import os; {nice}import sim.batch.engine"],
         stdin=subprocess.DEVNULL,
         stdout=log,
         stderr=log,

@@ -15,7 +15,7 @@ from sim.batch.layout import BAIL_PLAN, BAILS, NEED_PLAN, OK, Cell, Plans
 from sim.scenario import Scenario
 from sim.trial import run_trial
 
-with compiling():  # `python -m sim.batch.engine` is the background compile of sim.batch.cache
+with compiling():  # importing this module is sim.batch.cache's background compile
     from sim.batch import loop
 
 run: Callable[..., int] = loop.run
