@@ -107,10 +107,8 @@ def sites(text: str) -> list[Site]:
                 flip(left, right)
         elif isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.Not):
             line, col = ast_pos(node.lineno, node.col_offset)  # `not` and the spaces after it
-            width = (
-                3 + len(lines[line - 1][col + 3 :]) - len(lines[line - 1][col + 3 :].lstrip(" "))
-            )
-            add((line, col), (line, col + width), "")
+            after = lines[line - 1][col + 3 :]
+            add((line, col), (line, col + 3 + len(after) - len(after.lstrip(" "))), "")
         elif isinstance(node, ast.Constant) and type(node.value) in (bool, int, float):
             v = node.value
             if isinstance(v, bool):
