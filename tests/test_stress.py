@@ -81,7 +81,7 @@ def test_stress_table_and_json(tmp_path):
         "json",
     )
     assert res.exit_code == 0, res.output
-    summary = json.loads(res.output)
+    summary = json.loads(res.stdout)
     assert summary["layouts"] == 6 and summary["solvable"] + summary["not_shown_solvable"] == 6
     by = {m["method"]: m for m in summary["methods"]}
     assert by["independent"]["failures"] == {"conflict": 6}  # no yield at all: both admitted
@@ -127,7 +127,7 @@ def test_a_stress_log_resumes_to_the_same_summary(tmp_path):
     log.write_text("\n".join(lines[:3]) + "\n" + lines[3][:20])  # two layouts lost, one cut short
     again = invoke(*args, "--resume")
     assert again.exit_code == 0
-    assert json.loads(again.output) == json.loads(first.output)
+    assert json.loads(again.stdout) == json.loads(first.stdout)
     assert log.read_text().splitlines()[1:] == lines[1:]
     other = invoke(*[a if a != "4" else "5" for a in args], "--resume")
     assert other.exit_code == 2 and "differs in layouts" in other.output
