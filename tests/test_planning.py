@@ -3,6 +3,7 @@ clearance, followed without a safety stop, cached per blockage, and "no plan" wh
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
@@ -230,3 +231,53 @@ def test_a_drawn_recovery_path_is_never_replaced_by_a_plan():
     assert body.plan() is None and body.has_recovery()
     body.command_for(Action.RECOVER)
     assert body.path == body.spec.recovery and body.detour is None
+
+
+def test_a_plan_is_frozen():
+    """A plan is shared from tick to tick (cached per blockage): it cannot be changed."""
+    plan = plan_detour(walled(PALLET), [(0.4, 0.8), (3.6, 0.8)], MARGIN)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        plan.path = None  # type: ignore[misc]
+    assert hash(plan) == hash(plan_detour(walled(PALLET), [(0.4, 0.8), (3.6, 0.8)], MARGIN))
+
+
+def test_exactly_max_corners_are_searched():
+    """100 boxes (400 corners, the cap) are planned around; 101 are not."""
+    row = [Rect.centered(0.9 + 0.02 * i, 2.0, 0.01, 0.01) for i in range(101)]
+    assert 4 * 100 == planning.MAX_CORNERS
+    plan = plan_detour(walled(*row[:100]), [(0.4, 2.0), (3.6, 2.0)], MARGIN)
+    assert plan.ok and plan.obstacles == tuple(range(100))
+    assert not plan_detour(walled(*row), [(0.4, 2.0), (3.6, 2.0)], MARGIN).ok
+
+
+@pytest.mark.parametrize(
+    ("n", "ids"), [(8, "[0, 1, 2, 3, 4, 5, 6, 7]"), (9, "[0, 1, 2, 3, 4, 5, … 3 more]")]
+)
+def test_the_obstacles_planned_around_are_listed_in_full_up_to_eight(n, ids):
+    """The plan's line lists up to 8 obstacles; from 9 on, the first 6 and how many more."""
+    row = [Rect.centered(1.0 + 0.2 * i, 2.0, 0.05, 0.05) for i in range(n)]
+    plan = plan_detour(walled(*row), [(0.4, 2.0), (3.6, 2.0)], MARGIN)
+    assert plan.ok and plan.why.startswith(f"planned around obstacles {ids}: ")
+
+
+def test_a_plan_rejoins_the_route_at_the_end_of_its_last_blocked_leg():
+    """Blocked on its first leg: round the pallet to that leg's end, then the rest as drawn."""
+    route = [(0.4, 0.8), (3.0, 0.8), (3.0, 3.0), (3.6, 3.0)]
+    plan = plan_detour(walled(PALLET), route, MARGIN)
+    b = PALLET.inflated(clearance_m(walled(PALLET), MARGIN))
+    assert plan.path == ((b.xmin, b.ymax), (b.xmax, b.ymax), *route[1:])
+
+
+def test_the_robot_exactly_at_the_refusal_bound_is_named_not_its_route():
+    """0.201 m (footprint + 1 mm) from a box is too near to plan from, and the robot is named."""
+    box_ = Rect(0.5, 1.6, 0.9, 2.4)
+    assert distance_to_rect(0.299, 2.0, box_) == 0.2 + planning._SHORT_OF_M  # exactly
+    plan = plan_detour(walled(box_), [(0.299, 2.0), (3.6, 2.0)], MARGIN)
+    assert plan.why == "no plan: the robot is within the footprint of obstacles[0]"
+
+
+def test_a_route_ending_within_the_footprint_of_a_box_gets_no_plan():
+    """The point where the detour would rejoin the route is 0.15 m from a box: the route is named."""
+    site = walled(PALLET, Rect(3.0, 2.45, 3.8, 2.8))
+    plan = plan_detour(site, [(0.4, 0.8), (3.0, 0.8), (3.0, 2.3)], MARGIN)
+    assert plan.why == "no plan: the route is within the footprint of obstacles[1]"
