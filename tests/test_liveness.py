@@ -14,13 +14,15 @@ from hypothesis import strategies as st
 
 from cli.main import main
 from sa_rules.common import Action, ArmState
+from sa_rules.comprehension import Evaluation
 from sa_rules.facts import Score, context, ranks
 from sa_rules.geometry import Rect, inside
 from sa_rules.liveness import Coordinator, cycles
 from sa_rules.motion import STOP, Command, Pose
 from sa_rules.perception import perceive
 from sa_rules.projection import project
-from sa_rules.rules import load_rules, parse_rules
+from sa_rules.rules import Decision, load_rules, parse_rules
+from sa_rules.safety import Verdict
 from sa_rules.state import RobotObservation, Site, WaitEdge
 from sim.metrics import Metrics
 from sim.scenario import parse_scenario
@@ -405,3 +407,84 @@ def test_a_detour_that_cannot_exist_is_a_stated_no_plan(tmp_path):
     res = invoke("explain", str(path), "-r", "situation_aware", "--robot", "r1")
     assert res.exit_code == 0
     assert "no plan" in res.stdout
+
+
+# --- the coordinator's memory, tick by tick ---------------------------------------------------
+
+YIELDING = parse_rules(
+    "name: t\nrules: [{id: w, description: d, when: 'not self.at_goal', action: yield}]\n"
+)
+ACCEPTED = Verdict(False, STOP)
+
+
+def held(action=Action.YIELD, rule="w", held_by=()) -> Evaluation:
+    """An evaluation deciding ``action`` by ``rule`` (None: the default), held for ``held_by``."""
+    return Evaluation(
+        Score(0, 0, 0, 0, 0), False, Decision(action, rule), None, {}, None, 1, None, held_by
+    )
+
+
+def two_robots():
+    return [obs("a", 1, 0.5, 0.5), obs("b", 2, 3.5, 3.5)]
+
+
+def test_a_stall_is_detected_on_the_deadlock_tick_and_ended_by_the_robot_that_progresses():
+    """A 0.5 s stall opens on tick 5, not 4 (5 cm less is no progress), and names who ends it."""
+    c = Coordinator(YIELDING, SITE, ["a", "b"], 0.5)
+    far = {("a", False): 3.0, ("b", False): 2.0}
+    c.progress(0, far)
+    c.progress(4, far)
+    assert c.summary()["deadlocks_detected"] == 0
+    c.progress(5, {**far, ("a", False): 2.95})
+    s = c.summary()
+    assert s["deadlocks_detected"] == 1 and s["deadlock_at_s"] == 0.5
+    assert s["deadlocks"][0]["kind"] == "no progress" and s["deadlocks"][0]["members"] == ["a", "b"]
+    c.progress(6, {**far, ("b", False): 1.9})
+    ep = c.summary()["deadlocks"][0]
+    assert (ep["resolved_s"], ep["resolved_by"]) == (0.6, ["b: progress"])
+
+
+def test_an_edge_names_the_rule_that_held_the_robot_or_the_default():
+    """A yield by rule w for b is the edge a → b (w); by the default action, (default)."""
+    c = Coordinator(YIELDING, SITE, ["a", "b"], 10.0)
+    st, ok, go = (
+        perceive(0.0, two_robots(), SITE),
+        {"a": ACCEPTED, "b": ACCEPTED},
+        held(Action.PROCEED),
+    )
+    c.settle(0.0, st, {"a": held(held_by=("b",)), "b": go}, ok)
+    assert c.edges == [WaitEdge("a", "b", "w")]
+    c.settle(0.1, st, {"a": held(rule=None, held_by=("b",)), "b": go}, ok)
+    assert c.edges == [WaitEdge("a", "b", "(default)")]
+
+
+def test_a_safety_stop_against_a_robot_is_an_edge_once():
+    """A filter stop for b is the edge a → b (safety filter), unless a rule holds a for b."""
+    c = Coordinator(YIELDING, SITE, ["a", "b"], 10.0)
+    st = perceive(0.0, two_robots(), SITE)
+    stopped = Verdict(True, STOP, "robot", "b", 0.4, 0.5)
+    go = held(Action.PROCEED)
+    c.settle(0.0, st, {"a": go, "b": go}, {"a": stopped, "b": ACCEPTED})
+    assert c.edges == [WaitEdge("a", "b", "safety filter")]
+    c.settle(0.1, st, {"a": held(held_by=("b",)), "b": go}, {"a": stopped, "b": ACCEPTED})
+    assert c.edges == [WaitEdge("a", "b", "w")]
+
+
+def test_explaining_reads_the_memory_fresh_and_with_relations():
+    """Explaining shows held times as of now (edge or none) and who parks in whose way, unread."""
+    c = Coordinator(YIELDING, SITE, ["a", "b"], 10.0)
+    assert not (c.reads_time or c.relations)
+    st = perceive(0.0, two_robots(), SITE)
+    stop = {"a": STOP, "b": STOP}
+    c.settle(0.0, st, {"a": held(), "b": held(Action.PROCEED)}, {"a": ACCEPTED, "b": ACCEPTED})
+    state, _ = c.decide(0.1, two_robots(), stop, stop, explain=True)
+    assert c.edges == [] and state.liveness.held_s == {"a": pytest.approx(0.1)}
+    edge = {"a": held(held_by=("b",)), "b": held(Action.PROCEED)}
+    c.settle(0.1, st, edge, {"a": ACCEPTED, "b": ACCEPTED})
+    c.decide(0.2, two_robots(), stop, stop, explain=True)
+    c.settle(0.2, st, edge, {"a": ACCEPTED, "b": ACCEPTED})  # the same graph
+    state, _ = c.decide(0.3, two_robots(), stop, stop, explain=True)
+    assert state.liveness.held_s == {"a": pytest.approx(0.3)}
+    to_the_zone = [obs("a", 1, 0.8, 2.0, waypoints=((2.0, 2.0),)), obs("b", 2, 3.5, 2.0)]
+    state, _ = c.decide(0.4, to_the_zone, stop, stop, explain=True)
+    assert state.obstacles.parked_in_way == {"a": ["b"]}

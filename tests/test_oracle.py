@@ -118,8 +118,7 @@ def test_the_oracle_time_is_the_sum_of_its_orders_turns():
 
 
 def test_the_timeout_boundary_is_the_fastest_orders_time():
-    """An order that ends exactly at the timeout solves the layout; half a second less and no
-    order does, though each turn alone fits."""
+    """An order ending exactly at the timeout solves the layout; 0.5 s less, none does."""
     t = solve(s2_exact()).time_s
     at = solve(s2_exact(("timeout_s: 50", f"timeout_s: {t}")))
     assert at.solvable and at.time_s == t
@@ -137,9 +136,7 @@ def test_a_turn_longer_than_the_timeout_fails_at_the_timeout():
 
 
 def test_a_failed_turn_reports_when_and_why():
-    """S1, r2 after r1: r2 fails on the tick it enters the aisle (0.3 m at 0.25 m/s from its
-    start); the close goals: r2 is stopped by the filter short of its goal, before it could
-    have got there."""
+    """A failed turn's time is when it entered the zone or met the filter; its why says which."""
     s1 = parse_scenario(STILL + resolve("scenarios", "s1").read_text())
     turn = drive(s1, 1, frozenset({0}))
     assert not turn.ok and turn.why == "inside the zone with r1 standing in it"
@@ -152,8 +149,7 @@ def test_a_failed_turn_reports_when_and_why():
 
 
 def test_a_clear_route_is_driven_as_drawn_though_there_is_a_recovery_path():
-    """S3 without its pallet: r2 drives its lane, as if it had no recovery path, faster than
-    round the pallet when the pallet is there."""
+    """S3 without its pallet: r2 drives its lane as if it had no recovery path (faster)."""
     text = STILL + resolve("scenarios", "s3").read_text()
     lines = text.splitlines()
     pallet = next(i for i, ln in enumerate(lines) if ln.startswith("obstacles:"))
@@ -165,8 +161,7 @@ def test_a_clear_route_is_driven_as_drawn_though_there_is_a_recovery_path():
 
 
 def test_the_oracles_times_are_whole_microseconds():
-    """At a 30 Hz tick (dt 0.0333333 s) every turn's time and the verdict's are rounded to
-    the microsecond, as the records are (402 ticks: 13.3999866 s, reported 13.399987 s)."""
+    """At dt 0.0333333 s, turn and verdict times are rounded to the microsecond (402 ticks)."""
     sc = s2_exact(("horizon_s: 1.5", "horizon_s: 1.5\ndt_s: 0.0333333"))
     v = solve(sc)
     turns = [drive(sc, 0, frozenset()), drive(sc, 1, frozenset({0}))]

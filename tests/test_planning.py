@@ -269,7 +269,7 @@ def test_a_plan_rejoins_the_route_at_the_end_of_its_last_blocked_leg():
 
 
 def test_the_robot_exactly_at_the_refusal_bound_is_named_not_its_route():
-    """0.201 m (footprint + 1 mm) from a box is too near to plan from, and the robot is named."""
+    """0.201 m (footprint + 1 mm) from a box is too near to plan from; the robot is named."""
     box_ = Rect(0.5, 1.6, 0.9, 2.4)
     assert distance_to_rect(0.299, 2.0, box_) == 0.2 + planning._SHORT_OF_M  # exactly
     plan = plan_detour(walled(box_), [(0.299, 2.0), (3.6, 2.0)], MARGIN)
@@ -277,7 +277,7 @@ def test_the_robot_exactly_at_the_refusal_bound_is_named_not_its_route():
 
 
 def test_a_route_ending_within_the_footprint_of_a_box_gets_no_plan():
-    """The point where the detour would rejoin the route is 0.15 m from a box: the route is named."""
+    """The detour's rejoin point 0.15 m from a box: no plan, and the route is named."""
     site = walled(PALLET, Rect(3.0, 2.45, 3.8, 2.8))
     plan = plan_detour(site, [(0.4, 0.8), (3.0, 0.8), (3.0, 2.3)], MARGIN)
     assert plan.why == "no plan: the route is within the footprint of obstacles[1]"

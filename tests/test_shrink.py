@@ -37,8 +37,7 @@ def bare_s3(**changes) -> dict:
 
 
 def test_shrinking_s3_removes_what_plays_no_part_and_the_perturbation():
-    """An obstacle aside, both waiting points, r2's drawn path and the perturbation go; the
-    pallet stays; the failure replays with seed 0, trial 0."""
+    """An obstacle aside, waiting points, a drawn path, the perturbation go; the pallet stays."""
     data = s3(obstacles=[*S3["obstacles"], ASIDE], perturbation=SHAKEN)
     assert failure_of(data, FIXED, 3, 1) == "stopped"
     out = shrink(data, FIXED, 3, 1, "stopped")
@@ -77,8 +76,7 @@ def test_shrinking_removes_a_robot_and_keeps_the_others_as_they_were():
 def test_the_perturbation_is_dropped_only_when_there_is_one_or_a_trial_other_than_0_0(
     perturbation, seed, trial, dropped
 ):
-    """Dropping the perturbation is a candidate when the layout perturbs or the trial is not
-    (0, 0), and is then kept; a layout already still at (0, 0) never tries it."""
+    """The perturbation is dropped if the layout perturbs or the trial is not (0, 0); else not."""
     out = shrink(bare_s3(perturbation=perturbation), FIXED, seed, trial, "stopped")
     assert out.steps == (["dropped the perturbation"] if dropped else [])
     assert (out.seed, out.trial) == (0, 0) and out.data["perturbation"] == STILL
@@ -110,8 +108,7 @@ def test_a_shrink_stops_at_its_candidate_budget(monkeypatch):
 
 
 def test_a_shrink_never_tries_fewer_than_two_robots_and_says_how_it_rounded(monkeypatch):
-    """Down to two robots, no robot is removed; rounding steps name the digits (2 decimals,
-    then 1 decimal), and the search ends when no candidate changes anything."""
+    """No robot is removed below two; rounding says "2 decimals", then "1 decimal"; then it ends."""
     tried = _always_failing(monkeypatch)
     out = shrink(_tiny(3), FIXED, 0, 0, "deadlock")
     assert min(len(d["robots"]) for d in tried) == 2
