@@ -215,6 +215,10 @@ def main(argv: list[str] | None = None) -> int:
             results.append({**asdict(s), "outcome": outcome[status], "seconds": round(secs, 1)})
             if not args.json:
                 print(f"{args.module}:{s.label()}  {outcome[status]}", flush=True)
+    except KeyboardInterrupt:
+        write(args.module, original)
+        print(f"interrupted: {args.module} is restored", file=sys.stderr)
+        return 130
     finally:
         write(args.module, original)
     killed = sum(r["outcome"] != "survived" for r in results)
