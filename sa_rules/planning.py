@@ -98,11 +98,11 @@ def plan_detour(site: Site, route: list[Point], margin_m: float) -> Plan:
     r = site.footprint_radius_m
     boxes = []
     for i, o in enumerate(site.obstacles):
-        near = min(distance_to_rect(*origin, o), distance_to_rect(*target, o)) - _SHORT_OF_M
-        if near <= r:
+        end = min(distance_to_rect(*origin, o), distance_to_rect(*target, o))
+        if end - _SHORT_OF_M <= r:
             who = "the robot" if distance_to_rect(*origin, o) <= r + _SHORT_OF_M else "the route"
             return none(f"{who} is within the footprint of obstacles[{i}]")
-        boxes.append(o.inflated(min(c, near)))
+        boxes.append(o.inflated(c if end > c else end - _SHORT_OF_M))
     if 4 * len(boxes) > MAX_CORNERS:
         return none(f"{len(boxes)} obstacles are more than a plan may search ({MAX_CORNERS // 4})")
     path = _shortest(origin, target, boxes, site.workspace, c, r)

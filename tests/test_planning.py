@@ -281,3 +281,15 @@ def test_a_route_ending_within_the_footprint_of_a_box_gets_no_plan():
     site = walled(PALLET, Rect(3.0, 2.45, 3.8, 2.8))
     plan = plan_detour(site, [(0.4, 0.8), (3.0, 0.8), (3.0, 2.3)], MARGIN)
     assert plan.why == "no plan: the route is within the footprint of obstacles[1]"
+
+
+def test_a_plan_keeps_its_clearance_when_both_ends_do():
+    """An end just beyond c from a box (within 1 mm of it) keeps the box inflated by c."""
+    o = Rect(2.3, 1.75, 2.8, 2.25)
+    site = walled(o)
+    c = clearance_m(site, MARGIN)
+    start, goal = (0.5, 2.0), (2.8 + c + 0.0005, 2.0)
+    assert c < distance_to_rect(*goal, o) < c + 1e-3
+    plan = plan_detour(site, [start, goal], MARGIN)
+    assert plan.ok
+    assert LineString([plan.origin, *plan.path]).distance(box(*o)) >= c - 1e-9
