@@ -145,7 +145,7 @@ def stress(methods, family, n, seed, trials, workers, dask, engine, search, out,
     rss = distinct([open_rules(m) for m in methods], "rule set")
     from sim.campaign import resolve_engine
 
-    engine = resolve_engine(engine)
+    engine = resolve_engine(engine, rss)
     protocol = {
         "family": {"name": fam.name, "file": Path(fam.source).name, "sha256": fam.sha256},
         "methods": [{"name": r.name, "file": Path(r.source).name, "sha256": r.sha256} for r in rss],
@@ -383,7 +383,7 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
     t.require_optuna()  # before any layout is run
     from sim.campaign import resolve_engine
 
-    engine = resolve_engine(engine)
+    engine = resolve_engine(engine, [rules])
     with Workers(workers or os.cpu_count() or 1, dask) as pool:  # one pool for every batch
         lines, tuned_doc = _tune(
             rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed, pool.imap,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,7 +40,7 @@ def plan(
     for s in scenarios:
         for r in rulesets:
             require_fit(r, [robot.id for robot in s.spec.robots])
-    engine = resolve_engine(engine)
+    engine = resolve_engine(engine, rulesets)
     runs = {(s.source, r.source): cell_engine(engine, s, r) for s in scenarios for r in rulesets}
     return [
         Job(s.source, r.source, seeds[k % len(seeds)], k // len(seeds), runs[s.source, r.source])
@@ -50,13 +50,14 @@ def plan(
     ]
 
 
-def resolve_engine(engine: str) -> str:
+def resolve_engine(engine: str, rulesets: Sequence[RuleSet] = ()) -> str:
     """The engine that runs the campaign, batch or scalar, for the one asked for: "auto" the
     batch engine when numba is installed and the loop is compiled, else the scalar one (with
     numba but no compiled loop, it starts compiling it in the background for the next
     command); "batch" the batch engine, compiling it first if need be, refused in one line
     without numba; "scalar" the reference engine only. Either way, a cell the batch engine
-    does not support runs on the scalar one (:func:`cell_engine`)."""
+    does not support runs on the scalar one (:func:`cell_engine`). The background compile
+    compiles the kernels of ``rulesets`` too, the rule sets the command will run."""
     if engine == "scalar":
         return "scalar"
     from sim import batch
@@ -66,7 +67,7 @@ def resolve_engine(engine: str) -> str:
             raise SaRulesError(batch.NEEDS_NUMBA, field="--engine")
         return "scalar"
     if engine == "auto" and not batch.ready():
-        batch.start_background_compile()
+        batch.start_background_compile(rulesets)
         return "scalar"
     return "batch"
 

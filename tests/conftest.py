@@ -43,7 +43,8 @@ def pytest_sessionstart(session: pytest.Session) -> None:
         from sim.batch.cache import compile_in_background, ready
 
         if not ready():
-            compile_in_background(low_priority=False)  # a fair share beside the workers
+            shipped = sorted(str(f) for f in (Path(__file__).parents[1] / "rules").glob("*.yaml"))
+            compile_in_background(shipped, low_priority=False)  # a fair share beside the workers
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

@@ -53,7 +53,10 @@ def test_a_cold_cache_runs_scalar_and_starts_one_background_compile(cold, tmp_pa
     auto, err = _campaign(tmp_path / "auto.json")
     scalar, _ = _campaign(tmp_path / "scalar.json", "--engine", "scalar")
     assert auto == scalar
-    assert cold == [[sys.executable, "-c", "import os; os.nice(19); import sim.batch.engine"]]
+    (command,) = cold
+    assert command[:2] == [sys.executable, "-c"] and "os.nice(19); " in command[2]
+    names = [Path(f).name for f in command[3:]]
+    assert names == ["independent.yaml", "fixed_priority.yaml", "situation_aware.yaml"]
     assert err.count("compiling the batch engine in the background") == 1
     assert "this run uses the scalar engine" in err
     _campaign(tmp_path / "again.json")  # the same process again: no second notice or process
@@ -110,3 +113,18 @@ def test_the_compiled_loop_gives_the_cold_runs_records(cold, tmp_path, monkeypat
     batch, err = _campaign(tmp_path / "batch.json", "--engine", "batch")
     assert batch == auto
     assert sim.batch.ready() and "scalar engine" not in err
+
+
+@pytest.mark.batch
+def test_the_background_process_loads_the_loop_and_the_kernels(tmp_path):
+    """The command the background compile runs works (here from the machine's warm cache)."""
+    import subprocess
+
+    rules = str(Path(__file__).parents[1] / "rules" / "situation_aware.yaml")
+    code = "import os; " + cache._COMPILE + "; print(sim.batch.ready())"
+    done = subprocess.run(
+        [sys.executable, "-c", code.replace("import sys;", "import sys, sim.batch;"), rules],
+        cwd=cache.PACKAGE.parents[1], capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "True"

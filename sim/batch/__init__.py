@@ -13,6 +13,8 @@ import importlib.util
 import os
 import sys
 import threading
+from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 from sa_rules.rules import RuleSet
@@ -36,14 +38,15 @@ def ready() -> bool:
 _NOTICE: list[str] = []
 
 
-def start_background_compile() -> None:
-    """Start compiling the loop in a background process for the next command (unless one is,
-    or it is switched off), and say so on stderr once per process."""
+def start_background_compile(rulesets: Sequence[RuleSet] = ()) -> None:
+    """Start compiling the loop, and the kernels of ``rulesets``' files, in a background
+    process for the next command (unless one is compiling, or it is switched off), and say so
+    on stderr once per process."""
     if _NOTICE:
         return
     from sim.batch.cache import NO_BACKGROUND, compile_in_background
 
-    if compile_in_background():
+    if compile_in_background([r.source for r in rulesets if Path(r.source).is_file()]):
         _NOTICE.append(
             "compiling the batch engine in the background (about a minute of one core); this run uses the scalar engine, whose records are the same"
         )

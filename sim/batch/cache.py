@@ -22,7 +22,7 @@ import importlib.metadata
 import os
 import subprocess
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parent
@@ -81,11 +81,12 @@ def compiling() -> Iterator[None]:
         (loop_dir() / "ready").touch()
 
 
-def compile_in_background(low_priority: bool = True) -> bool:
-    """Start a process that compiles the loop into the cache, unless one is compiling it now
-    or ``$SA_RULES_NO_BACKGROUND_COMPILE`` is set; True if one was started. At low priority
-    (nice 19) it takes only the CPU the command that started it leaves idle, so that command
-    runs as fast as it would on the scalar engine alone."""
+def compile_in_background(rule_files: Sequence[str] = (), low_priority: bool = True) -> bool:
+    """Start a process that compiles the loop into the cache, and the kernels of the rule sets
+    in ``rule_files``, unless one is compiling it now or ``$SA_RULES_NO_BACKGROUND_COMPILE``
+    is set; True if one was started. At low priority (nice 19) it takes only the CPU the
+    command that started it leaves idle, so that command runs as fast as it would on the
+    scalar engine alone."""
     if os.environ.get(NO_BACKGROUND):
         return False
     with _locked(blocking=False) as free:
@@ -94,15 +95,24 @@ def compile_in_background(low_priority: bool = True) -> bool:
     nice = "os.nice(19); " if low_priority else ""
     log = open(cache_dir() / "loop" / f"{source_key()}.log", "w")
     subprocess.Popen(
-        [sys.executable, "-c", f"import os; {nice}import sim.batch.engine"],
+        [sys.executable, "-c", f"import os; {nice}{_COMPILE}", *rule_files],
         stdin=subprocess.DEVNULL,
         stdout=log,
         stderr=log,
-        start_new_session=True,  # not ended by the Ctrl-C that ends this command
+        # its own process group, so the Ctrl-C that ends this command does not end it; the same
+        # session, so that nice applies (Linux schedules each session's group apart)
+        process_group=0,
         cwd=PACKAGE.parents[1],  # this copy of sim, not another one on the path
     )
     log.close()
     return True
+
+
+_COMPILE = (
+    "import sys; from sim.batch import load; from sa_rules.rules import load_rules; "
+    "load([load_rules(f) for f in sys.argv[1:]])"
+)
+"""The background process: the loop (sim.batch.load imports sim.batch.engine), then the kernels."""
 
 
 class SharedLocator:
