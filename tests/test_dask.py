@@ -116,7 +116,7 @@ def test_stress_on_dask_gives_the_local_pool_results(cluster):
     from sim.families import load_family
     from sim.stress import stream
 
-    family = load_family(resolve("families", "multi"))
+    family = load_family(resolve("families", "crossing"))  # two robots: the cheapest family
     rules = tuple(str(resolve("rules", m)) for m in ("fixed_priority", "situation_aware"))
     for search in (False, True):
         pool = list(stream(family, rules, 20, 0, search=search, workers=2))

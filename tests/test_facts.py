@@ -131,9 +131,9 @@ CELLS = [(s, m) for s in PAPER_SCENARIOS for m in PAPER_METHODS]
 @pytest.mark.parametrize(("scenario", "method"), CELLS)
 def test_every_fact_equals_its_plain_reading_of_the_state(scenario, method):
     """On every tick of a real trial: each fact, value and type, in the order of FIELDS."""
+    site = load_scenario(ROOT / "scenarios" / f"{scenario}.yaml").site
     for tick in ticks(scenario, method):
         scores = {r: x.score for r, x in tick.evaluations.items()}
-        site = load_scenario(ROOT / "scenarios" / f"{scenario}.yaml").site
         ctx = context(tick.state, scores, ruleset(method).tie_margin, site=site)
         for rid, e in tick.evaluations.items():
             expected = plainly(tick.state, rid, ctx)
