@@ -293,3 +293,16 @@ def test_a_plan_keeps_its_clearance_when_both_ends_do():
     plan = plan_detour(site, [start, goal], MARGIN)
     assert plan.ok
     assert LineString([plan.origin, *plan.path]).distance(box(*o)) >= c - 1e-9
+
+
+def test_an_end_nearer_a_box_than_c_is_planned_to_with_the_box_inflated_just_short_of_it():
+    """The rejoin point 0.25 m from a box (under c, beyond the footprint): a plan, keeping
+    0.25 m less 1 mm from that box."""
+    o = Rect(2.3, 1.75, 2.8, 2.25)
+    site = walled(o)
+    c = clearance_m(site, MARGIN)
+    start, goal = (0.5, 2.0), (2.8 + 0.25, 2.0)
+    assert site.footprint_radius_m + 1e-3 < 0.25 < c
+    plan = plan_detour(site, [start, goal], MARGIN)
+    assert plan.ok, plan.why
+    assert LineString([plan.origin, *plan.path]).distance(box(*o)) >= 0.25 - 1e-3 - 1e-9
