@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -73,13 +74,25 @@ def resolve_engine(engine: str, rulesets: Sequence[RuleSet] = ()) -> str:
 
 
 def cell_engine(engine: str, scenario: Scenario, rules: RuleSet) -> str:
-    """The engine that runs a cell: ``engine`` (resolved) where it supports the cell."""
+    """The engine that runs a cell: ``engine`` (resolved) where it supports the cell; where it
+    does not, the scalar engine, and why is said on stderr once per process and reason."""
     if engine == "batch":
         from sim.batch import supports
 
-        if supports(scenario, rules) is None:
+        reason = supports(scenario, rules)
+        if reason is None:
             return "batch"
+        if reason not in _FELL_BACK:
+            _FELL_BACK.add(reason)
+            print(
+                f"{scenario.name} × {rules.name}: {reason}; it runs on the scalar engine, "
+                "whose records are the same",
+                file=sys.stderr,
+            )
     return "scalar"
+
+
+_FELL_BACK: set[str] = set()
 
 
 _CACHE: dict[str, Any] = {}

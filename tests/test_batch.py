@@ -179,6 +179,31 @@ def test_supports_refuses_more_robots_than_its_masks_hold_in_one_line() -> None:
         sim.batch.run_trials(s, load_rules(resolve("rules", "independent")), 0, [0])
 
 
+def test_a_cell_the_batch_engine_cannot_run_falls_back_and_says_why_once(capsys) -> None:
+    """cell_engine: the scalar engine for a cell the loop refuses, the reason on stderr once."""
+    from sim.campaign import _FELL_BACK, cell_engine
+
+    robots = [
+        {"id": f"r{i}", "start": {"x_m": 1.0 + i, "y_m": 1.0}, "goal": [1.0 + i, 3.0],
+         "waypoints": [[1.0 + i, 3.0]]}
+        for i in range(64)
+    ]  # fmt: skip
+    s = scenario_from_mapping(
+        {"name": "many", "title": "many", "timeout_s": 10, "d_min_m": 0.5, "horizon_s": 1.5,
+         "workspace": {"x_m": [0, 70], "y_m": [0, 4]},
+         "zone": {"center": [30, 2], "length_m": 1, "width_m": 1}, "robots": robots},
+        "many.yaml",
+    )  # fmt: skip
+    r = load_rules(resolve("rules", "independent"))
+    _FELL_BACK.clear()
+    assert [cell_engine("batch", s, r) for _ in range(3)] == ["scalar"] * 3
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and err[0].startswith("many × independent: the batch engine tells")
+    assert err[0].endswith("it runs on the scalar engine, whose records are the same")
+    paper = load_scenario(resolve("scenarios", "s1"))
+    assert cell_engine("batch", paper, r) == "batch" and capsys.readouterr().err == ""
+
+
 def test_supports_without_numba_says_how_to_get_it(monkeypatch: pytest.MonkeyPatch) -> None:
     real = importlib.util.find_spec
     monkeypatch.setattr(
