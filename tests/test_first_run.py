@@ -128,3 +128,34 @@ def test_the_background_process_loads_the_loop_and_the_kernels(tmp_path):
     )  # fmt: skip
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "True"
+
+
+def test_an_unwritable_cache_runs_scalar_and_says_why(cold, tmp_path, monkeypatch):
+    """A cache path that cannot be a directory: auto runs scalar, says why in one line."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    monkeypatch.setenv("SA_RULES_CACHE", str(blocker / "cache"))
+    assert cache.unwritable() is not None and not sim.batch.ready()
+    auto, err = _campaign(tmp_path / "auto.json")
+    scalar, _ = _campaign(tmp_path / "scalar.json", "--engine", "scalar")
+    assert auto == scalar and cold == []
+    (line,) = [x for x in err.splitlines() if "scalar engine" in x]
+    assert f"the cache directory {blocker / 'cache'} cannot be written" in line
+
+
+@pytest.mark.batch
+def test_batch_with_an_unwritable_cache_is_one_line(tmp_path, monkeypatch):
+    """--engine batch where the kernels cannot be written: one line, exit 2, no traceback."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    monkeypatch.setenv("SA_RULES_CACHE", str(blocker / "cache"))
+    rules = tmp_path / "r.yaml"  # a rule set whose kernel no process has loaded
+    rules.write_text(
+        Path(cache.PACKAGE.parents[1], "rules", "independent.yaml")
+        .read_text()
+        .replace("name: independent", "name: independent_copy")
+        .replace("action: proceed", "action: proceed\n    hold_until: self.at_goal", 1)
+    )
+    res = CliRunner().invoke(main, [*CAMPAIGN, "-m", str(rules), "--engine", "batch"])
+    assert res.exit_code == 2, res.output
+    assert res.stderr.splitlines()[-1].startswith("error: --engine: cannot write the batch")

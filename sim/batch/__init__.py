@@ -44,9 +44,11 @@ def start_background_compile(rulesets: Sequence[RuleSet] = ()) -> None:
     on stderr once per process."""
     if _NOTICE:
         return
-    from sim.batch.cache import NO_BACKGROUND, compile_in_background
+    from sim.batch.cache import NO_BACKGROUND, compile_in_background, unwritable
 
-    if compile_in_background([r.source for r in rulesets if Path(r.source).is_file()]):
+    if (problem := unwritable()) is not None:
+        _NOTICE.append(f"{problem}; this run uses the scalar engine, whose records are the same")
+    elif compile_in_background([r.source for r in rulesets if Path(r.source).is_file()]):
         _NOTICE.append(
             "compiling the batch engine in the background (about a minute of one core); this run uses the scalar engine, whose records are the same"
         )

@@ -55,6 +55,17 @@ def ready() -> bool:
     return (loop_dir() / "ready").exists()
 
 
+def unwritable() -> str | None:
+    """Why the cache directory cannot be written (it is not a directory, no permission…), or
+    None when it can."""
+    try:
+        loop_dir().mkdir(parents=True, exist_ok=True)
+        (loop_dir() / "lock").touch()
+    except OSError as exc:
+        return f"the cache directory {cache_dir()} cannot be written ({exc.strerror})"
+    return None
+
+
 @contextlib.contextmanager
 def _locked(blocking: bool) -> Iterator[bool]:
     """Hold the compile lock; yields False (holding nothing) if not ``blocking`` and taken."""
@@ -75,7 +86,11 @@ def _locked(blocking: bool) -> Iterator[bool]:
 @contextlib.contextmanager
 def compiling() -> Iterator[None]:
     """Around the import of the loop: one process compiles it at a time (the others wait,
-    then load it from the cache); the mark of :func:`ready` once it is done."""
+    then load it from the cache); the mark of :func:`ready` once it is done. Where the cache
+    cannot be written, numba compiles in this process and keeps the loop where it can."""
+    if unwritable():
+        yield
+        return
     with _locked(blocking=True):
         yield
         (loop_dir() / "ready").touch()
@@ -87,7 +102,7 @@ def compile_in_background(rule_files: Sequence[str] = (), low_priority: bool = T
     is set; True if one was started. At low priority (nice 19) it takes only the CPU the
     command that started it leaves idle, so that command runs as fast as it would on the
     scalar engine alone."""
-    if os.environ.get(NO_BACKGROUND):
+    if os.environ.get(NO_BACKGROUND) or unwritable():
         return False
     with _locked(blocking=False) as free:
         if not free:
@@ -142,7 +157,10 @@ class SharedLocator:
         if Path(py_file).resolve().parent != PACKAGE:
             return None  # a rule set's kernel, in the cache directory: numba's own locator
         locator = cls(py_func, py_file)
-        locator.ensure_cache_path()
+        try:
+            locator.ensure_cache_path()
+        except OSError:
+            return None  # an unwritable cache: numba's own locators, as numba's do
         return locator
 
 

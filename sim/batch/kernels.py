@@ -25,6 +25,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from sa_rules.conditions import Binary, BoolChain, Call, ListLiteral, Literal, Node, PathRef, Unary
+from sa_rules.errors import SaRulesError
 from sa_rules.rules import RuleSet
 from sim.batch import cache
 from sim.batch.layout import fact_slots
@@ -129,10 +130,17 @@ def kernel(rules: RuleSet) -> Callable:
     if name not in _LOADED:
         path = cache_dir() / f"{name}.py"
         if not path.exists():
-            path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(source)
-            os.replace(tmp, path)  # atomic: parallel workers may write the same module
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                tmp.write_text(source)
+                os.replace(tmp, path)  # atomic: parallel workers may write the same module
+            except OSError as exc:
+                raise SaRulesError(
+                    f"cannot write the batch engine's kernels to {path.parent} ({exc.strerror}); "
+                    "point SA_RULES_CACHE at a writable directory, or use --engine scalar",
+                    field="--engine",
+                ) from None
         spec = importlib.util.spec_from_file_location(f"sa_rules_batch_{name}", path)
         assert spec is not None and spec.loader is not None
         module = importlib.util.module_from_spec(spec)
