@@ -522,3 +522,10 @@ def test_batch_checker_is_not_vacuous():
     bad = trace.copy()
     bad[5, 0, T.V] += 0.05  # the world did not integrate the requested command
     assert fz.check_trace(scenario, rec, bad).violations["command"] >= 1
+
+
+def test_a_policy_without_a_layout_is_refused_in_one_line():
+    """--policy names what to replay of --layout: alone it is one line, exit 2."""
+    res = CliRunner().invoke(main, ["fuzz", "--policy", "adversarial"])
+    assert res.exit_code == 2
+    assert res.stderr == "error: --policy: needs --layout SEED (the layout to replay)\n"
