@@ -65,8 +65,9 @@ Clearance: a lower bound, O(1)
     cell containing p, D the field's distance at c, h half a cell's diagonal and b any not-free
     cell's centre: every point of b's square is within h of b, so the distance from p to it is
     at least ``|p − b| − h ≥ |c − b| − |p − c| − h ≥ D − |p − c| − h``; the bound is
-    ``max(0, D − |p − c| − h)`` (and 0 in a not-free cell or outside the map). It is never
-    more than ``√2`` cells short of the true distance.
+    ``max(0, D − |p − c| − h)`` (and 0 in a not-free cell or outside the map). It is short of
+    the true distance T by at most ``3h − 1/2 ≈ 1.62`` cells (``h − 1/2 ≈ 0.21`` at a cell
+    centre): the nearest not-free square lies within ``D + |p − c| − 1/2`` of p.
 
 Size cap: checked before decoding
     An image's size is read from its header (Pillow's ``Image.open`` decodes nothing), and one
@@ -162,6 +163,53 @@ class OccupancyMap:
         r = self.resolution_m
         return Rect(x0, y0, x0 + self.width * r, y0 + self.height * r)
 
+    @classmethod
+    def from_grid(
+        cls,
+        occupancy: npt.ArrayLike,
+        *,
+        resolution_m: float,
+        origin_m: tuple[float, float] = (0.0, 0.0),
+        file: str = "<grid>",
+        image_file: str = "",
+        sha256: str = "",
+        mode: str = "trinary",
+        negate: bool = False,
+        occupied_thresh: float = 0.65,
+        free_thresh: float = 0.196,
+    ) -> OccupancyMap:
+        """A map from OccupancyGrid values (rows from the bottom; 0 is free, anything else is
+        not), with its distance field: what :func:`load_map` builds, and what a generated site
+        (a family's shelves as cells) can build without writing an image. A sha256 of the
+        values is computed when none is given."""
+        grid = np.array(occupancy, dtype=np.int8, copy=True)
+        if grid.ndim != 2 or grid.size == 0:
+            raise ValueError(f"occupancy must be a non-empty 2-D array (got shape {grid.shape})")
+        if not resolution_m > 0.0:
+            raise ValueError(f"resolution_m must be > 0 (got {resolution_m})")
+        occupied = grid != FREE
+        padded = np.pad(occupied, 1, constant_values=True)  # outside the map is not free
+        d2 = np.ascontiguousarray(squared_distance_to_blocked(padded)[1:-1, 1:-1])
+        for a in (grid, occupied, d2):
+            a.flags.writeable = False
+        height, width = grid.shape
+        return cls(
+            file=file,
+            image_file=image_file,
+            sha256=sha256 or hashlib.sha256(grid.tobytes() + str(grid.shape).encode()).hexdigest(),
+            resolution_m=float(resolution_m),
+            origin_m=(float(origin_m[0]), float(origin_m[1])),
+            width=width,
+            height=height,
+            mode=mode,
+            negate=negate,
+            occupied_thresh=occupied_thresh,
+            free_thresh=free_thresh,
+            occupancy=grid,
+            occupied=occupied,
+            squared_distance_cells=d2,
+        )
+
     def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
         """``(i, j)`` of the cell containing the point, or None outside the map (or NaN)."""
         fx = (x - self.origin_m[0]) / self.resolution_m
@@ -224,27 +272,17 @@ def load_map(path: str | Path) -> OccupancyMap:
         occupied_thresh=params["occupied_thresh"],
         free_thresh=params["free_thresh"],
     )
-    occupied = occupancy != FREE
-    d2 = squared_distance_to_blocked(np.pad(occupied, 1, constant_values=True))[1:-1, 1:-1]
-    for a in (occupancy, occupied, d2):
-        a.flags.writeable = False
-    height, width = occupancy.shape
-    sha = hashlib.sha256(doc.sha256.encode() + digest.encode()).hexdigest()
-    return OccupancyMap(
-        file=doc.file,
-        image_file=str(image_path),
-        sha256=sha,
+    return OccupancyMap.from_grid(
+        occupancy,
         resolution_m=params["resolution"],
         origin_m=params["origin"],
-        width=width,
-        height=height,
+        file=doc.file,
+        image_file=str(image_path),
+        sha256=hashlib.sha256(doc.sha256.encode() + digest.encode()).hexdigest(),
         mode=params["mode"],
         negate=params["negate"],
         occupied_thresh=params["occupied_thresh"],
         free_thresh=params["free_thresh"],
-        occupancy=occupancy,
-        occupied=occupied,
-        squared_distance_cells=np.ascontiguousarray(d2),
     )
 
 
@@ -268,10 +306,9 @@ def _parameters(doc: Located) -> dict[str, Any]:
     unknown = [str(k) for k in data if k not in KNOWN]
     for key in REQUIRED:
         if key not in data:
-            hint = next(
-                (f" (is '{u}' a misspelling?)" for u in unknown if did_you_mean(u, [key])), ""
-            )
-            raise doc.error((), f"required map field '{key}' is missing{hint}")
+            close = [u for u in unknown if did_you_mean(u, [key])]
+            hint = f" ('{close[0]}' is a misspelling?)" if close else ""
+            raise SaRulesError(f"required field is missing{hint}", file=doc.file, line=1, field=key)
     out: dict[str, Any] = {}
     image = data["image"]
     if not isinstance(image, str) or not image.strip():
