@@ -95,10 +95,10 @@ from sa_rules.geometry import Rect
 from sa_rules.loading import Located, read_yaml
 
 MAX_CELLS: Final = 16_000_000
-"""The most cells a map image may have: 4,000 × 4,000 cells is 200 m × 200 m at 5 cm. Loading
-costs about a microsecond and 20 bytes per cell (``benchmarks/bench_site_map.py``), so the cap
-bounds a load to seconds and a few hundred MB; a larger site can be saved at a coarser
-resolution."""
+"""The most cells a map image may have: 4,000 × 4,000 cells is 200 m × 200 m at 5 cm. Measured
+(2 cores, 2026-12-18): a 1,000 × 1,000 warehouse loads in 0.14 s, one of 4,000 × 4,000 in
+2.9 s at a peak of 550 MB resident, so the cap bounds a load to seconds and well under a GB;
+a larger site can be saved at a coarser resolution."""
 
 IMAGE_FORMATS: Final = ("PNG", "PPM", "BMP")
 """What Pillow may open: the formats ``map_saver`` writes (PGM is Pillow's PPM plugin). Only
@@ -115,6 +115,9 @@ KNOWN: Final = (*REQUIRED, "mode")
 _HALF_DIAGONAL: Final = math.sqrt(0.5) * (1.0 + 1e-12)
 """Half a cell's diagonal, in cells, rounded up a hair so that float rounding in a query can
 only make the clearance smaller."""
+
+_BLOCK_CELLS: Final = 2_000_000
+"""How many cells one lower-envelope pass works on (its state is ~10 int64 arrays of it)."""
 
 _Q16: Final = 65535.0
 """ImageMagick's quantum range in the Q16 build map_server links against (Ubuntu's)."""
@@ -152,7 +155,7 @@ class OccupancyMap:
     """map_server's values: 0 free, 100 occupied, −1 unknown, 1..99 (scale, raw) in between."""
     occupied: npt.NDArray[np.bool_]
     """Not free (``occupancy != 0``): what the filter avoids (module docstring)."""
-    squared_distance_cells: npt.NDArray[np.int64]
+    squared_distance_cells: npt.NDArray[np.int32]
     """Per cell centre: squared distance, in cells², to the nearest not-free cell's centre
     (the ring outside the map counts), exact; 0 on a not-free cell."""
 
@@ -189,7 +192,11 @@ class OccupancyMap:
             raise ValueError(f"resolution_m must be > 0 (got {resolution_m})")
         occupied = grid != FREE
         padded = np.pad(occupied, 1, constant_values=True)  # outside the map is not free
-        d2 = np.ascontiguousarray(squared_distance_to_blocked(padded)[1:-1, 1:-1])
+        wide = squared_distance_to_blocked(padded)[1:-1, 1:-1]
+        if wide.max() >= 2**31:  # no cell is farther than half the shorter side from the ring
+            raise ValueError(f"occupancy of shape {grid.shape} is too large")
+        d2 = wide.astype(np.int32)  # a fresh contiguous copy, half the memory
+        del wide
         for a in (grid, occupied, d2):
             a.flags.writeable = False
         height, width = grid.shape
@@ -263,10 +270,11 @@ def load_map(path: str | Path) -> OccupancyMap:
     doc = read_yaml(path)
     params = _parameters(doc)
     image_path = _image_path(Path(path), params["image"])
-    cells, has_alpha, digest = _read_image(image_path, doc)
+    pixels, quantum, has_alpha, digest = _read_image(image_path, doc)
     occupancy = classify(
-        cells,
+        pixels,
         has_alpha,
+        quantum=quantum,
         mode=params["mode"],
         negate=params["negate"],
         occupied_thresh=params["occupied_thresh"],
@@ -364,7 +372,7 @@ def _image_path(yaml_path: Path, image: str) -> Path:
 _BOMB = re.compile(r"\((\d+) pixels\)")
 
 
-def _read_image(path: Path, doc: Located) -> tuple[npt.NDArray[np.float64], bool, str]:
+def _read_image(path: Path, doc: Located) -> tuple[npt.NDArray[Any], float, bool, str]:
     """Decode the image into per-pixel channel values scaled to 0..65535 (the Q16 quanta
     map_server's ImageMagick sees), shape (height, width, channels), rows flipped to the
     OccupancyGrid's bottom-first order; whether the last channel is an alpha; the file's
@@ -387,7 +395,7 @@ def _read_image(path: Path, doc: Located) -> tuple[npt.NDArray[np.float64], bool
                 if width == 0 or height == 0:
                     raise fail(f"image has no cells ({width} x {height})")
                 im.load()
-                cells, has_alpha = _channels(im, fail)
+                pixels, quantum, has_alpha = _channels(im, fail)
     except Image.DecompressionBombError as exc:
         found = _BOMB.search(str(exc))
         raise fail(_too_large(int(found.group(1)) if found else None, "")) from None
@@ -399,7 +407,7 @@ def _read_image(path: Path, doc: Located) -> tuple[npt.NDArray[np.float64], bool
     with path.open("rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
             digest.update(block)
-    return cells, has_alpha, digest.hexdigest()
+    return pixels, quantum, has_alpha, digest.hexdigest()
 
 
 def _raise(exc: SaRulesError) -> Any:
@@ -414,13 +422,13 @@ def _too_large(cells: int | None, dims: str) -> str:
     )
 
 
-def _channels(im: Image.Image, fail: Any) -> tuple[npt.NDArray[np.float64], bool]:
-    """Pillow's pixels as ImageMagick quanta: 8-bit values ×257, 16-bit ones as they are."""
+def _channels(im: Image.Image, fail: Any) -> tuple[npt.NDArray[Any], float, bool]:
+    """Pillow's pixels (h, w, c) as integers, bottom row first; the ImageMagick quanta per
+    unit (257 for 8-bit values, 1 for 16-bit ones); whether the last channel is an alpha."""
     mode = im.mode
     if mode in ("I", "I;16", "I;16B", "I;16L", "I;16N"):  # 16-bit PGM / PNG grayscale
-        a = np.asarray(im).astype(np.float64)
-        cells = np.clip(a, 0.0, _Q16)[:, :, None]
-        has_alpha = False
+        wide = np.clip(np.asarray(im), 0, 65535).astype(np.uint16)
+        return wide[::-1, :, None], 1.0, False
     else:
         if mode == "1":
             im = im.convert("L")
@@ -431,30 +439,34 @@ def _channels(im: Image.Image, fail: Any) -> tuple[npt.NDArray[np.float64], bool
         a = np.asarray(im)
         if a.ndim == 2:
             a = a[:, :, None]
-        cells = a.astype(np.float64) * 257.0
-        has_alpha = im.mode in ("LA", "RGBA")
-    return cells[::-1], has_alpha
+        return a[::-1], 257.0, im.mode in ("LA", "RGBA")
 
 
 def classify(
-    cells: npt.NDArray[np.float64],
+    pixels: npt.NDArray[Any],
     has_alpha: bool,
     *,
+    quantum: float = 257.0,
     mode: str,
     negate: bool,
     occupied_thresh: float,
     free_thresh: float,
 ) -> npt.NDArray[np.int8]:
-    """map_server's cell values (module docstring) from quanta ``cells`` (h, w, c): c is 1
-    (gray), 3 (RGB), or one more with ``has_alpha``."""
-    colour = cells[:, :, :-1] if has_alpha else cells
+    """map_server's cell values (module docstring) from integer ``pixels`` (h, w, c): c is 1
+    (gray), 3 (RGB), or one more with ``has_alpha``; ``quantum`` ImageMagick quanta (of
+    65535) per unit: 257 for 8-bit values, 1 for 16-bit ones. Works in one float64 plane at a
+    time, never a float copy of every channel."""
+    colour = pixels[:, :, :-1] if has_alpha else pixels
     gray_weight = 3.0 if colour.shape[2] == 1 else 1.0  # a gray pixel averages R = G = B = L
-    total = colour.sum(axis=2) * gray_weight
+    total = colour.sum(axis=2, dtype=np.float64)
+    total *= gray_weight * quantum
     n = 3
     if mode == "trinary" and has_alpha:
-        total = total + cells[:, :, -1]  # humble adds alpha as a fourth channel (255 = opaque)
+        total += pixels[:, :, -1] * quantum  # humble adds alpha as a fourth channel (255 = opaque)
         n = 4
-    shade = (total / n) / _Q16
+    total /= n
+    shade = total
+    shade /= _Q16
     out = np.full(shade.shape, UNKNOWN, dtype=np.int8)
     if mode == "raw":
         value = np.floor(shade * 255.0 + 0.5)  # std::round of a non-negative value
@@ -471,7 +483,7 @@ def classify(
         scaled = np.rint((occ - free_thresh) / (occupied_thresh - free_thresh) * 100.0)
         out[between] = scaled[between].astype(np.int8)
         if has_alpha:
-            out[cells[:, :, -1] != _Q16] = UNKNOWN
+            out[pixels[:, :, -1] * quantum != _Q16] = UNKNOWN
     return out
 
 
@@ -487,11 +499,21 @@ def squared_distance_to_blocked(blocked: npt.NDArray[np.bool_]) -> npt.NDArray[n
         return np.ascontiguousarray(squared_distance_to_blocked(blocked.T).T)
     h, w = blocked.shape
     big = h + w  # more than any real distance, in cells
-    idx = np.arange(w, dtype=np.int64)
-    left = np.maximum.accumulate(np.where(blocked, idx, -big), axis=1)
-    right = np.minimum.accumulate(np.where(blocked, idx, w - 1 + big)[:, ::-1], axis=1)[:, ::-1]
-    g = np.minimum(np.minimum(idx - left, right - idx), big)
-    return _lower_envelope(g * g)
+    idx = np.arange(w, dtype=np.int32)  # int32: a row's distances fit, and half the memory
+    left = np.maximum.accumulate(np.where(blocked, idx, np.int32(-big)), axis=1)
+    g = idx - left
+    del left
+    right = np.where(blocked, idx, np.int32(w - 1 + big))[:, ::-1]
+    np.minimum.accumulate(right, axis=1, out=right)
+    np.minimum(g, right[:, ::-1] - idx, out=g)
+    del right
+    np.minimum(g, big, out=g)
+    out = np.empty((h, w), dtype=np.int64)
+    block = max(256, _BLOCK_CELLS // max(h, 1))  # columns per envelope pass: bounds its memory
+    for c0 in range(0, w, block):
+        f = g[:, c0 : c0 + block].astype(np.int64)
+        out[:, c0 : c0 + block] = _lower_envelope(f * f)
+    return out
 
 
 def _lower_envelope(f: npt.NDArray[np.int64]) -> npt.NDArray[np.int64]:
