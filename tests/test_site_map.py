@@ -469,3 +469,15 @@ def test_a_png_header_is_checked_before_decoding_too(tmp_path):
     path = write_map(tmp_path, image="big.png")
     with pytest.raises(SaRulesError, match=re.escape("(5000 x 4000 = 20,000,000 cells;")):
         load_map(path)
+
+
+def test_transform_in_column_blocks_matches_brute_force(monkeypatch):
+    """A wide map is transformed a block of columns at a time: the blocks join seamlessly."""
+    import sa_rules.site_map as site_map
+
+    monkeypatch.setattr(site_map, "_BLOCK_CELLS", 10)  # 256 columns a block: 3 blocks
+    rng = np.random.default_rng(7)
+    blocked = rng.random((5, 600)) < 0.01
+    blocked[2, 255:258] = False
+    assert (squared_distance_to_blocked(blocked) == brute_squared(blocked)).all()
+    assert (squared_distance_to_blocked(blocked.T) == brute_squared(blocked.T)).all()
