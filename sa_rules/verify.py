@@ -1,0 +1,632 @@
+"""Proofs about a rule set with an SMT solver (z3): what ``sa-rules verify`` finds.
+
+A rule set's checked condition trees are compiled to z3 terms node by node (no text is ever
+evaluated): every fact path a typed variable (:class:`FactVars`), every tree a formula over
+them (:meth:`FactVars.term`), and the first-match order with its latches a formula per rule
+(:class:`Encoding`: ``decides(k)`` holds exactly where rule k decides, ``default_decides()``
+where the default action does). Within the facts' declared domains (:data:`DOMAINS`, from the
+pydantic models of :mod:`sa_rules.facts`) the solver then finds, with no property needed:
+
+* ``unsatisfiable``: a ``when`` or ``hold_until`` that no valuation satisfies;
+* ``dead``: a rule that can never decide, the earlier rules that together cover it named;
+* ``constant``: a sub-condition that is always true or always false where it is evaluated;
+* ``gap``: valuations where no rule decides (only the default action does), described as
+  conditions in the fact language;
+* ``unknown``: a query the solver gave up on (never reported as proven).
+
+The encoding's assumptions (docs/verify.md):
+
+* facts are finite: a float fact is a real within its declared bounds, an int fact an integer
+  within its bounds, an enumeration an integer index into its members; facts are otherwise
+  independent of each other (the relations the engine keeps between facts, such as
+  ``self.loaded`` ⇔ ``self.load == 1``, are not encoded yet), so a proof that something cannot
+  happen holds for every valuation the engine makes, while a witness may be one it never makes;
+* arithmetic is exact (real numbers, not doubles): every witness is replayed through the real
+  engine and dropped if the engine disagrees;
+* ``a / b`` is ``a / b`` where ``b != 0``, ``0`` where both are 0 (as the engine) and a fresh
+  unconstrained number where only ``b`` is 0 (the engine's ±inf is no real): a finding about a
+  condition with a divisor that can be 0 (``check`` reports it) is marked ``may``;
+* ``latched`` is an extra input: -1 (no rule held) or a rule with ``hold_until`` whose ``when``
+  can decide at all (a rule is held only after it decided).
+
+z3 is imported lazily: the rest of sa_rules never needs it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from enum import Enum
+from fractions import Fraction
+from typing import Any
+
+from pydantic import BaseModel
+
+from sa_rules.conditions import Binary, BoolChain, Call, ListLiteral, Literal, Node, PathRef, Unary
+from sa_rules.facts import NAMESPACES, default_facts
+from sa_rules.rules import RuleSet
+
+TIMEOUT_MS = 10_000
+"""The solver's time limit per query; a query that runs out is reported as ``unknown``."""
+
+# --------------------------------------------------------------------------- the fact domains
+
+
+@dataclass(frozen=True)
+class Domain:
+    """What values one fact can take: its type and its declared bounds (pydantic ``Field``
+    ``ge``/``gt``/``le``/``lt``); a float fact is also finite."""
+
+    path: str
+    type: type
+    lo: float = -math.inf
+    hi: float = math.inf
+    lo_open: bool = False
+    hi_open: bool = False
+
+    @property
+    def members(self) -> list[Enum]:
+        assert issubclass(self.type, Enum)
+        return list(self.type)
+
+    def contains(self, value: Any) -> bool:
+        """Whether ``value`` is a value of this fact (the fuzzer's run-time domain check)."""
+        t = self.type
+        if t is bool:
+            return isinstance(value, bool)
+        if issubclass(t, Enum):
+            return isinstance(value, t)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            return False
+        if t is int and not (isinstance(value, int) or float(value).is_integer()):
+            return False
+        if not math.isfinite(value):
+            return False
+        above = value > self.lo if self.lo_open else value >= self.lo
+        below = value < self.hi if self.hi_open else value <= self.hi
+        return above and below
+
+    def describe(self) -> str:
+        t = self.type
+        if t is bool:
+            return "boolean"
+        if issubclass(t, Enum):
+            return "one of " + ", ".join(repr(m.value) for m in t)
+        name = "integer" if t is int else "finite number"
+        lo = "" if self.lo == -math.inf else f"{_num(self.lo)} {'<' if self.lo_open else '≤'} "
+        hi = "" if self.hi == math.inf else f" {'<' if self.hi_open else '≤'} {_num(self.hi)}"
+        return f"{name} {lo}x{hi}" if lo or hi else name
+
+
+def _num(v: float) -> str:
+    return str(int(v)) if float(v).is_integer() else repr(v)
+
+
+def _domains(model: type[BaseModel], prefix: str) -> dict[str, Domain]:
+    out: dict[str, Domain] = {}
+    for name, info in model.model_fields.items():
+        t: Any = info.annotation
+        if isinstance(t, type) and issubclass(t, BaseModel):
+            out.update(_domains(t, f"{prefix}{name}."))
+            continue
+        bounds: dict[str, Any] = {}
+        for m in info.metadata:
+            for key in ("ge", "gt", "le", "lt"):
+                if getattr(m, key, None) is not None:
+                    bounds[key] = float(getattr(m, key))
+        lo, lo_open = (bounds["gt"], True) if "gt" in bounds else (bounds.get("ge", -math.inf), False)
+        hi, hi_open = (bounds["lt"], True) if "lt" in bounds else (bounds.get("le", math.inf), False)
+        out[prefix + name] = Domain(prefix + name, t, lo, hi, lo_open, hi_open)
+    return out
+
+
+DOMAINS: dict[str, Domain] = {
+    path: d for ns, model in NAMESPACES.items() for path, d in _domains(model, ns + ".").items()
+}
+"""Every fact path → its :class:`Domain`, from the models of :mod:`sa_rules.facts` (built once;
+the solver assumes them, so the fuzzer can check them on every tick: :func:`domain_violations`)."""
+
+
+def domain_violations(facts: Mapping[str, Any]) -> list[str]:
+    """The facts of a fact mapping outside their declared domains, one line each."""
+    return [
+        f"{path} = {facts[path]!r} is not {d.describe()}"
+        for path, d in DOMAINS.items()
+        if path in facts and not d.contains(facts[path])
+    ]
+
+
+# --------------------------------------------------------------------------- the encoding
+
+
+def z3_module() -> Any:
+    """The z3 module; ImportError when the ``verify`` extra is not installed."""
+    import z3
+
+    return z3
+
+
+def _real(z3: Any, value: float) -> Any:
+    f = Fraction(value)  # the double exactly, as the engine compares it
+    return z3.RealVal(f"{f.numerator}/{f.denominator}")
+
+
+class FactVars:
+    """One robot's facts as z3 variables, made as the trees read them (``prefix`` tells two
+    robots' apart), and the z3 term of a checked condition tree over them."""
+
+    def __init__(self, prefix: str = "") -> None:
+        self.z3 = z3_module()
+        self.prefix = prefix
+        self.vars: dict[str, Any] = {}
+        self._fresh = 0
+
+    def var(self, path: str) -> Any:
+        """The variable of fact ``path`` (Bool, Int for ints and enumerations, Real)."""
+        if path not in self.vars:
+            z3, t = self.z3, DOMAINS[path].type
+            name = self.prefix + path
+            self.vars[path] = (
+                z3.Bool(name)
+                if t is bool
+                else z3.Int(name)
+                if t is int or issubclass(t, Enum)
+                else z3.Real(name)
+            )
+        return self.vars[path]
+
+    def domain(self) -> Any:
+        """The conjunction of the domains of every variable made so far."""
+        z3, out = self.z3, []
+        for path, v in self.vars.items():
+            d = DOMAINS[path]
+            if d.type is bool:
+                continue
+            if issubclass(d.type, Enum):
+                out += [v >= 0, v < len(d.members)]
+                continue
+            if d.lo != -math.inf:
+                lo = _real(z3, d.lo) if d.type is float else int(math.ceil(d.lo))
+                out.append(v > lo if d.lo_open else v >= lo)
+            if d.hi != math.inf:
+                hi = _real(z3, d.hi) if d.type is float else int(math.floor(d.hi))
+                out.append(v < hi if d.hi_open else v <= hi)
+        return z3.And(out) if out else z3.BoolVal(True)
+
+    def term(self, node: Node) -> Any:  # noqa: C901 - one case per node kind
+        """The z3 term of a checked tree: Bool for a condition, Real for a number, Int (the
+        member's index) for an enumeration."""
+        z3 = self.z3
+        if not node.paths() and not isinstance(node, ListLiteral):
+            value = node.fn({})  # constants only: the engine's own value (finite: load checks)
+            if isinstance(value, bool):
+                return z3.BoolVal(value)
+            if isinstance(value, str):
+                raise ValueError("a string is a term only against an enumeration")
+            return _real(z3, float(value))
+        if isinstance(node, PathRef):
+            v = self.var(node.path)
+            return z3.ToReal(v) if DOMAINS[node.path].type is int else v
+        if isinstance(node, Unary):
+            inner = self.term(node.operand)
+            return z3.Not(inner) if node.op == "not" else -inner
+        if isinstance(node, BoolChain):
+            items = [self.term(i) for i in node.items]
+            return z3.And(items) if node.op == "and" else z3.Or(items)
+        if isinstance(node, Call):
+            args = [self.term(a) for a in node.args]
+            if node.name == "abs":
+                return z3.If(args[0] >= 0, args[0], -args[0])
+            out = args[0]
+            for a in args[1:]:
+                out = z3.If(a < out, a, out) if node.name == "min" else z3.If(a > out, a, out)
+            return out
+        assert isinstance(node, Binary)
+        if node.op == "in":
+            assert isinstance(node.right, ListLiteral)
+            return z3.Or([self._equal(node.left, item) for item in node.right.items])
+        if node.op in ("==", "!="):
+            eq = self._equal(node.left, node.right)
+            return eq if node.op == "==" else z3.Not(eq)
+        a, b = self.term(node.left), self.term(node.right)
+        if node.op == "/":
+            self._fresh += 1
+            at_zero = z3.Real(f"{self.prefix}/0#{self._fresh}")  # the engine's ±inf: no real
+            return z3.If(b != 0, a / b, z3.If(a == 0, _real(z3, 0.0), at_zero))
+        return {
+            "+": lambda: a + b,
+            "-": lambda: a - b,
+            "*": lambda: a * b,
+            "<": lambda: a < b,
+            "<=": lambda: a <= b,
+            ">": lambda: a > b,
+            ">=": lambda: a >= b,
+        }[node.op]()
+
+    def _equal(self, left: Node, right: Node) -> Any:
+        """``left == right``, a string literal against an enumeration as the member's index."""
+        for enum_side, lit in ((left, right), (right, left)):
+            if isinstance(lit, Literal) and isinstance(lit.value, str) and enum_side.paths():
+                members = [m.value for m in enum_side.type]
+                return self.term(enum_side) == members.index(lit.value)
+        return self.term(left) == self.term(right)
+
+    def value(self, model: Any, path: str) -> Any:
+        """The engine's value of fact ``path`` in a z3 model."""
+        z3, d = self.z3, DOMAINS[path]
+        v = model.eval(self.vars[path], model_completion=True)
+        if d.type is bool:
+            return z3.is_true(v)
+        if issubclass(d.type, Enum):
+            return d.members[v.as_long()]
+        if d.type is int:
+            return v.as_long()
+        if z3.is_algebraic_value(v):
+            v = v.approx(20)
+        return float(Fraction(v.numerator_as_long(), v.denominator_as_long()))
+
+    def facts(self, model: Any) -> dict[str, Any]:
+        """A full fact mapping: the model's values of the facts read, defaults elsewhere."""
+        return default_facts({p: self.value(model, p) for p in self.vars})
+
+    def witness(self, model: Any) -> dict[str, Any]:
+        """The model's values of the facts read, JSON-friendly (enumerations as their names)."""
+        out = {}
+        for p in sorted(self.vars):
+            v = self.value(model, p)
+            out[p] = v.value if isinstance(v, Enum) else v
+        return out
+
+
+class Encoding:
+    """A rule set's first-match decision over one robot's facts (``facts``) and latch.
+
+    ``latched`` is an Int: -1 (no rule held) or the index of a rule in ``latchable`` (default:
+    every rule with ``hold_until``). For two robots, make two encodings over two
+    :class:`FactVars` with distinct prefixes (and ``latch_name``s).
+    """
+
+    def __init__(
+        self,
+        ruleset: RuleSet,
+        facts: FactVars | None = None,
+        latchable: set[int] | None = None,
+        latch_name: str = "latched",
+    ) -> None:
+        self.ruleset = ruleset
+        self.facts = facts if facts is not None else FactVars()
+        z3 = self.z3 = self.facts.z3
+        self.latched = z3.Int(self.facts.prefix + latch_name)
+        rules = ruleset.rules
+        self.when = [self.facts.term(r.when.tree) for r in rules]
+        self.hold = [
+            self.facts.term(r.hold_until.tree) if r.hold_until is not None else None for r in rules
+        ]
+        holding = {k for k, h in enumerate(self.hold) if h is not None}
+        self.latchable = holding if latchable is None else latchable & holding
+
+    def latch_domain(self) -> Any:
+        z3 = self.z3
+        return z3.Or([self.latched == -1] + [self.latched == k for k in sorted(self.latchable)])
+
+    def domain(self) -> Any:
+        """The facts' domains and the latch's."""
+        return self.z3.And(self.facts.domain(), self.latch_domain())
+
+    def carries(self, k: int) -> Any:
+        """Rule k is held and its release does not hold."""
+        hold = self.hold[k]
+        if hold is None or k not in self.latchable:
+            return self.z3.BoolVal(False)
+        return self.z3.And(self.latched == k, self.z3.Not(hold))
+
+    def fires(self, k: int) -> Any:
+        """Rule k decides if it is reached: its ``when`` holds or it carries its latch."""
+        return self.z3.Or(self.when[k], self.carries(k))
+
+    def reached(self, k: int) -> Any:
+        """No rule before k decides."""
+        return self.z3.And([self.z3.Not(self.fires(j)) for j in range(k)])
+
+    def decides(self, k: int) -> Any:
+        """The formula under which rule k decides."""
+        return self.z3.And(self.reached(k), self.fires(k))
+
+    def default_decides(self) -> Any:
+        return self.reached(len(self.when))
+
+    def decision(self) -> Any:
+        """The deciding rule's index (-1: the default action) as one nested if-then-else."""
+        out = self.z3.IntVal(-1)
+        for k in reversed(range(len(self.when))):
+            out = self.z3.If(self.fires(k), k, out)
+        return out
+
+
+# --------------------------------------------------------------------------- findings
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One thing ``verify`` found about a rule set."""
+
+    kind: str
+    """unsatisfiable | dead | constant | gap | unknown"""
+    message: str
+    rule: str | None = None
+    """The rule it is about (None: the rule set, e.g. a gap)."""
+    key: str | None = None
+    """when | hold_until, where it matters."""
+    cover: tuple[str, ...] = ()
+    """dead: the earlier rules that together cover the rule."""
+    expr: str | None = None
+    """constant: the sub-condition's source; gap: the condition under which no rule decides."""
+    value: bool | None = None
+    """constant: the value it always has."""
+    witness: dict[str, Any] | None = None
+    """Fact values (the facts read) that show it, replayed through the engine."""
+    certain: bool = True
+    """False: a divisor that can be 0 is involved, so the finding may not hold (docs)."""
+
+    def as_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"kind": self.kind, "message": self.message}
+        for key in ("rule", "key", "expr", "value", "witness"):
+            if getattr(self, key) is not None:
+                out[key] = getattr(self, key)
+        if self.cover:
+            out["cover"] = list(self.cover)
+        if not self.certain:
+            out["certain"] = False
+        return out
+
+
+@dataclass
+class Report:
+    name: str
+    source: str
+    findings: list[Finding] = field(default_factory=list)
+
+    def as_json(self) -> dict[str, Any]:
+        return {
+            "rules": self.name,
+            "file": self.source,
+            "findings": [f.as_json() for f in self.findings],
+        }
+
+
+def _src(text: str, node: Node) -> str:
+    return " ".join(text[node.start : node.end].split())
+
+
+class _Verifier:
+    def __init__(self, ruleset: RuleSet, timeout_ms: int) -> None:
+        self.rs = ruleset
+        z3 = self.z3 = z3_module()
+        self.solver = z3.Solver()
+        self.solver.set("timeout", timeout_ms)
+        self.findings: list[Finding] = []
+        enc = Encoding(ruleset)
+        self.solver.add(enc.facts.domain())
+        # a rule is held only once it decided, and it first decides through its `when`
+        # (where no earlier rule's `when` holds: any other latch only blocks it)
+        self.latchable = {
+            k
+            for k in enc.latchable
+            if self.sat(enc.latched == -1, enc.reached(k), enc.when[k]) == "sat"
+        }
+        self.enc = Encoding(ruleset, enc.facts, self.latchable)
+        self.solver.add(self.enc.latch_domain())
+        self.may = [
+            bool(r.when.divisors or (r.hold_until is not None and r.hold_until.divisors))
+            for r in ruleset.rules
+        ]
+
+    def sat(self, *formulas: Any, assumptions: tuple[Any, ...] = ()) -> str:
+        s = self.solver
+        s.push()
+        s.add(*formulas)
+        result = str(s.check(*assumptions))
+        if result == "sat":
+            self.model = s.model()
+        elif result == "unsat":
+            self.core = s.unsat_core()
+        s.pop()
+        return result
+
+    def unknown(self, what: str, rule: str | None = None) -> None:
+        self.findings.append(
+            Finding("unknown", f"the solver gave up on {what} (time limit)", rule=rule)
+        )
+
+    def run(self) -> list[Finding]:
+        self.unsatisfiable()
+        self.dead()
+        self.constants()
+        self.gaps()
+        return self.findings
+
+    # -- unsatisfiable conditions
+
+    def unsatisfiable(self) -> None:
+        self.unsat_when: set[int] = set()
+        for k, rule in enumerate(self.rs.rules):
+            for key, cond, term in (
+                ("when", rule.when, self.enc.when[k]),
+                ("hold_until", rule.hold_until, self.enc.hold[k]),
+            ):
+                if cond is None:
+                    continue
+                result = self.sat(term)
+                if result == "unknown":
+                    self.unknown(f"rule '{rule.id}' {key}", rule.id)
+                if result != "unsat":
+                    continue
+                if key == "when":
+                    self.unsat_when.add(k)
+                what = "never holds" if key == "when" else "never holds: the latch never releases"
+                self.findings.append(
+                    Finding(
+                        "unsatisfiable",
+                        f"rule '{rule.id}': {key} '{_src(cond.text, cond.tree)}' {what}",
+                        rule=rule.id,
+                        key=key,
+                        expr=_src(cond.text, cond.tree),
+                        certain=not self.may[k],
+                    )
+                )
+
+    # -- rules that never decide
+
+    def dead(self) -> None:
+        z3, enc, rules = self.z3, self.enc, self.rs.rules
+        self.dead_rules: set[int] = set()
+        for k, rule in enumerate(rules):
+            if k in self.unsat_when or k == 0:
+                continue
+            track = [z3.Bool(f"reaches#{j}") for j in range(k)]
+            guards = [z3.Implies(track[j], z3.Not(enc.fires(j))) for j in range(k)]
+            result = self.sat(enc.fires(k), *guards, assumptions=tuple(track))
+            if result == "unknown":
+                self.unknown(f"whether rule '{rule.id}' can decide", rule.id)
+            if result != "unsat":
+                continue
+            self.dead_rules.add(k)
+            core = {str(c) for c in self.core}
+            cover = [j for j in range(k) if str(track[j]) in core]
+            for j in reversed(list(cover)):  # greedily: drop a rule while the rest still covers
+                rest = tuple(track[i] for i in cover if i != j)
+                if self.sat(enc.fires(k), *guards, assumptions=rest) == "unsat":
+                    cover.remove(j)
+            names = [rules[j].id for j in cover]
+            quoted = ", ".join(f"'{n}'" for n in names)
+            self.findings.append(
+                Finding(
+                    "dead",
+                    f"rule '{rule.id}' can never decide: "
+                    + (
+                        f"{quoted} come{'s' * (len(names) == 1)} first and "
+                        + ("hold" if len(names) == 1 else "together hold")
+                        + " wherever it does"
+                    ),
+                    rule=rule.id,
+                    key="when",
+                    cover=tuple(names),
+                    certain=not any(self.may[j] for j in [*cover, k]),
+                )
+            )
+
+    # -- constant sub-conditions
+
+    def constants(self) -> None:
+        z3, enc = self.z3, self.enc
+        for k, rule in enumerate(self.rs.rules):
+            if k in self.unsat_when or k in self.dead_rules:
+                continue
+            reached = enc.reached(k)
+            self.walk(k, "when", rule.when.text, rule.when.tree, reached, True)
+            if rule.hold_until is not None and k in self.latchable:
+                ctx = z3.And(reached, z3.Not(enc.when[k]), enc.latched == k)
+                self.walk(k, "hold_until", rule.hold_until.text, rule.hold_until.tree, ctx, True)
+
+    def walk(self, k: int, key: str, text: str, node: Node, ctx: Any, root: bool) -> None:
+        """Report the outermost boolean nodes that are constant where they are evaluated
+        (``ctx``: the rule reached, the earlier clauses of a chain holding or failing)."""
+        z3, rule = self.z3, self.rs.rules[k]
+        term = self.enc.facts.term(node)
+        if self.sat(ctx) != "sat":
+            return  # not reached at all: what makes it so is reported
+        always: bool | None = None
+        if self.sat(ctx, z3.Not(term)) == "unsat":
+            always = True
+        elif not root and self.sat(ctx, term) == "unsat":
+            always = False  # (a whole condition never true where reached: dead or unsatisfiable)
+        if always is not None:
+            where = "where it is evaluated" + (" (no earlier rule decides)" if root else "")
+            expr = _src(text, node)
+            self.findings.append(
+                Finding(
+                    "constant",
+                    f"rule '{rule.id}' {key}: '{expr}' is always {str(always).lower()} {where}",
+                    rule=rule.id,
+                    key=key,
+                    expr=expr,
+                    value=always,
+                    certain=not self.may[k],
+                )
+            )
+            return
+        if isinstance(node, BoolChain):
+            before: list[Any] = []
+            for item in node.items:
+                self.walk(k, key, text, item, z3.And(ctx, *before), False)
+                t = self.enc.facts.term(item)
+                before.append(t if node.op == "and" else z3.Not(t))
+        elif isinstance(node, Unary) and node.op == "not":
+            self.walk(k, key, text, node.operand, ctx, False)
+        elif isinstance(node, Binary) and node.op in ("==", "!="):
+            for side in (node.left, node.right):
+                if side.type is bool and side.paths():
+                    self.walk(k, key, text, side, ctx, False)
+
+    # -- gaps: where only the default action decides
+
+    def gaps(self) -> None:
+        """One finding when some valuation with no rule held is decided by the default action:
+        the exact set of them, as the negations of the rules' ``when`` (those implied by the
+        others dropped), and one witness valuation."""
+        z3, enc, rules = self.z3, self.enc, self.rs.rules
+        no_latch = enc.latched == -1
+        result = self.sat(no_latch, enc.default_decides())
+        if result == "unknown":
+            self.unknown("the gaps")
+        if result != "sat":
+            return
+        model = self.model
+        witness = enc.facts.witness(model)
+        replayed = self.rs.first_match(enc.facts.facts(model), None).rule is None
+        needed = list(range(len(rules)))
+        for k in reversed(range(len(rules))):  # drop a rule whose negation the others imply
+            rest = [z3.Not(enc.when[j]) for j in needed if j != k]
+            if self.sat(no_latch, *rest, enc.when[k]) == "unsat":
+                needed.remove(k)
+        expr = " and ".join(_negate(rules[k].when.text, rules[k].when.tree) for k in needed)
+        self.findings.append(
+            Finding(
+                "gap",
+                f"no rule decides when {expr or 'true'} (with no rule held: the default "
+                f"action '{self.rs.default_action.value}' decides)",
+                expr=expr or "true",
+                witness=witness if replayed else None,
+                certain=replayed and not any(self.may),
+            )
+        )
+
+
+def _negate(text: str, node: Node) -> str:
+    """``not (node)`` as the fact language writes it, the negation pushed into ``not``, a
+    comparison and an ``or`` chain."""
+    if isinstance(node, Unary) and node.op == "not":
+        inner = node.operand
+        src = _src(text, inner)
+        return src if isinstance(inner, (PathRef, Binary, Literal)) or src.startswith("(") else f"({src})"
+    if isinstance(node, PathRef):
+        return f"not {node.path}"
+    if isinstance(node, Binary) and node.op in _NEGATE:
+        return f"{_src(text, node.left)} {_NEGATE[node.op]} {_src(text, node.right)}"
+    if isinstance(node, BoolChain) and node.op == "or":
+        return " and ".join(_negate(text, i) for i in node.items)
+    src = _src(text, node)
+    return f"not {src}" if src.startswith("(") and src.endswith(")") else f"not ({src})"
+
+
+_NEGATE = {"<": ">=", "<=": ">", ">": "<=", ">=": "<", "==": "!=", "!=": "=="}
+
+
+def _fmt_witness(witness: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k} = {v!r}" for k, v in witness.items())
+
+
+def verify(ruleset: RuleSet, timeout_ms: int = TIMEOUT_MS) -> Report:
+    """Everything ``verify`` finds about a rule set without a property (see the module doc)."""
+    return Report(ruleset.name, ruleset.source, _Verifier(ruleset, timeout_ms).run())
