@@ -10,7 +10,7 @@ from pathlib import Path
 
 import click
 
-from cli import generality, ros
+from cli import generality, ros, verify
 from cli.options import (
     distinct,
     engine_option,
@@ -573,5 +573,6 @@ for command in (
     generality.fuzz,
     ros.replay,
     ros.bridge,
+    verify.verify,
 ):
     main.add_command(command)

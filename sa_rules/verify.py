@@ -450,6 +450,7 @@ class _Verifier:
 
     def unsatisfiable(self) -> None:
         self.unsat_when: set[int] = set()
+        self.unsat_hold: set[int] = set()
         for k, rule in enumerate(self.rs.rules):
             for key, cond, term in (
                 ("when", rule.when, self.enc.when[k]),
@@ -462,8 +463,7 @@ class _Verifier:
                     self.unknown(f"rule '{rule.id}' {key}", rule.id)
                 if result != "unsat":
                     continue
-                if key == "when":
-                    self.unsat_when.add(k)
+                (self.unsat_when if key == "when" else self.unsat_hold).add(k)
                 what = "never holds" if key == "when" else "never holds: the latch never releases"
                 self.findings.append(
                     Finding(
@@ -525,7 +525,7 @@ class _Verifier:
                 continue
             reached = enc.reached(k)
             self.walk(k, "when", rule.when.text, rule.when.tree, reached, True)
-            if rule.hold_until is not None and k in self.latchable:
+            if rule.hold_until is not None and k in self.latchable and k not in self.unsat_hold:
                 ctx = z3.And(reached, z3.Not(enc.when[k]), enc.latched == k)
                 self.walk(k, "hold_until", rule.hold_until.text, rule.hold_until.tree, ctx, True)
 
