@@ -115,8 +115,12 @@ def _domains(model: type[BaseModel], prefix: str) -> dict[str, Domain]:
             for key in ("ge", "gt", "le", "lt"):
                 if getattr(m, key, None) is not None:
                     bounds[key] = float(getattr(m, key))
-        lo, lo_open = (bounds["gt"], True) if "gt" in bounds else (bounds.get("ge", -math.inf), False)
-        hi, hi_open = (bounds["lt"], True) if "lt" in bounds else (bounds.get("le", math.inf), False)
+        lo, lo_open = (
+            (bounds["gt"], True) if "gt" in bounds else (bounds.get("ge", -math.inf), False)
+        )
+        hi, hi_open = (
+            (bounds["lt"], True) if "lt" in bounds else (bounds.get("le", math.inf), False)
+        )
         out[prefix + name] = Domain(prefix + name, t, lo, hi, lo_open, hi_open)
     return out
 
@@ -537,12 +541,13 @@ class _Verifier:
         if self.sat(ctx) != "sat":
             return  # not reached at all: what makes it so is reported
         always: bool | None = None
-        if self.sat(ctx, z3.Not(term)) == "unsat":
+        # a whole `when` is tested alone (true wherever reached is only an 'else' rule)
+        if self.sat(z3.BoolVal(True) if root else ctx, z3.Not(term)) == "unsat":
             always = True
         elif not root and self.sat(ctx, term) == "unsat":
             always = False  # (a whole condition never true where reached: dead or unsatisfiable)
         if always is not None:
-            where = "where it is evaluated" + (" (no earlier rule decides)" if root else "")
+            where = "for every valuation" if root else "where it is evaluated"
             expr = _src(text, node)
             self.findings.append(
                 Finding(
@@ -563,7 +568,7 @@ class _Verifier:
                 t = self.enc.facts.term(item)
                 before.append(t if node.op == "and" else z3.Not(t))
         elif isinstance(node, Unary) and node.op == "not":
-            self.walk(k, key, text, node.operand, ctx, False)
+            self.walk(k, key, text, node.operand, ctx, root)  # (`not` of a whole condition)
         elif isinstance(node, Binary) and node.op in ("==", "!="):
             for side in (node.left, node.right):
                 if side.type is bool and side.paths():
@@ -609,7 +614,11 @@ def _negate(text: str, node: Node) -> str:
     if isinstance(node, Unary) and node.op == "not":
         inner = node.operand
         src = _src(text, inner)
-        return src if isinstance(inner, (PathRef, Binary, Literal)) or src.startswith("(") else f"({src})"
+        return (
+            src
+            if isinstance(inner, (PathRef, Binary, Literal)) or src.startswith("(")
+            else f"({src})"
+        )
     if isinstance(node, PathRef):
         return f"not {node.path}"
     if isinstance(node, Binary) and node.op in _NEGATE:

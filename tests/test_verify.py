@@ -1,0 +1,284 @@
+"""`sa-rules verify`: each finding on a planted rule set and not on its fixed variant, the shipped
+rule sets, the CLI, and the encoding's agreement with the engine on random valuations."""
+
+from __future__ import annotations
+
+import json
+import sys
+from enum import Enum
+from pathlib import Path
+
+import pytest
+
+z3 = pytest.importorskip("z3")
+
+from click.testing import CliRunner  # noqa: E402
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from cli.main import main  # noqa: E402
+from sa_rules.facts import default_facts  # noqa: E402
+from sa_rules.rules import RuleSet, load_rules, parse_rules  # noqa: E402
+from sa_rules.verify import DOMAINS, Encoding, domain_violations, verify  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def rules(*specs: tuple, default: str = "yield") -> RuleSet:
+    """A rule set r0, r1, ... of (when, action[, hold_until]) in this order."""
+    body = ""
+    for i, (when, action, *hold) in enumerate(specs):
+        body += f'  - id: r{i}\n    description: d\n    action: {action}\n    when: "{when}"\n'
+        if hold:
+            body += f'    hold_until: "{hold[0]}"\n'
+    return parse_rules(f"name: planted\nrules:\n{body}default_action: {default}\n")
+
+
+def found(rs: RuleSet, kind: str) -> list:
+    return [f for f in verify(rs).findings if f.kind == kind]
+
+
+# --------------------------------------------------------------------------- the domain table
+
+
+def test_domains_from_the_fact_models():
+    assert DOMAINS["self.load"].type is int and (
+        DOMAINS["self.load"].lo,
+        DOMAINS["self.load"].hi,
+    ) == (0, 1)
+    assert DOMAINS["self.rank"].lo == 1 and DOMAINS["projection.cost"].hi == 3
+    assert issubclass(DOMAINS["self.arm"].type, Enum)
+    assert domain_violations(default_facts()) == []
+    bad = default_facts({"self.urgency": 1.5, "self.rank": 0})
+    assert [v.split(" ")[0] for v in domain_violations(bad)] == ["self.urgency", "self.rank"]
+
+
+# --------------------------------------------------------------------------- findings
+
+
+def test_unsatisfiable_when_and_hold_until():
+    rs = rules(
+        ("self.loaded and not self.loaded", "wait"),
+        ("self.load > 1", "wait"),
+        ("self.loaded", "wait", "self.at_goal and not self.at_goal"),
+    )
+    got = {(f.rule, f.key) for f in found(rs, "unsatisfiable")}
+    assert got == {("r0", "when"), ("r1", "when"), ("r2", "hold_until")}
+    fixed = rules(
+        ("self.loaded and not self.at_goal", "wait"),
+        ("self.load >= 1", "wait"),
+        ("self.loaded", "wait", "self.at_goal"),
+    )
+    assert found(fixed, "unsatisfiable") == []
+
+
+def test_a_rule_shadowed_by_the_union_of_two_earlier_ones_check_misses():
+    text_rules = [
+        ("self.at_goal and self.v_mps > 1", "yield"),  # needless for the cover
+        ("self.loaded and self.urgency > 0.5", "wait"),
+        ("self.loaded and self.urgency <= 0.5", "yield"),
+        ("self.loaded and self.zone.approaching", "proceed"),
+    ]
+    (dead,) = found(rules(*text_rules), "dead")
+    assert dead.rule == "r3" and dead.cover == ("r1", "r2")
+    assert "'r1', 'r2'" in dead.message
+    # the fixed variant: urgency == 0.5 is left to the last rule
+    fixed = rules(*text_rules[:2], ("self.loaded and self.urgency < 0.5", "yield"), text_rules[3])
+    assert found(fixed, "dead") == []
+
+
+def test_check_does_not_see_the_union(tmp_path):
+    from sim.checks import check_file
+
+    path = tmp_path / "union.yaml"
+    path.write_text(
+        "name: union\nrules:\n"
+        "  - {id: a, description: d, action: wait, when: self.loaded and self.urgency > 0.5}\n"
+        "  - {id: b, description: d, action: yield, when: self.loaded and self.urgency <= 0.5}\n"
+        "  - {id: c, description: d, action: proceed, when: self.loaded and self.at_goal}\n"
+    )
+    assert check_file(path) == []
+    (dead,) = found(load_rules(path), "dead")
+    assert (dead.rule, dead.cover) == ("c", ("a", "b"))
+
+
+def test_constant_sub_conditions():
+    rs = rules(
+        ("self.loaded and (self.at_goal or not self.at_goal)", "wait"),
+        ("self.v_mps >= 0 or self.v_mps < 0", "yield"),
+    )
+    got = {(f.rule, f.expr, f.value) for f in found(rs, "constant")}
+    assert got == {
+        ("r0", "(self.at_goal or not self.at_goal)", True),
+        ("r1", "self.v_mps >= 0 or self.v_mps < 0", True),
+    }
+    fixed = rules(
+        ("self.loaded and (self.at_goal or self.v_mps > 0)", "wait"),
+        ("self.v_mps >= 0 or self.v_mps < -1", "yield"),
+    )
+    assert found(fixed, "constant") == []
+
+
+def test_a_clause_the_earlier_rules_make_constant():
+    rs = rules(("self.loaded", "wait"), ("not self.loaded and self.at_goal", "proceed"))
+    (c,) = found(rs, "constant")
+    assert (c.rule, c.expr, c.value) == ("r1", "not self.loaded", True)
+    # an 'else' rule, true wherever it is reached, is no finding
+    assert verify(rules(("self.loaded", "wait"), ("not self.loaded", "proceed"))).findings == []
+
+
+def test_a_gap_in_a_two_rule_set_is_described_and_replays():
+    rs = rules(("self.loaded", "wait"), ("self.at_goal", "proceed"))
+    (gap,) = found(rs, "gap")
+    assert gap.expr == "not self.loaded and not self.at_goal"
+    assert rs.first_match(default_facts(gap.witness), None).rule is None
+    assert found(rules(("self.loaded", "wait"), ("not self.loaded", "proceed")), "gap") == []
+
+
+def test_a_gap_with_numbers_enumerations_and_division():
+    rs = rules(
+        ("self.arm in ['sensing', 'waiting']", "yield"),
+        ("self.held_s > 0 and self.v_mps / self.held_s > 1", "wait"),
+        ("abs(self.v_mps) < 0.5 and max(self.urgency, self.load) >= 1", "proceed"),
+    )
+    (gap,) = found(rs, "gap")
+    assert rs.first_match(default_facts(gap.witness), None).rule is None and gap.certain
+
+
+def test_a_divisor_that_can_be_0_makes_a_finding_may():
+    rs = rules(("self.v_mps / self.held_s > 1 and not self.loaded", "wait"))
+    (gap,) = found(rs, "gap")
+    assert not gap.certain
+
+
+def test_latches():
+    rs = rules(
+        ("self.zone.approaching and not self.zone.admitted", "wait", "self.zone.admitted"),
+        ("self.at_goal", "proceed"),
+        ("not self.at_goal", "yield"),
+    )
+    enc = Encoding(rs)
+    s = z3.Solver()
+    # r0 decides, through its latch, where its `when` does not hold
+    s.add(enc.domain(), enc.decides(0), z3.Not(enc.when[0]))
+    assert s.check() == z3.sat
+    facts = enc.facts.facts(s.model())
+    assert rs.first_match(facts, "r0").rule == "r0" and not rs.rules[0].when(facts)
+    assert verify(rs).findings == []
+    # a rule whose `when` never holds is never held either: unsatisfiable, not latchable
+    never = rules(("self.loaded and not self.loaded", "wait", "self.at_goal"), ("true", "proceed"))
+    kinds = [(f.kind, f.rule) for f in verify(never).findings]
+    assert kinds == [("unsatisfiable", "r0"), ("constant", "r1")]
+
+
+# --------------------------------------------------------------------------- the shipped rule sets
+
+
+@pytest.mark.parametrize("name", ["independent", "fixed_priority", "situation_aware"])
+def test_shipped_rule_sets_have_one_gap_a_robot_at_its_goal(name):
+    rs = load_rules(ROOT / "rules" / f"{name}.yaml")
+    (gap,) = verify(rs).findings
+    assert gap.kind == "gap" and gap.certain
+    assert gap.expr.endswith("self.at_goal") and gap.witness["self.at_goal"] is True
+    assert rs.first_match(default_facts(gap.witness), None).rule is None
+
+
+# --------------------------------------------------------------------------- the CLI
+
+
+def run(*args: str):
+    return CliRunner().invoke(main, ["verify", *args])
+
+
+def test_cli_exit_codes_and_json(tmp_path):
+    clean = tmp_path / "clean.yaml"
+    clean.write_text(
+        "name: clean\nrules:\n"
+        "  - {id: a, description: d, action: wait, when: self.loaded}\n"
+        "  - {id: b, description: d, action: proceed, when: not self.loaded}\n"
+    )
+    assert run(str(clean)).exit_code == 0
+    r = run("independent", "situation_aware", "--format", "json")
+    assert r.exit_code == 1
+    doc = json.loads(r.output)
+    assert doc["found"] == 2 and [s["rules"] for s in doc["rule_sets"]] == [
+        "independent",
+        "situation_aware",
+    ]
+    assert doc["rule_sets"][0]["findings"][0]["expr"] == "self.at_goal"
+    assert "gap" in run("independent").output
+    bad = run("no_such_rules")
+    assert bad.exit_code == 2 and "unknown rule set" in bad.output
+
+
+def test_cli_without_z3(monkeypatch):
+    monkeypatch.setitem(sys.modules, "z3", None)
+    r = run("independent")
+    assert (
+        r.exit_code == 2 and r.output.strip() == "verify needs z3: pip install 'sa-rules[verify]'"
+    )
+
+
+# --------------------------------------------------------------------------- agreement with the engine
+
+MIXED = rules(
+    ("self.arm == 'sensing' and not self.at_goal", "yield"),
+    ("self.route.blocked and self.route.obstacles >= 2", "recover", "not self.route.blocked"),
+    ("self.held_s > 0 and self.v_mps / self.held_s > 1", "wait"),
+    ("abs(self.v_mps - other.v_mps) < 0.5 and min(self.urgency, other.urgency) >= 0.5", "wait"),
+    (
+        "max(self.load, self.urgency) * 2 - self.rank > 0 or self.action in ['wait', 'yield']",
+        "proceed",
+        "self.at_goal",
+    ),
+    ("-self.v_mps <= 0.25 and self.loaded != other.loaded", "yield"),
+)
+SETS = [MIXED] + [
+    load_rules(ROOT / "rules" / f"{n}.yaml") for n in ("fixed_priority", "situation_aware")
+]
+_QUARTERS = st.integers(-8, 8).map(lambda i: i / 4)  # exact binary fractions: no rounding
+
+
+def _value(path: str):
+    d = DOMAINS[path]
+    if d.type is bool:
+        return st.booleans()
+    if issubclass(d.type, Enum):
+        return st.sampled_from(list(d.type))
+    lo = -2 if d.lo == -float("inf") else d.lo
+    hi = 4 if d.hi == float("inf") else d.hi
+    if d.type is int:
+        return st.integers(int(lo), int(hi))
+    return _QUARTERS.filter(lambda v: lo <= v <= hi)
+
+
+@st.composite
+def cases(draw):
+    rs = draw(st.sampled_from(SETS))
+    facts = {p: draw(_value(p)) for p in sorted(rs.reads)}
+    latched = draw(st.sampled_from([None, *sorted(rs.latching)]))
+    return rs, facts, latched
+
+
+_ENCODINGS = {id(rs): Encoding(rs) for rs in SETS}
+
+
+@settings(max_examples=150, deadline=None)
+@given(cases())
+def test_the_encoding_decides_as_the_engine(case):
+    rs, facts, latched = case
+    enc = _ENCODINGS[id(rs)]
+    pairs = [(enc.latched, z3.IntVal(-1 if latched is None else rs.ids.index(latched)))]
+    for path, var in enc.facts.vars.items():
+        v = facts[path]
+        if DOMAINS[path].type is bool:
+            pairs.append((var, z3.BoolVal(v)))
+        elif isinstance(v, Enum):
+            pairs.append((var, z3.IntVal(list(type(v)).index(v))))
+        elif DOMAINS[path].type is int:
+            pairs.append((var, z3.IntVal(v)))
+        else:
+            pairs.append((var, z3.RealVal(str(v))))
+    got = z3.simplify(z3.substitute(enc.decision(), *pairs)).as_long()
+    decision = rs.first_match(default_facts(facts), latched)
+    assert (rs.ids[got] if got >= 0 else None) == decision.rule
