@@ -39,6 +39,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from enum import Enum
 from fractions import Fraction
+from pathlib import Path
 from typing import Any
 
 from pydantic import BaseModel
@@ -394,7 +395,7 @@ class Report:
     def as_json(self) -> dict[str, Any]:
         return {
             "rules": self.name,
-            "file": self.source,
+            "file": Path(self.source).name,
             "findings": [f.as_json() for f in self.findings],
         }
 
