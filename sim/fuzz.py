@@ -55,6 +55,9 @@ Invariants checked on every tick of every trial (see :class:`Checker`):
   filtering it against the other robots' *executed* commands instead of their requested ones.
 * ``finite``: no NaN or infinity in poses, commands, verdicts, the situation state (walked
   field by field), or the trial record (walked as JSON, and ``json.dumps(allow_nan=False)``).
+* ``domain``: every fact a robot's rules could read lies in its declared domain
+  (:data:`sa_rules.verify.DOMAINS`: its type, finite, within its ``Field`` bounds), which is
+  what ``sa-rules verify`` assumes of the facts (ticks of the scalar engine, which carry them).
 * ``determinism``: a rerun of the same (layout seed, policy), without an observer, gives an
   ``==`` record with identical JSON text. Across worker counts: the printed digest of all records
   does not depend on --workers.
@@ -85,6 +88,7 @@ from sa_rules.loading import Located
 from sa_rules.motion import STOP, Command, Pose, step
 from sa_rules.rules import RuleSet, load_rules, parse_rules
 from sa_rules.safety import Verdict, filter_command
+from sa_rules.verify import domain_violations
 from sim.catalog import PAPER_METHODS, resolve
 from sim.scenario import Scenario, ScenarioFile, geometry_problems
 from sim.trial import Tick, run_trial, trial_rng
@@ -113,7 +117,9 @@ rules:
 default_action: yield
 """
 """The back-off fuzz policy's rule set (not shipped: it lives here, not in rules/)."""
-INVARIANTS = ("distance", "obstacle", "wall", "command", "idempotent", "finite", "determinism")
+INVARIANTS = (
+    "distance", "obstacle", "wall", "command", "idempotent", "finite", "domain", "determinism",
+)  # fmt: skip
 TIMEOUT_S = 20.0
 WORKSPACE = 4.0
 TOL = 1e-9
@@ -523,6 +529,9 @@ def run_method(
             {"state": t.state, "nominal": t.nominal},
             {r: e.decision.action for r, e in t.evaluations.items()},
         )
+        for r, e in t.evaluations.items():  # what `sa-rules verify` assumes of every fact
+            for problem in domain_violations(e.facts):
+                checker[0].fail("domain", t.tick, f"{r}: {problem}")
 
     rec = run_trial(scenario, policy_rules(method), seed=layout_seed, trial=0, observer=observe)
     if not checker:  # no tick ran (cannot happen for valid fuzz layouts; keep the check honest)

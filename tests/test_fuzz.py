@@ -175,7 +175,7 @@ def test_campaign_plan_and_cli():
     assert "fuzz: 15 trials = 3 random layouts" in out
     assert "trials by robot count: 2 robots 10, 3 robots 5" in out
     assert (
-        "violations: distance 0, obstacle 0, wall 0, command 0, idempotent 0, finite 0, determinism 0"
+        "violations: distance 0, obstacle 0, wall 0, command 0, idempotent 0, finite 0, domain 0, determinism 0"
         in out
     )
     assert "requested actions (robot-ticks):" in out and "back_off coverage: requested on" in out
@@ -529,3 +529,16 @@ def test_a_policy_without_a_layout_is_refused_in_one_line():
     res = CliRunner().invoke(main, ["fuzz", "--policy", "adversarial"])
     assert res.exit_code == 2
     assert res.stderr == "error: --policy: needs --layout SEED (the layout to replay)\n"
+
+
+def test_a_fact_outside_its_domain_is_flagged(monkeypatch):
+    """The domain check reads the facts of every tick: an impossible domain is caught."""
+    import dataclasses
+
+    from sa_rules import verify
+
+    d = verify.DOMAINS["self.distance_m"]
+    monkeypatch.setitem(verify.DOMAINS, "self.distance_m", dataclasses.replace(d, hi=-1.0))
+    rec, chk, _ = fz.run_method(fz.make_layout(0, TIMEOUT_S), "situation_aware", 0)
+    assert chk.violations["domain"] > 0
+    assert any(m.startswith("domain: tick 0: r1: self.distance_m = ") for m in chk.messages)
