@@ -68,6 +68,60 @@ class RuleSpec(_Strict):
         return ("true" if v else "false") if isinstance(v, bool) else v
 
 
+PROPERTY_KINDS = ("never", "always", "never_both", "exactly_one")
+"""The verdict keys of a property, exactly one per property (the last two: pair only)."""
+
+
+class PropertySpec(_Strict):
+    """A property ``sa-rules verify`` proves of the rule set (docs/verify.md): where ``when``
+    holds, the decision is ``never`` one of some actions, or ``always`` one of them."""
+
+    id: RuleId = Field(description="Unique id among the file's properties (same form as a rule id).")
+    description: Description = Field("", description="What the property says, at most 2000 characters.")
+    when: str = Field(
+        "true",
+        description="Condition over the facts (the rules' language) where the property applies; "
+        "in a pair property, read from robot A's view (self: A, other: B).",
+    )
+    when_other: str | None = Field(
+        None,
+        description="Pair only: a condition read from robot B's view (self: B, other: A) that "
+        "must also hold.",
+    )
+    pair: bool = Field(
+        False,
+        description="A two-robot property: both robots' decisions in one two-robot situation, "
+        "each the other's other (sa_rules.facts.PAIR_RELATIONS link the two views).",
+    )
+    never: list[Action] | None = Field(
+        None, min_length=1, description="The decision is none of these (pair: neither robot's)."
+    )
+    always: list[Action] | None = Field(
+        None, min_length=1, description="The decision is one of these (pair: both robots')."
+    )
+    never_both: list[Action] | None = Field(
+        None, min_length=1, description="Pair only: not both robots' decisions are among these."
+    )
+    exactly_one: list[Action] | str | None = Field(
+        None,
+        description="Pair only: exactly one robot's decision is among these actions, or (a "
+        "string) exactly one robot's own view satisfies this condition.",
+    )
+
+    @field_validator("when", "when_other", "exactly_one", mode="before")
+    @classmethod
+    def _bool_literal(cls, v: object) -> object:
+        return ("true" if v else "false") if isinstance(v, bool) else v
+
+
+class PropertiesFile(_Strict):
+    """A properties-only file (``rules/properties/*.yaml``): properties to prove of any rule set
+    (``sa-rules verify RULES --properties FILE``)."""
+
+    description: Description = Field("", description="Free text, at most 2000 characters.")
+    properties: list[PropertySpec] = Field(min_length=1)
+
+
 class RuleSetFile(_Strict):
     """A rule set file (``rules/*.yaml``)."""
 
@@ -90,6 +144,11 @@ class RuleSetFile(_Strict):
         ge=2,
         description="The most robots the rules tell apart (a rule set written for two, say, "
         "whose 'other' is the one other robot); a scenario with more is refused.",
+    )
+    properties: list[PropertySpec] = Field(
+        default_factory=list,
+        description="What `sa-rules verify` proves of the rule set (docs/verify.md); the engine "
+        "never reads them.",
     )
 
 
@@ -126,6 +185,30 @@ class Rule:
 
 
 @dataclass(frozen=True)
+class Property:
+    """A checked property (:class:`PropertySpec`): ``kind`` one of :data:`PROPERTY_KINDS`,
+    ``actions`` its actions (empty when ``each``, an ``exactly_one`` condition, is given)."""
+
+    id: str
+    description: str
+    when: Condition
+    kind: str
+    actions: frozenset[Action]
+    pair: bool = False
+    when_other: Condition | None = None
+    each: Condition | None = None
+    source: str = ""
+    line: int | None = None
+
+    @property
+    def verdict(self) -> str:
+        """The verdict as YAML writes it, e.g. ``never: [proceed, recover]``."""
+        if self.each is not None:
+            return f"exactly_one: '{self.each.text}'"
+        return f"{self.kind}: [{', '.join(sorted(a.value for a in self.actions))}]"
+
+
+@dataclass(frozen=True)
 class RuleSet:
     """A validated, compiled rule set."""
 
@@ -141,6 +224,8 @@ class RuleSet:
     """The rule set's no-progress time (None: the scenario's)."""
     max_robots: int | None = None
     """The most robots the rule set tells apart (None: any number)."""
+    properties: tuple[Property, ...] = ()
+    """What ``sa-rules verify`` proves of it (the engine never reads them)."""
 
     @property
     def ids(self) -> list[str]:
@@ -264,7 +349,8 @@ def compile_all(doc: Located) -> tuple[RuleSet | None, list[SaRulesError]]:
                     doc.line(("rules", i)),
                 )
             )
-    if spec is None or len(rules) != len(spec.rules):
+    properties = compile_properties(doc, spec.properties if spec is not None else None, problems)
+    if spec is None or len(rules) != len(spec.rules) or properties is None:
         return None, problems
     return RuleSet(
         name=spec.name,
@@ -275,9 +361,114 @@ def compile_all(doc: Located) -> tuple[RuleSet | None, list[SaRulesError]]:
         default_action=spec.default_action,
         deadlock_s=spec.deadlock_s,
         max_robots=spec.max_robots,
+        properties=properties,
         source=doc.file,
         sha256=doc.sha256,
     ), problems
+
+
+def _condition(doc: Located, where: tuple, what: str, text: object) -> Condition:
+    if isinstance(text, bool):
+        text = "true" if text else "false"
+    try:
+        return Condition(str(text), FIELD_TYPES, FIELD_RANGES)
+    except ConditionError as exc:
+        column = f" (column {exc.column})" if exc.column else ""
+        raise doc.error(where, f"{what}: {exc.message}{column}") from None
+
+
+def compile_properties(
+    doc: Located, specs: list[PropertySpec] | None, problems: list[SaRulesError]
+) -> tuple[Property, ...] | None:
+    """The checked properties of a file's ``properties:`` (``specs``: the validated ones, None
+    when the file did not validate); each problem is appended, located, to ``problems`` and
+    the result is then None."""
+    raw = doc.data.get("properties") if isinstance(doc.data, dict) else None
+    raw_props = raw if isinstance(raw, list) else []
+    seen: dict[str, int] = {}
+    out: list[Property] = []
+    before = len(problems)
+    for i, r in enumerate(raw_props):
+        if not isinstance(r, dict):
+            continue
+        pid = r.get("id")
+        what = f"property '{pid}'"
+        if isinstance(pid, str) and pid in seen:
+            problems.append(
+                doc.error(
+                    ("properties", i, "id"),
+                    f"duplicate property id '{pid}' (first used by properties[{seen[pid]}])",
+                )
+            )
+        if isinstance(pid, str):
+            seen.setdefault(pid, i)
+        kinds = [k for k in PROPERTY_KINDS if r.get(k) is not None]
+        if len(kinds) != 1:
+            problems.append(
+                doc.error(
+                    ("properties", i),
+                    f"{what}: give exactly one of never, always, never_both, exactly_one"
+                    + (f" (got {', '.join(kinds)})" if kinds else ""),
+                )
+            )
+        for key in ("when_other", "never_both", "exactly_one"):
+            if r.get(key) is not None and r.get("pair") is not True:
+                problems.append(
+                    doc.error(("properties", i, key), f"{what}: {key} needs pair: true")
+                )
+        conditions: dict[str, Condition | None] = {}
+        for key in ("when", "when_other", "exactly_one"):
+            text = r.get(key, "true" if key == "when" else None)
+            if text is None or (key == "exactly_one" and not isinstance(text, (str, bool))):
+                conditions[key] = None
+                continue
+            try:
+                conditions[key] = _condition(doc, ("properties", i, key), what, text)
+            except SaRulesError as exc:
+                problems.append(exc)
+        if specs is None or len(problems) > before:
+            continue
+        s = specs[i]
+        kind = kinds[0]
+        acts = getattr(s, kind)
+        when = conditions["when"]
+        assert when is not None
+        out.append(
+            Property(
+                id=s.id,
+                description=s.description,
+                when=when,
+                kind=kind,
+                actions=frozenset(acts) if isinstance(acts, list) else frozenset(),
+                pair=s.pair,
+                when_other=conditions["when_other"],
+                each=conditions["exactly_one"],
+                source=doc.file,
+                line=doc.line(("properties", i)),
+            )
+        )
+    if specs is None or len(problems) > before:
+        return None
+    return tuple(out)
+
+
+def load_properties(path: str | Path) -> tuple[Property, ...]:
+    """Load a properties-only file (:class:`PropertiesFile`); problems raise a located
+    SaRulesError (the first one)."""
+    doc = read_yaml(path)
+    if isinstance(doc.data, dict) and "rules" in doc.data:
+        raise SaRulesError(
+            "is a rule set file, not a properties file (its own properties are verified "
+            "with it: name it as RULES)",
+            file=doc.file,
+            line=1,
+        )
+    spec, problems = validate_all(PropertiesFile, doc)
+    props = compile_properties(doc, spec.properties if spec is not None else None, problems)
+    if problems:
+        raise problems[0]
+    assert props is not None
+    return props
 
 
 def lint_rules(ruleset: RuleSet, doc: Located) -> list[SaRulesError]:

@@ -18,7 +18,10 @@ held from earlier ticks, and the expected action and deciding rule::
           - [false, false, proceed, proceed]
 
 ``rule: null`` expects the rule set's default action; ``carried: true`` expects the decision
-to come from a held rule.
+to come from a held rule. A case may instead expect only the action to be among some
+(``expect: {action_in: [wait, yield]}``) or none of some (``expect: {not_action: [proceed]}``),
+whichever rule decides: what a property's counterexample (``sa-rules verify --emit-tests``)
+expects.
 """
 
 from __future__ import annotations
@@ -28,7 +31,7 @@ from enum import Enum
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from sa_rules.common import Action
 from sa_rules.comprehension import decide
@@ -46,9 +49,37 @@ class _Strict(BaseModel):
 
 
 class Expect(_Strict):
-    action: Action
-    rule: str | None = Field(description="The deciding rule; null for the default action.")
+    action: Action | None = Field(None, description="The action decided (give `rule` too).")
+    rule: str | None = Field(
+        None, description="The deciding rule; null for the default action (required with action)."
+    )
     carried: bool | None = Field(None, description="Whether the decision came from a held rule.")
+    action_in: list[Action] | None = Field(
+        None, min_length=1, description="Instead of action: the action is one of these."
+    )
+    not_action: list[Action] | None = Field(
+        None, min_length=1, description="Instead of action: the action is none of these."
+    )
+
+    @model_validator(mode="after")
+    def _one_expectation(self) -> Expect:
+        given = [k for k in ("action", "action_in", "not_action") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError("give exactly one of action, action_in, not_action")
+        if self.action is not None and "rule" not in self.model_fields_set:
+            raise ValueError("rule is required with action (null: the default action)")
+        if self.action is None and "rule" in self.model_fields_set:
+            raise ValueError(f"rule goes with action, not with {given[0]}")
+        return self
+
+    def met(self, decision: Any) -> bool:
+        if self.action_in is not None:
+            ok = decision.action in self.action_in
+        elif self.not_action is not None:
+            ok = decision.action not in self.not_action
+        else:
+            ok = decision.action == self.action and decision.rule == self.rule
+        return ok and (self.carried is None or decision.carried == self.carried)
 
 
 class Case(_Strict):
@@ -142,9 +173,9 @@ def run_file(path: str | Path) -> tuple[RuleSet, list[CaseResult]]:
     spec = validate(RuleTestFile, doc)
     ruleset = _resolve_rules(doc, spec.rules)
     results = []
-    items: list[tuple[tuple, str, dict[str, Any], str | None, dict[str, Any]]] = []
+    items: list[tuple[tuple, str, dict[str, Any], str | None, Expect]] = []
     for i, c in enumerate(spec.cases):
-        items.append((("cases", i), c.name, c.given, c.held, c.expect.model_dump()))
+        items.append((("cases", i), c.name, c.given, c.held, c.expect))
     for i, t in enumerate(spec.tables):
         facts_cols = [c for c in t.columns if c not in EXPECT_KEYS]
         repeated = sorted({c for c in t.columns if t.columns.count(c) > 1})
@@ -161,9 +192,7 @@ def run_file(path: str | Path) -> tuple[RuleSet, list[CaseResult]]:
             values = dict(zip(t.columns, row, strict=True))
             given = {**t.given, **{k: values[k] for k in facts_cols}}
             try:
-                expect = Expect.model_validate(
-                    {k: values[k] for k in EXPECT_KEYS if k in values}
-                ).model_dump()
+                expect = Expect.model_validate({k: values[k] for k in EXPECT_KEYS if k in values})
             except ValidationError as exc:
                 err = exc.errors(include_url=False)[0]
                 raise doc.error(
@@ -179,12 +208,10 @@ def run_file(path: str | Path) -> tuple[RuleSet, list[CaseResult]]:
             doc,
             (*where, "expect", "rule") if where[0] == "cases" else where,
             ruleset,
-            expect["rule"],
+            expect.rule,
         )
         decision, trace = decide(ruleset, facts, held, explain=True)
-        ok = decision.action == expect["action"] and decision.rule == expect["rule"]
-        if expect["carried"] is not None:
-            ok = ok and decision.carried == expect["carried"]
+        ok = expect.met(decision)
         message = "" if ok else _why(expect, decision, trace)
         results.append(CaseResult(doc.file, doc.line(where), name, ok, decision.rule, message))
     return ruleset, results
@@ -203,16 +230,22 @@ def coverage(ruleset: RuleSet, results: list[CaseResult]) -> dict[str, int]:
     return counts
 
 
-def _why(expect: dict[str, Any], decision: Any, trace: Any) -> str:
+def _why(expect: Expect, decision: Any, trace: Any) -> str:
     got = f"{decision.action.value} by {decision.rule or 'the default action'}"
     if decision.carried:
         got += " (held)"
-    want = f"{expect['action'].value if hasattr(expect['action'], 'value') else expect['action']} by {expect['rule'] or 'the default action'}"
-    if expect["carried"] is not None:
-        want += " (held)" if expect["carried"] else " (not held)"
+    if expect.action_in is not None:
+        want = "one of " + ", ".join(a.value for a in expect.action_in)
+    elif expect.not_action is not None:
+        want = "none of " + ", ".join(a.value for a in expect.not_action)
+    else:
+        assert expect.action is not None
+        want = f"{expect.action.value} by {expect.rule or 'the default action'}"
+    if expect.carried is not None:
+        want += " (held)" if expect.carried else " (not held)"
     msg = f"expected {want}, got {got}"
-    if expect["rule"] is not None:
-        mine = next(r for r in trace if r.id == expect["rule"])
+    if expect.action is not None and expect.rule is not None:
+        mine = next(r for r in trace if r.id == expect.rule)
         if not mine.fired and mine.why_not is not None:
             msg += f"; '{mine.id}' did not fire: {mine.why_not.render()}"
         elif mine.fired and decision.rule != mine.id:
