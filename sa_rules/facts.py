@@ -599,3 +599,66 @@ def default_facts(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
         t = FIELDS[path][0]
         base[path] = t(value) if isinstance(t, type) and issubclass(t, Enum) else value
     return base
+
+
+class Relation(NamedTuple):
+    """One relation the engine keeps between two robots' views of one two-robot situation
+    (robot A's facts ``a``, robot B's ``b``; each robot is the other's ``other``)."""
+
+    kind: str
+    """view: ``left`` is a condition (the rules' language) that holds in each view;
+    mirror: ``a[left] == b[right]`` and ``b[left] == a[right]``;
+    same: ``a[left] == b[left]``; distinct: ``a[left] != b[left]``;
+    count: ``a[left]`` is how many of the two robots have their own ``right[0]`` true;
+    at_most: how many have their own ``left`` true is at most the largest of ``a[right...]``."""
+    left: str
+    right: tuple[str, ...] = ()
+    note: str = ""
+
+
+PAIR_RELATIONS: tuple[Relation, ...] = (
+    Relation("view", "others.count == 1", note="a two-robot situation: each is the other's other"),
+    *(
+        Relation(
+            "mirror",
+            f"other.{name}",
+            (f"self.{name}",),
+            "this robot's other.* is that one's self.*",
+        )
+        for name in _ROBOT_KEYS
+        if name != "distance_m"
+    ),
+    Relation("view", "self.distance_m == 0", note="distance_m is 0 for self"),
+    Relation("same", "other.distance_m", note="the distance between them, both ways (hypot)"),
+    Relation("view", "others.nearest_m == other.distance_m", note="the one other is the nearest"),
+    Relation("view", "others.any_inside == other.zone.inside"),
+    Relation(
+        "view", "others.approaching <= 1 and (others.approaching == 1) == other.zone.approaching"
+    ),
+    Relation("distinct", "self.index", note="indices are distinct"),
+    Relation("distinct", "self.rank", note="ranks are a total order"),
+    Relation(
+        "view", "self.rank <= 2 and self.index <= 2", note="two robots: ranks and indices 1, 2"
+    ),
+    Relation("view", "self.has_priority == (self.rank == 1)"),
+    Relation("view", "self.loaded == (self.load == 1)"),
+    Relation("same", "zone.capacity"),
+    Relation("same", "zone.occupants"),
+    Relation("same", "zone.occupied"),
+    Relation("view", "zone.occupied == (zone.occupants > 0)"),
+    Relation("count", "zone.occupants", ("self.zone.inside",), "the robots inside"),
+    Relation(
+        "view", "not self.zone.inside or self.zone.admitted", note="a robot inside is admitted"
+    ),
+    Relation(
+        "at_most",
+        "self.zone.admitted",
+        ("zone.capacity", "zone.occupants"),
+        "the zone admits its capacity, or the robots inside if more are",
+    ),
+)
+"""The consistency between two robots' facts in one two-robot situation, declared once: the
+pair properties of ``sa-rules verify`` assume exactly these (sa_rules.verify.pair_constraints),
+and :func:`sa_rules.verify.pair_violations` checks them on a pair of fact mappings (for the
+fuzzer). Not related: ``projection.*`` (each robot's projection of its own requested motion
+against the other's intended one, not symmetric), ``deadlock.*``, ``self.queue_position``."""

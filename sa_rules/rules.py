@@ -76,8 +76,12 @@ class PropertySpec(_Strict):
     """A property ``sa-rules verify`` proves of the rule set (docs/verify.md): where ``when``
     holds, the decision is ``never`` one of some actions, or ``always`` one of them."""
 
-    id: RuleId = Field(description="Unique id among the file's properties (same form as a rule id).")
-    description: Description = Field("", description="What the property says, at most 2000 characters.")
+    id: RuleId = Field(
+        description="Unique id among the file's properties (same form as a rule id)."
+    )
+    description: Description = Field(
+        "", description="What the property says, at most 2000 characters."
+    )
     when: str = Field(
         "true",
         description="Condition over the facts (the rules' language) where the property applies; "

@@ -35,7 +35,7 @@ z3 is imported lazily: the rest of sa_rules never needs it.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
 from fractions import Fraction
@@ -44,9 +44,27 @@ from typing import Any
 
 from pydantic import BaseModel
 
-from sa_rules.conditions import Binary, BoolChain, Call, ListLiteral, Literal, Node, PathRef, Unary
-from sa_rules.facts import NAMESPACES, default_facts
-from sa_rules.rules import RuleSet
+from sa_rules.common import Action
+from sa_rules.conditions import (
+    Binary,
+    BoolChain,
+    Call,
+    Condition,
+    ListLiteral,
+    Literal,
+    Node,
+    PathRef,
+    Unary,
+)
+from sa_rules.facts import (
+    FIELD_RANGES,
+    FIELD_TYPES,
+    NAMESPACES,
+    PAIR_RELATIONS,
+    Relation,
+    default_facts,
+)
+from sa_rules.rules import Property, RuleSet
 
 TIMEOUT_MS = 10_000
 """The solver's time limit per query; a query that runs out is reported as ``unknown``."""
@@ -387,16 +405,59 @@ class Finding:
 
 
 @dataclass
+class PropertyResult:
+    """What ``verify`` found of one property: ``holds``, ``fails`` (with a counterexample the
+    engine replayed) or ``unknown`` (the solver gave up, or its counterexample did not replay)."""
+
+    id: str
+    description: str
+    verdict: str
+    """The property's verdict as YAML writes it, e.g. ``never: [proceed]``."""
+    when: str
+    pair: bool
+    status: str
+    message: str
+    source: str = ""
+    counterexample: dict[str, Any] | None = None
+    """Single: {given, held, rule, action}; pair: {a: {...}, b: {...}} (each robot's view)."""
+    tests: list[dict[str, Any]] = field(default_factory=list)
+    """The counterexample as rule test cases (rules/tests/*.yaml), failing until it is fixed."""
+
+    def as_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "id": self.id,
+            "status": self.status,
+            "verdict": self.verdict,
+            "when": self.when,
+            "pair": self.pair,
+            "message": self.message,
+            "file": Path(self.source).name,
+        }
+        if self.counterexample is not None:
+            out["counterexample"] = self.counterexample
+        if self.tests:
+            out["tests"] = self.tests
+        return out
+
+
+@dataclass
 class Report:
     name: str
     source: str
     findings: list[Finding] = field(default_factory=list)
+    properties: list[PropertyResult] = field(default_factory=list)
+
+    @property
+    def failed(self) -> list[PropertyResult]:
+        """The properties not proven (fails or unknown)."""
+        return [p for p in self.properties if p.status != "holds"]
 
     def as_json(self) -> dict[str, Any]:
         return {
             "rules": self.name,
             "file": Path(self.source).name,
             "findings": [f.as_json() for f in self.findings],
+            "properties": [p.as_json() for p in self.properties],
         }
 
 
@@ -407,6 +468,7 @@ def _src(text: str, node: Node) -> str:
 class _Verifier:
     def __init__(self, ruleset: RuleSet, timeout_ms: int) -> None:
         self.rs = ruleset
+        self.timeout_ms = timeout_ms
         z3 = self.z3 = z3_module()
         self.solver = z3.Solver()
         self.solver.set("timeout", timeout_ms)
@@ -637,6 +699,359 @@ def _fmt_witness(witness: Mapping[str, Any]) -> str:
     return ", ".join(f"{k} = {v!r}" for k, v in witness.items())
 
 
-def verify(ruleset: RuleSet, timeout_ms: int = TIMEOUT_MS) -> Report:
-    """Everything ``verify`` finds about a rule set without a property (see the module doc)."""
-    return Report(ruleset.name, ruleset.source, _Verifier(ruleset, timeout_ms).run())
+def verify(
+    ruleset: RuleSet,
+    timeout_ms: int = TIMEOUT_MS,
+    properties: Sequence[Property] | None = None,
+    findings: bool = True,
+) -> Report:
+    """What ``verify`` finds about a rule set (see the module doc; ``findings=False``: none of
+    them) and the verdict on each property (default: the rule set's own)."""
+    v = _Verifier(ruleset, timeout_ms)
+    props = ruleset.properties if properties is None else properties
+    return Report(
+        ruleset.name,
+        ruleset.source,
+        v.run() if findings else [],
+        [prove(v, prop) for prop in props],
+    )
+
+
+# --------------------------------------------------------------------------- properties
+
+
+def _acts(enc: Encoding, acts: frozenset[Action]) -> Any:
+    """Where the decision of ``enc`` is one of ``acts``."""
+    z3, rs = enc.z3, enc.ruleset
+    terms = [enc.decides(k) for k, r in enumerate(rs.rules) if r.action in acts]
+    if rs.default_action in acts:
+        terms.append(enc.default_decides())
+    return z3.Or(terms) if terms else z3.BoolVal(False)
+
+
+_VIEW: dict[str, Condition] = {}
+
+
+def _view_condition(text: str) -> Condition:
+    if text not in _VIEW:
+        _VIEW[text] = Condition(text, FIELD_TYPES, FIELD_RANGES)
+    return _VIEW[text]
+
+
+def _relation_holds(rel: Relation, a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
+    k, left, right = rel.kind, rel.left, rel.right
+    if k == "view":
+        cond = _view_condition(left)
+        return cond(a) and cond(b)
+    if k == "mirror":
+        return bool(a[left] == b[right[0]] and b[left] == a[right[0]])
+    if k == "same":
+        return bool(a[left] == b[left])
+    if k == "distinct":
+        return bool(a[left] != b[left])
+    if k == "count":
+        return bool(a[left] == int(a[right[0]]) + int(b[right[0]]))
+    assert k == "at_most"
+    return int(a[left]) + int(b[left]) <= max(a[r] for r in right)
+
+
+def pair_violations(a: Mapping[str, Any], b: Mapping[str, Any]) -> list[str]:
+    """The relations of :data:`sa_rules.facts.PAIR_RELATIONS` that two robots' fact mappings
+    (each the other's ``other``, in a two-robot situation) break, one line each (the fuzzer's
+    run-time check of what pair properties assume)."""
+    out = []
+    for rel in PAIR_RELATIONS:
+        if not _relation_holds(rel, a, b):
+            out.append(
+                f"{rel.kind} {rel.left}" + (f" ~ {', '.join(rel.right)}" if rel.right else "")
+            )
+    return out
+
+
+def pair_constraints(a: FactVars, b: FactVars) -> Any:
+    """:data:`sa_rules.facts.PAIR_RELATIONS` over two robots' fact variables."""
+    z3 = a.z3
+    out = []
+
+    def one(f: FactVars, path: str) -> Any:
+        return z3.If(f.var(path), 1, 0)
+
+    for rel in PAIR_RELATIONS:
+        k, left, right = rel.kind, rel.left, rel.right
+        if k == "view":
+            tree = _view_condition(left).tree
+            out += [a.term(tree), b.term(tree)]
+        elif k == "mirror":
+            out += [a.var(left) == b.var(right[0]), b.var(left) == a.var(right[0])]
+        elif k == "same":
+            out.append(a.var(left) == b.var(left))
+        elif k == "distinct":
+            out.append(a.var(left) != b.var(left))
+        elif k == "count":
+            out.append(a.var(left) == one(a, right[0]) + one(b, right[0]))
+        else:
+            out.append(z3.Or([one(a, left) + one(b, left) <= a.var(r) for r in right]))
+    return z3.And(out)
+
+
+def _plain(v: Any) -> Any:
+    return v.value if isinstance(v, Enum) else v
+
+
+def _differs(facts: Mapping[str, Any], paths: Sequence[str]) -> dict[str, Any]:
+    """The facts of ``paths`` whose value is not the neutral default, JSON-friendly."""
+    base = default_facts()
+    return {p: _plain(facts[p]) for p in sorted(paths) if facts[p] != base[p]}
+
+
+def _minimal(
+    given: dict[str, Any], held: str | None, bad: Any, kept: Mapping[str, Any] | None = None
+) -> tuple[dict[str, Any], str | None]:
+    """Drop the latch, then each fact (back to its default), while ``bad(facts, held)`` still
+    holds (with the facts ``kept`` too): the facts that matter."""
+    keep = dict(kept or {})
+    if held is not None and bad(default_facts({**given, **keep}), None):
+        held = None
+    for path in list(given):
+        trial = {p: v for p, v in given.items() if p != path}
+        if bad(default_facts({**trial, **keep}), held):
+            given = trial
+    return given, held
+
+
+def _case(name: str, given: dict[str, Any], held: str | None, expect: dict[str, Any]) -> dict:
+    case: dict[str, Any] = {"name": name[:120], "given": given}
+    if held is not None:
+        case["held"] = held
+    case["expect"] = expect
+    return case
+
+
+def _expect(inside: bool, acts: frozenset[Action]) -> dict[str, Any]:
+    names = sorted(a.value for a in acts)
+    return {"action_in": names} if inside else {"not_action": names}
+
+
+def _decided(rs: RuleSet, facts: Mapping[str, Any], held: str | None) -> dict[str, Any]:
+    d = rs.first_match(facts, held)
+    return {"rule": d.rule, "action": d.action.value, **({"carried": True} if d.carried else {})}
+
+
+def prove(v: _Verifier, prop: Property) -> PropertyResult:
+    """Prove one property of ``v``'s rule set, or find a counterexample and replay it."""
+    res = PropertyResult(
+        prop.id,
+        prop.description,
+        prop.verdict,
+        " ".join(prop.when.text.split()),
+        prop.pair,
+        "holds",
+        "",
+        prop.source,
+    )
+    try:
+        (_prove_pair if prop.pair else _prove_one)(v, prop, res)
+    except _Unknown as exc:
+        res.status, res.message = "unknown", str(exc)
+    return res
+
+
+class _Unknown(Exception):
+    pass
+
+
+def _check(solver: Any) -> Any:
+    result = str(solver.check())
+    if result == "unknown":
+        raise _Unknown("the solver gave up (time limit): not proven")
+    return solver.model() if result == "sat" else None
+
+
+def _latch_id(rs: RuleSet, model: Any, latched: Any) -> str | None:
+    k = model.eval(latched, model_completion=True).as_long()
+    return None if k < 0 else rs.rules[k].id
+
+
+def _prove_one(v: _Verifier, prop: Property, res: PropertyResult) -> None:
+    z3, enc, rs = v.z3, v.enc, v.rs
+    when = enc.facts.term(prop.when.tree)
+    inside = _acts(enc, prop.actions)
+    never = prop.kind == "never"
+    s = z3.Solver()
+    s.set("timeout", v.timeout_ms)
+    s.add(enc.domain(), when, inside if never else z3.Not(inside))
+    model = _check(s)
+    if model is None:
+        res.message = f"proven: where {res.when}, {_says(prop)}"
+        return
+
+    def bad(facts: Mapping[str, Any], held: str | None) -> bool:
+        return prop.when(facts) and (rs.first_match(facts, held).action in prop.actions) == never
+
+    facts, held = enc.facts.facts(model), _latch_id(rs, model, enc.latched)
+    if not bad(facts, held):
+        raise _Unknown("the solver's counterexample did not replay through the engine")
+    given, held = _minimal(_differs(facts, list(enc.facts.vars)), held, bad)
+    facts = default_facts(given)
+    decided = _decided(rs, facts, held)
+    res.status = "fails"
+    res.counterexample = {"given": given, "held": held, **decided}
+    res.message = f"fails: not so, {_by(decided)}"
+    res.tests = [
+        _case(
+            f"property {prop.id}: {prop.verdict}",
+            given,
+            held,
+            _expect(not never, prop.actions),
+        )
+    ]
+
+
+def _says(prop: Property) -> str:
+    acts = " or ".join(sorted(a.value for a in prop.actions))
+    return {
+        "never": f"{'neither robot is' if prop.pair else 'the robot is never'} told to {acts}",
+        "always": f"{'both robots are' if prop.pair else 'the robot is'} always told to {acts}",
+        "never_both": f"not both robots are told to {acts}",
+        "exactly_one": (
+            f"exactly one robot's view has {prop.each.text}"
+            if prop.each is not None
+            else f"exactly one robot is told to {acts}"
+        ),
+    }[prop.kind]
+
+
+def _by(d: Mapping[str, Any]) -> str:
+    who = f"rule '{d['rule']}'" if d["rule"] else "the default action"
+    return f"{who} decides {d['action']}" + (" (held)" if d.get("carried") else "")
+
+
+def _prove_pair(v: _Verifier, prop: Property, res: PropertyResult) -> None:
+    z3, rs = v.z3, v.rs
+    fa, fb = FactVars("a."), FactVars("b.")
+    ea, eb = Encoding(rs, fa, v.latchable), Encoding(rs, fb, v.latchable)
+    terms = [pair_constraints(fa, fb), fa.term(prop.when.tree)]
+    if prop.when_other is not None:
+        terms.append(fb.term(prop.when_other.tree))
+    ina, inb = _acts(ea, prop.actions), _acts(eb, prop.actions)
+    kind = prop.kind
+    if prop.each is not None:
+        bad = fa.term(prop.each.tree) == fb.term(prop.each.tree)
+    else:
+        bad = {
+            "never": z3.Or(ina, inb),
+            "always": z3.Or(z3.Not(ina), z3.Not(inb)),
+            "never_both": z3.And(ina, inb),
+            "exactly_one": ina == inb,
+        }[kind]
+    s = z3.Solver()
+    s.set("timeout", v.timeout_ms)
+    s.add(*terms, bad, ea.domain(), eb.domain())  # (the domains last: every variable made)
+    model = _check(s)
+    if model is None:
+        res.message = (
+            f"proven: in every two-robot situation where {res.when}"
+            + (f" (and, in B's view, {prop.when_other.text})" if prop.when_other else "")
+            + f", {_says(prop)}"
+        )
+        return
+    a, b = fa.facts(model), fb.facts(model)
+    ha, hb = _latch_id(rs, model, ea.latched), _latch_id(rs, model, eb.latched)
+    da, db = rs.first_match(a, ha), rs.first_match(b, hb)
+    acts = prop.actions
+    replays = not pair_violations(a, b) and prop.when(a)
+    replays = replays and (prop.when_other is None or prop.when_other(b))
+    if prop.each is not None:
+        replays = replays and prop.each(a) == prop.each(b)
+    else:
+        xa, xb = da.action in acts, db.action in acts
+        replays = (
+            replays
+            and {
+                "never": xa or xb,
+                "always": not (xa and xb),
+                "never_both": xa and xb,
+                "exactly_one": xa == xb,
+            }[kind]
+        )
+    if not replays:
+        raise _Unknown("the solver's counterexample did not replay through the engine")
+    shown = sorted(set(rs.reads) | set(prop.when.paths) | set(_paths(prop)) | _PAIR_SHOWN)
+    res.status = "fails"
+    res.counterexample = {
+        "a": {"given": _differs(a, shown), "held": ha, **_decided(rs, a, ha)},
+        "b": {"given": _differs(b, shown), "held": hb, **_decided(rs, b, hb)},
+    }
+    ca, cb = res.counterexample["a"], res.counterexample["b"]
+    res.message = f"fails: not so, for robot A {_by(ca)} and for robot B {_by(cb)}"
+    if prop.each is not None:
+        return  # (a statement about the facts: no rule test decides it)
+    # the rule test: of the robot that should have decided otherwise
+    lower = "a" if a["self.rank"] > b["self.rank"] else "b"
+    higher = "b" if lower == "a" else "a"
+    if kind == "never":
+        who, inside = ("a" if da.action in acts else "b"), False
+    elif kind == "always":
+        who, inside = ("a" if da.action not in acts else "b"), True
+    elif kind == "never_both" or da.action in acts:
+        who, inside = lower, False  # both in: the lower-priority one should not be
+    else:
+        who, inside = higher, True  # neither: the priority robot should be
+    facts, held = (a, ha) if who == "a" else (b, hb)
+    view = prop.when if who == "a" else prop.when_other
+
+    def off(f: Mapping[str, Any], h: str | None) -> bool:
+        return (view is None or view(f)) and (rs.first_match(f, h).action in acts) != inside
+
+    given = _differs(facts, shown)
+    kept = {p: v for p, v in given.items() if p in _PAIR_SHOWN}  # (what makes it "the pair")
+    given, held = _minimal({p: v for p, v in given.items() if p not in kept}, held, off, kept)
+    given = dict(sorted({**given, **kept}.items()))
+    res.tests = [
+        _case(
+            f"property {prop.id} (robot {who.upper()} of the pair): {prop.verdict}",
+            given,
+            held,
+            _expect(inside, acts),
+        )
+    ]
+
+
+_PAIR_SHOWN = {"self.rank", "other.rank", "zone.capacity", "zone.occupants"}
+"""Shown in a pair counterexample too: the facts the relations tie the two views by."""
+
+
+def _paths(prop: Property) -> list[str]:
+    return [
+        *(prop.when_other.paths if prop.when_other else ()),
+        *(prop.each.paths if prop.each else ()),
+    ]
+
+
+def rule_test_yaml(ruleset: RuleSet, results: Sequence[PropertyResult], rules_path: str) -> str:
+    """A rule test file (rules/tests/*.yaml) of the counterexamples' cases."""
+    import yaml
+
+    def flow(v: Any) -> str:
+        return yaml.safe_dump(v, default_flow_style=True, width=10**6).strip()
+
+    lines = [
+        f"# The counterexamples `sa-rules verify` found to properties of {ruleset.name}: each",
+        "# case fails until the rules are fixed. Run with `sa-rules test` on this file.",
+        f"rules: {json_str(rules_path)}",
+        "cases:",
+    ]
+    for r in results:
+        for case in r.tests:
+            lines.append(f"  - name: {json_str(case['name'])}")
+            lines.append(f"    given: {flow(case['given'])}")
+            if "held" in case:
+                lines.append(f"    held: {case['held']}")
+            lines.append(f"    expect: {flow(case['expect'])}")
+    return "\n".join(lines) + "\n"
+
+
+def json_str(text: str) -> str:
+    import json
+
+    return json.dumps(text)

@@ -104,7 +104,7 @@ def test_unknown_top_level_key_without_close_match_lists_keys(tmp_path):
     """An unknown key with no close match lists the keys allowed there."""
     file, exc = load_error(tmp_path, RULE + "zzzzzz: 1\n")
     assert str(exc) == (
-        f"{file}:7: zzzzzz: unknown key 'zzzzzz'; expected one of: name, description, priority, rules, default_action, deadlock_s, max_robots"
+        f"{file}:7: zzzzzz: unknown key 'zzzzzz'; expected one of: name, description, priority, rules, default_action, deadlock_s, max_robots, properties"
     )
 
 
