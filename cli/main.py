@@ -479,7 +479,14 @@ def explain(
 
 @main.command()
 @click.argument("files", nargs=-1, required=True, type=click.Path(path_type=Path))
-def check(files: tuple[Path, ...]) -> None:
+@click.option(
+    "--verify",
+    "with_verify",
+    is_flag=True,
+    help="Also run `sa-rules verify` on the rule set files that load: its findings and the "
+    "file's own properties, one line each (needs the verify extra).",
+)
+def check(files: tuple[Path, ...], with_verify: bool) -> None:
     """Check rule set and scenario FILES without running them.
 
     Prints one line per problem, FILE:LINE: rule-or-field: message. Exit code 0 when every
@@ -488,6 +495,12 @@ def check(files: tuple[Path, ...]) -> None:
     from sa_rules.errors import UnreadableFile
     from sim.checks import check_file
 
+    if with_verify:
+        try:
+            import z3  # noqa: F401
+        except ImportError:
+            click.echo(verify.NEEDS_Z3, err=True)
+            sys.exit(2)
     found, unreadable = 0, 0
     for f in files:
         try:
@@ -499,10 +512,36 @@ def check(files: tuple[Path, ...]) -> None:
         for p in problems:
             click.echo(str(p))
         found += len(problems)
+        if with_verify and not problems:
+            found += _verify_lines(f)
     n = len(files)
     summary = f"{n} file{'s' * (n != 1)} checked: {found} problem{'s' * (found != 1)}"
     click.echo(summary + (f", {unreadable} unreadable" if unreadable else ""), err=True)
     sys.exit(2 if unreadable else 1 if found else 0)
+
+
+def _verify_lines(path: Path) -> int:
+    """``check --verify``: verify's findings and failed properties of a rule set file, one
+    ``FILE:LINE: rule-or-property: message`` line each; how many."""
+    from sa_rules.loading import kind_of, read_yaml
+    from sa_rules.rules import load_rules
+    from sa_rules.verify import verify as verify_rules
+
+    if kind_of(read_yaml(path).data) != "rule set":
+        return 0
+    ruleset = load_rules(path)
+    report = verify_rules(ruleset)
+    lines = {r.id: r.line for r in ruleset.rules}
+    plines = {p.id: p.line for p in ruleset.properties}
+    n = 0
+    for f in report.findings:
+        where = f"{path}:{lines.get(f.rule or '') or 1}: {f.rule or 'rules'}"
+        click.echo(f"{where}: verify {f.kind}{'' if f.certain else ' (may)'}: {f.message}")
+        n += 1
+    for p in report.failed:
+        click.echo(f"{path}:{plines.get(p.id) or 1}: property '{p.id}': {p.message}")
+        n += 1
+    return n
 
 
 @main.command("test")

@@ -896,7 +896,10 @@ def _prove_one(v: _Verifier, prop: Property, res: PropertyResult) -> None:
     decided = _decided(rs, facts, held)
     res.status = "fails"
     res.counterexample = {"given": given, "held": held, **decided}
-    res.message = f"fails: not so, {_by(decided)}"
+    res.message = (
+        f"fails: where {res.when}, {_says(prop)}; but with {_fmt_given(given, held)}, "
+        f"{_by(decided)}"
+    )
     res.tests = [
         _case(
             f"property {prop.id}: {prop.verdict}",
@@ -919,6 +922,14 @@ def _says(prop: Property) -> str:
             else f"exactly one robot is told to {acts}"
         ),
     }[prop.kind]
+
+
+def _fmt_given(given: Mapping[str, Any], held: str | None) -> str:
+    text = ", ".join(
+        f"{k} = {'true' if v is True else 'false' if v is False else v}" for k, v in given.items()
+    )
+    text = text or "the default facts"
+    return text + (f" (held: {held})" if held else "")
 
 
 def _by(d: Mapping[str, Any]) -> str:
@@ -983,7 +994,11 @@ def _prove_pair(v: _Verifier, prop: Property, res: PropertyResult) -> None:
         "b": {"given": _differs(b, shown), "held": hb, **_decided(rs, b, hb)},
     }
     ca, cb = res.counterexample["a"], res.counterexample["b"]
-    res.message = f"fails: not so, for robot A {_by(ca)} and for robot B {_by(cb)}"
+    res.message = (
+        f"fails: in a two-robot situation where {res.when}, {_says(prop)}; but with robot A "
+        f"{_fmt_given(ca['given'], ha)}, {_by(ca)}, and robot B {_fmt_given(cb['given'], hb)}, "
+        f"{_by(cb)}"
+    )
     if prop.each is not None:
         return  # (a statement about the facts: no rule test decides it)
     # the rule test: of the robot that should have decided otherwise
@@ -1017,8 +1032,8 @@ def _prove_pair(v: _Verifier, prop: Property, res: PropertyResult) -> None:
     ]
 
 
-_PAIR_SHOWN = {"self.rank", "other.rank", "zone.capacity", "zone.occupants"}
-"""Shown in a pair counterexample too: the facts the relations tie the two views by."""
+_PAIR_SHOWN = {"self.rank", "other.rank"}
+"""Shown in a pair counterexample too, and kept in its rule test: which robot ranks first."""
 
 
 def _paths(prop: Property) -> list[str]:
