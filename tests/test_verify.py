@@ -19,7 +19,13 @@ from hypothesis import strategies as st  # noqa: E402
 from cli.main import main  # noqa: E402
 from sa_rules.facts import default_facts  # noqa: E402
 from sa_rules.rules import RuleSet, load_rules, parse_rules  # noqa: E402
-from sa_rules.verify import DOMAINS, Encoding, domain_violations, verify  # noqa: E402
+from sa_rules.verify import (  # noqa: E402
+    DOMAINS,
+    Encoding,
+    domain_violations,
+    pair_violations,
+    verify,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -282,3 +288,214 @@ def test_the_encoding_decides_as_the_engine(case):
     got = z3.simplify(z3.substitute(enc.decision(), *pairs)).as_long()
     decision = rs.first_match(default_facts(facts), latched)
     assert (rs.ids[got] if got >= 0 else None) == decision.rule
+
+
+# --------------------------------------------------------------------------- properties
+
+ZONE = "self.zone.approaching and not self.zone.admitted"
+
+
+def with_props(specs: tuple, props: str) -> RuleSet:
+    """``rules(*specs)`` with a ``properties:`` block (YAML text, indented by two)."""
+    body = "".join(
+        f'  - id: r{i}\n    description: d\n    action: {a}\n    when: "{w}"\n'
+        + (f'    hold_until: "{h[0]}"\n' if h else "")
+        for i, (w, a, *h) in enumerate(specs)
+    )
+    text = f"name: planted\nrules:\n{body}default_action: yield\nproperties:\n{props}"
+    return parse_rules(text)
+
+
+def results(rs: RuleSet) -> dict:
+    return {p.id: p for p in verify(rs, findings=False).properties}
+
+
+def test_never_and_always_proven_and_refuted_with_a_replayed_counterexample():
+    props = (
+        f'  - {{id: excl, when: "{ZONE}", never: [proceed]}}\n'
+        "  - {id: goal, when: self.at_goal, always: [wait, yield]}\n"
+    )
+    bad = with_props((("not self.at_goal", "proceed"),), props)
+    got = results(bad)
+    assert got["goal"].status == "holds"
+    excl = got["excl"]
+    assert excl.status == "fails"
+    cx = excl.counterexample
+    assert cx["given"] == {"self.zone.approaching": True}  # only what matters
+    assert (cx["rule"], cx["action"], cx["held"]) == ("r0", "proceed", None)
+    facts = default_facts(cx["given"])  # replayed: the engine decides what verify printed
+    assert bad.properties[0].when(facts) and bad.first_match(facts, None).rule == "r0"
+    assert excl.tests[0]["expect"] == {"not_action": ["proceed"]}
+    fixed = with_props(((ZONE, "wait"), ("not self.at_goal", "proceed")), props)
+    assert {p.status for p in results(fixed).values()} == {"holds"}
+    # always refuted: a latch is part of the counterexample when it matters
+    held = with_props(
+        (("self.loaded", "wait", "self.at_goal"), ("true", "yield")),
+        "  - {id: a, when: not self.loaded, always: [yield]}\n",
+    )
+    a = results(held)["a"]
+    assert a.status == "fails" and a.counterexample["held"] == "r0"
+    assert a.tests[0]["held"] == "r0" and a.tests[0]["expect"] == {"action_in": ["yield"]}
+
+
+def test_pair_properties_proven_and_refuted():
+    props = (
+        "  - {id: both, pair: true, when: projection.robot_conflict,"
+        " when_other: projection.robot_conflict, never_both: [proceed]}\n"
+        "  - {id: prio, pair: true, exactly_one: self.has_priority}\n"
+        "  - {id: one, pair: true, when: projection.robot_conflict,"
+        " when_other: projection.robot_conflict, exactly_one: [proceed]}\n"
+    )
+    naive = with_props((("not self.at_goal", "proceed"),), props)
+    got = results(naive)
+    assert got["prio"].status == "holds"  # from the relations alone
+    assert got["both"].status == got["one"].status == "fails"
+    a, b = got["both"].counterexample["a"], got["both"].counterexample["b"]
+    assert a["action"] == b["action"] == "proceed"
+    ranked = with_props(
+        (
+            ("projection.robot_conflict and other.rank < self.rank", "yield"),
+            ("not self.at_goal", "proceed"),
+        ),
+        props,
+    )
+    got = results(ranked)
+    assert got["both"].status == "holds"
+    assert got["one"].status == "fails"  # at its goal the priority robot does not proceed
+
+
+def test_pair_relations_hold_on_engine_facts_and_catch_a_broken_pair():
+    a = default_facts({"self.has_priority": True})
+    b = default_facts({"self.index": 2, "self.rank": 2, "other.index": 1, "other.rank": 1})
+    b["other.has_priority"] = True
+    assert pair_violations(a, b) == []
+    broken = dict(b, **{"self.rank": 1})
+    assert any("self.rank" in v for v in pair_violations(a, broken))
+
+
+def test_emit_tests_run_with_sa_rules_test_and_fail_until_fixed(tmp_path):
+    runner = CliRunner()
+    out = tmp_path / "emitted"
+    res = runner.invoke(
+        main,
+        ["verify", "independent", "--properties", "zone_safety", "--no-findings",
+         "--emit-tests", str(out)],
+    )  # fmt: skip
+    assert res.exit_code == 1, res.output
+    emitted = out / "independent.yaml"
+    ran = runner.invoke(main, ["test", str(emitted)])
+    assert ran.exit_code == 1 and "0 passed, 4 failed" in ran.output
+    # the same cases against situation_aware pass: it is the fix
+    fixed = tmp_path / "fixed.yaml"
+    text = emitted.read_text().splitlines()
+    text = [
+        f'rules: "{ROOT / "rules" / "situation_aware.yaml"}"' if t.startswith("rules:") else t
+        for t in text
+    ]
+    fixed.write_text("\n".join(text) + "\n")
+    ran = runner.invoke(main, ["test", str(fixed)])
+    assert ran.exit_code == 0 and "4 passed, 0 failed" in ran.output, ran.output
+
+
+SHIPPED = {
+    ("situation_aware", "zone_safety"): {"holds"},
+    ("situation_aware", "priority"): {"priority-robot-never-waits"},
+    ("fixed_priority", "priority"): set(),
+    ("fixed_priority", "zone_safety"): {
+        "zone-exclusion", "sensing-never-drives", "deadlock-gives-way",
+    },
+    ("independent", "zone_safety"): {
+        "zone-exclusion", "sensing-never-drives", "deadlock-gives-way", "no-mutual-proceed",
+    },
+}  # fmt: skip
+
+
+@pytest.mark.parametrize(("name", "props"), sorted(SHIPPED))
+def test_the_shipped_properties_hold_and_the_baselines_fail_as_documented(name, props):
+    from cli.verify import open_properties
+
+    report = verify(load_rules(ROOT / "rules" / f"{name}.yaml"), properties=open_properties(props))
+    failed = {p.id for p in report.failed}
+    want = SHIPPED[(name, props)]
+    assert failed == (set() if want == {"holds"} else want)
+    assert all(p.status != "unknown" for p in report.properties)
+    for p in report.failed:  # each counterexample replays: the engine decides what verify says
+        cx = p.counterexample
+        for view in [cx] if "given" in cx else [cx["a"], cx["b"]]:
+            rs = load_rules(ROOT / "rules" / f"{name}.yaml")
+            d = rs.first_match(default_facts(view["given"]), view["held"])
+            if "given" in cx:
+                assert (d.rule, d.action.value) == (view["rule"], view["action"])
+
+
+def test_cli_properties_exit_codes_and_json():
+    runner = CliRunner()
+    ok = runner.invoke(
+        main, ["verify", "situation_aware", "--properties", "zone_safety", "--no-findings"]
+    )
+    assert ok.exit_code == 0, ok.output
+    res = runner.invoke(
+        main,
+        ["verify", "fixed_priority", "--properties", "zone_safety", "--property",
+         "zone-exclusion", "--no-findings", "--format", "json"],
+    )  # fmt: skip
+    assert res.exit_code == 1
+    doc = json.loads(res.output)
+    (p,) = doc["rule_sets"][0]["properties"]
+    assert (p["id"], p["status"], doc["properties_failed"]) == ("zone-exclusion", "fails", 1)
+    assert p["tests"][0]["expect"] == {"not_action": ["proceed"]}
+    unknown = runner.invoke(main, ["verify", "situation_aware", "--property", "nope"])
+    assert unknown.exit_code == 2 and "no property 'nope'" in unknown.output
+
+
+@pytest.mark.parametrize(
+    ("prop", "line"),
+    [
+        (
+            "  - {id: p, when: self.lodaed, never: [proceed]}\n",
+            "x.yaml:8: properties[0].when: property 'p': unknown field 'self.lodaed' "
+            "(did you mean 'self.loaded'?) (column 1)",
+        ),
+        (
+            "  - {id: p, never: [proceed], always: [wait]}\n",
+            "x.yaml:8: properties[0]: property 'p': give exactly one of never, always, "
+            "never_both, exactly_one (got never, always)",
+        ),
+        (
+            "  - {id: p, never: [proceed], colour: red}\n",
+            "x.yaml:8: properties[0].colour: unknown key 'colour'; expected one of: id, "
+            "description, when, when_other, pair, never, always, never_both, exactly_one",
+        ),
+        (
+            "  - {id: p, never: [wait]}\n  - {id: p, never: [proceed]}\n",
+            "x.yaml:9: properties[1].id: duplicate property id 'p' (first used by properties[0])",
+        ),
+        (
+            "  - {id: p, never_both: [proceed]}\n",
+            "x.yaml:8: properties[0].never_both: property 'p': never_both needs pair: true",
+        ),
+    ],
+)
+def test_bad_property_yaml_is_one_located_line_exit_2(tmp_path, prop, line):
+    base = (ROOT / "tests" / "x.yaml").name
+    f = tmp_path / base
+    f.write_text(
+        "name: t\nrules:\n  - id: r\n    description: d\n    when: self.loaded\n    action: wait\n"
+        "properties:\n" + prop
+    )
+    res = CliRunner().invoke(main, ["verify", str(f)])
+    assert res.exit_code == 2
+    assert res.output.strip() == f"error: {line.replace('x.yaml', str(f))}"
+
+
+def test_check_verify_reports_findings_and_failed_properties(tmp_path):
+    f = tmp_path / "r.yaml"
+    f.write_text(
+        "name: t\nrules:\n  - {id: go, description: d, when: not self.at_goal, action: proceed}\n"
+        f'properties:\n  - {{id: excl, when: "{ZONE}", never: [proceed]}}\n'
+    )
+    res = CliRunner().invoke(main, ["check", str(f), "--verify"])
+    assert res.exit_code == 1
+    lines = [x for x in res.output.splitlines() if x.startswith(str(f))]
+    assert [x.split(": ")[1] for x in lines] == ["rules", "property 'excl'"]
+    assert CliRunner().invoke(main, ["check", str(f)]).exit_code == 0
