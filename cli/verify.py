@@ -192,7 +192,7 @@ def _rich(reports, findings: bool) -> None:
             pair = " (pair)" if p.pair else ""
             console.print(
                 f"[bold]{report.name}[/]: property {p.id}{pair} {mark}: "
-                + escape(f"where {p.when}, {p.verdict} — {p.message}"),
+                + escape(f"{p.verdict} — {p.message}"),
                 soft_wrap=True,
             )
             cx = p.counterexample
