@@ -58,6 +58,9 @@ Invariants checked on every tick of every trial (see :class:`Checker`):
 * ``domain``: every fact a robot's rules could read lies in its declared domain
   (:data:`sa_rules.verify.DOMAINS`: its type, finite, within its ``Field`` bounds), which is
   what ``sa-rules verify`` assumes of the facts (ticks of the scalar engine, which carry them).
+* ``pair``: in a two-robot tick, the two robots' facts keep the relations
+  :data:`sa_rules.facts.PAIR_RELATIONS` declares (this one's ``other.*`` is that one's
+  ``self.*``, ranks distinct, …): what ``verify``'s pair properties assume.
 * ``determinism``: a rerun of the same (layout seed, policy), without an observer, gives an
   ``==`` record with identical JSON text. Across worker counts: the printed digest of all records
   does not depend on --workers.
@@ -88,7 +91,7 @@ from sa_rules.loading import Located
 from sa_rules.motion import STOP, Command, Pose, step
 from sa_rules.rules import RuleSet, load_rules, parse_rules
 from sa_rules.safety import Verdict, filter_command
-from sa_rules.verify import domain_violations
+from sa_rules.verify import domain_violations, pair_violations
 from sim.catalog import PAPER_METHODS, resolve
 from sim.scenario import Scenario, ScenarioFile, geometry_problems
 from sim.trial import Tick, run_trial, trial_rng
@@ -118,7 +121,8 @@ default_action: yield
 """
 """The back-off fuzz policy's rule set (not shipped: it lives here, not in rules/)."""
 INVARIANTS = (
-    "distance", "obstacle", "wall", "command", "idempotent", "finite", "domain", "determinism",
+    "distance", "obstacle", "wall", "command", "idempotent", "finite", "domain", "pair",
+    "determinism",
 )  # fmt: skip
 TIMEOUT_S = 20.0
 WORKSPACE = 4.0
@@ -532,6 +536,10 @@ def run_method(
         for r, e in t.evaluations.items():  # what `sa-rules verify` assumes of every fact
             for problem in domain_violations(e.facts):
                 checker[0].fail("domain", t.tick, f"{r}: {problem}")
+        if len(t.evaluations) == 2:  # and of the two views of a two-robot situation
+            (ra, a), (rb, b) = ((r, e.facts) for r, e in t.evaluations.items())
+            for problem in pair_violations(a, b):
+                checker[0].fail("pair", t.tick, f"{ra}, {rb}: {problem}")
 
     rec = run_trial(scenario, policy_rules(method), seed=layout_seed, trial=0, observer=observe)
     if not checker:  # no tick ran (cannot happen for valid fuzz layouts; keep the check honest)

@@ -175,7 +175,7 @@ def test_campaign_plan_and_cli():
     assert "fuzz: 15 trials = 3 random layouts" in out
     assert "trials by robot count: 2 robots 10, 3 robots 5" in out
     assert (
-        "violations: distance 0, obstacle 0, wall 0, command 0, idempotent 0, finite 0, domain 0, determinism 0"
+        "violations: distance 0, obstacle 0, wall 0, command 0, idempotent 0, finite 0, domain 0, pair 0, determinism 0"
         in out
     )
     assert "requested actions (robot-ticks):" in out and "back_off coverage: requested on" in out
@@ -542,3 +542,17 @@ def test_a_fact_outside_its_domain_is_flagged(monkeypatch):
     rec, chk, _ = fz.run_method(fz.make_layout(0, TIMEOUT_S), "situation_aware", 0)
     assert chk.violations["domain"] > 0
     assert any(m.startswith("domain: tick 0: r1: self.distance_m = ") for m in chk.messages)
+
+
+def test_two_views_that_disagree_are_flagged(monkeypatch):
+    """The pair check reads both robots' facts each two-robot tick: an impossible relation
+    (an index above 2 in a two-robot situation) is caught."""
+    from sa_rules import verify
+    from sa_rules.facts import Relation
+
+    impossible = (*verify.PAIR_RELATIONS, Relation("view", "self.index > 2"))
+    monkeypatch.setattr(verify, "PAIR_RELATIONS", impossible)
+    seed = next(s for s in range(20) if fz.robots_in_layout(s) == 2)
+    rec, chk, _ = fz.run_method(fz.make_layout(seed, TIMEOUT_S), "situation_aware", seed)
+    assert chk.violations["pair"] > 0 and chk.violations["domain"] == 0
+    assert any(m.startswith("pair: tick 0: r1, r2: view self.index > 2") for m in chk.messages)
