@@ -373,19 +373,36 @@ def test_pair_relations_hold_on_engine_facts_and_catch_a_broken_pair():
     assert any("self.rank" in v for v in pair_violations(a, broken))
 
 
-def test_emit_tests_run_with_sa_rules_test_and_fail_until_fixed(tmp_path):
+EMITTED = {
+    "independent": {
+        "zone-exclusion", "sensing-never-drives", "deadlock-gives-way", "no-mutual-proceed",
+    },
+    "fixed_priority": {"zone-exclusion", "sensing-never-drives", "deadlock-gives-way"},
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", sorted(EMITTED))
+def test_emit_tests_run_with_sa_rules_test_and_fail_until_fixed(tmp_path, name):
+    """A baseline's counterexamples, emitted as rule tests, fail under it, one case per
+    failed property, and pass under situation_aware: it is the fix."""
     runner = CliRunner()
     out = tmp_path / "emitted"
     res = runner.invoke(
         main,
-        ["verify", "independent", "--properties", "zone_safety", "--no-findings",
+        ["verify", name, "--properties", "zone_safety", "--no-findings",
          "--emit-tests", str(out)],
     )  # fmt: skip
     assert res.exit_code == 1, res.output
-    emitted = out / "independent.yaml"
+    emitted = out / f"{name}.yaml"
+    names = {
+        line.split("property ", 1)[1].split(" ")[0].split(":")[0]
+        for line in emitted.read_text().splitlines()
+        if line.startswith("  - name: ")
+    }
+    assert names == EMITTED[name]  # a case per failed property, no more
+    n = len(EMITTED[name])
     ran = runner.invoke(main, ["test", str(emitted)])
-    assert ran.exit_code == 1 and "0 passed, 4 failed" in ran.output
-    # the same cases against situation_aware pass: it is the fix
+    assert ran.exit_code == 1 and f"0 passed, {n} failed" in ran.output, ran.output
     fixed = tmp_path / "fixed.yaml"
     text = emitted.read_text().splitlines()
     text = [
@@ -394,7 +411,7 @@ def test_emit_tests_run_with_sa_rules_test_and_fail_until_fixed(tmp_path):
     ]
     fixed.write_text("\n".join(text) + "\n")
     ran = runner.invoke(main, ["test", str(fixed)])
-    assert ran.exit_code == 0 and "4 passed, 0 failed" in ran.output, ran.output
+    assert ran.exit_code == 0 and f"{n} passed, 0 failed" in ran.output, ran.output
 
 
 SHIPPED = {
