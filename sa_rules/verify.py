@@ -69,6 +69,13 @@ from sa_rules.rules import Property, RuleSet
 TIMEOUT_MS = 10_000
 """The solver's time limit per query; a query that runs out is reported as ``unknown``."""
 
+INCREMENTAL_FROM = 64
+"""From this many rules on, the findings are solved incrementally (docs/verify.md): one solver
+holds every rule's "not reached past it" once, behind a literal, and each query assumes the
+literals of the rules before it, instead of asserting a fresh conjunction of them (quadratic in
+the rules). Same findings; only the witness z3 picks for a gap may differ, so smaller sets (the
+shipped ones) keep the fresh queries and their output byte for byte."""
+
 # --------------------------------------------------------------------------- the fact domains
 
 
@@ -184,6 +191,7 @@ class FactVars:
         self.prefix = prefix
         self.vars: dict[str, Any] = {}
         self._fresh = 0
+        self.ctx = self.z3.main_ctx()
 
     def var(self, path: str) -> Any:
         """The variable of fact ``path`` (Bool, Int for ints and enumerations, Real)."""
@@ -222,7 +230,9 @@ class FactVars:
         member's index) for an enumeration."""
         z3 = self.z3
         if not node.paths() and not isinstance(node, ListLiteral):
-            value = node.fn({})  # constants only: the engine's own value (finite: load checks)
+            # constants only: the engine's own value (finite: load checks); a list's items
+            # are not checked nodes (no fn): their literal value
+            value = node.value if isinstance(node, Literal) else node.fn({})
             if isinstance(value, bool):
                 return z3.BoolVal(value)
             if isinstance(value, str):
@@ -316,8 +326,10 @@ class Encoding:
         facts: FactVars | None = None,
         latchable: set[int] | None = None,
         latch_name: str = "latched",
+        cache: bool = False,
     ) -> None:
         self.ruleset = ruleset
+        self.cache = cache
         self.facts = facts if facts is not None else FactVars()
         z3 = self.z3 = self.facts.z3
         self.latched = z3.Int(self.facts.prefix + latch_name)
@@ -328,6 +340,10 @@ class Encoding:
         ]
         holding = {k for k, h in enumerate(self.hold) if h is not None}
         self.latchable = holding if latchable is None else latchable & holding
+        self._fires: dict[int, Any] = {}
+        self._unfires: dict[int, Any] = {}
+        self._reached: dict[int, Any] = {}
+        self._decides: dict[int, Any] = {}
 
     def latch_domain(self) -> Any:
         z3 = self.z3
@@ -346,15 +362,40 @@ class Encoding:
 
     def fires(self, k: int) -> Any:
         """Rule k decides if it is reached: its ``when`` holds or it carries its latch."""
-        return self.z3.Or(self.when[k], self.carries(k))
+        if not self.cache:
+            return self.z3.Or(self.when[k], self.carries(k))
+        if k not in self._fires:
+            self._fires[k] = self.z3.Or(self.when[k], self.carries(k))
+        return self._fires[k]
+
+    def unfires(self, k: int) -> Any:
+        """``Not(fires(k))``, made once."""
+        if not self.cache:
+            return self.z3.Not(self.fires(k))
+        if k not in self._unfires:
+            self._unfires[k] = self.z3.Not(self.fires(k))
+        return self._unfires[k]
 
     def reached(self, k: int) -> Any:
-        """No rule before k decides."""
-        return self.z3.And([self.z3.Not(self.fires(j)) for j in range(k)])
+        """No rule before k decides (cached: made once per k, straight through the C API, the
+        very term ``z3.And([Not(fires(j)) for j < k])`` is, without k casts per call)."""
+        if not self.cache:
+            return self.z3.And([self.z3.Not(self.fires(j)) for j in range(k)])
+        if k not in self._reached:
+            z3 = self.z3
+            args = [self.unfires(j).as_ast() for j in range(k)]
+            array = (z3.Ast * len(args))(*args)
+            ctx = self.facts.ctx
+            self._reached[k] = z3.BoolRef(z3.Z3_mk_and(ctx.ref(), len(args), array), ctx)
+        return self._reached[k]
 
     def decides(self, k: int) -> Any:
         """The formula under which rule k decides."""
-        return self.z3.And(self.reached(k), self.fires(k))
+        if not self.cache:
+            return self.z3.And(self.reached(k), self.fires(k))
+        if k not in self._decides:
+            self._decides[k] = self.z3.And(self.reached(k), self.fires(k))
+        return self._decides[k]
 
     def default_decides(self) -> Any:
         return self.reached(len(self.when))
@@ -466,14 +507,17 @@ def _src(text: str, node: Node) -> str:
 
 
 class _Verifier:
-    def __init__(self, ruleset: RuleSet, timeout_ms: int) -> None:
+    def __init__(self, ruleset: RuleSet, timeout_ms: int, incremental: bool | None = None) -> None:
         self.rs = ruleset
         self.timeout_ms = timeout_ms
+        self.incremental = (
+            len(ruleset.rules) >= INCREMENTAL_FROM if incremental is None else incremental
+        )
         z3 = self.z3 = z3_module()
         self.solver = z3.Solver()
         self.solver.set("timeout", timeout_ms)
         self.findings: list[Finding] = []
-        enc = Encoding(ruleset)
+        enc = Encoding(ruleset, cache=self.incremental)
         self.solver.add(enc.facts.domain())
         # a rule is held only once it decided, and it first decides through its `when`
         # (where no earlier rule's `when` holds: any other latch only blocks it)
@@ -482,8 +526,10 @@ class _Verifier:
             for k in enc.latchable
             if self.sat(enc.latched == -1, enc.reached(k), enc.when[k]) == "sat"
         }
-        self.enc = Encoding(ruleset, enc.facts, self.latchable)
+        self.enc = Encoding(ruleset, enc.facts, self.latchable, cache=self.incremental)
         self.solver.add(self.enc.latch_domain())
+        if self.incremental:
+            self._incremental_solver()
         self.may = [
             bool(r.when.divisors or (r.hold_until is not None and r.hold_until.divisors))
             for r in ruleset.rules
@@ -500,6 +546,43 @@ class _Verifier:
             self.core = s.unsat_core()
         s.pop()
         return result
+
+    def _incremental_solver(self) -> None:
+        """The solver of the incremental queries: the domains, and for each rule j
+        ``reaches#j ⇒ not fires(j)``, ``fires#j ⇒ fires(j)``, ``unwhen#j ⇒ not when(j)``."""
+        z3, enc, n = self.z3, self.enc, len(self.rs.rules)
+        s = self.inc = z3.Solver()
+        s.set("timeout", self.timeout_ms)
+        s.add(enc.facts.domain(), enc.latch_domain())
+        self.track = [z3.Bool(f"reaches#{j}") for j in range(n)]
+        self.firing = [z3.Bool(f"fires#{j}") for j in range(n)]
+        self.unwhen = [z3.Bool(f"unwhen#{j}") for j in range(n)]
+        for j in range(n):
+            s.add(
+                z3.Implies(self.track[j], enc.unfires(j)),
+                z3.Implies(self.firing[j], enc.fires(j)),
+                z3.Implies(self.unwhen[j], z3.Not(enc.when[j])),
+            )
+
+    def within(
+        self, k: int, *formulas: Any, assumptions: tuple[Any, ...] = (), model: bool = False
+    ) -> str:
+        """Whether ``formulas`` hold somewhere rule k is reached (the incremental solver; the
+        model kept only when asked for)."""
+        s = self.inc
+        s.push()
+        s.add(*formulas)
+        result = str(s.check(*self.track[:k], *assumptions))
+        if result == "sat" and model:
+            self.model = s.model()
+        elif result == "unsat":
+            self.core = s.unsat_core()
+        s.pop()
+        return result
+
+    def in_reach(self, k: int, *formulas: Any) -> str:
+        """``sat`` of ``formulas``, which hold rule k reached unless incremental."""
+        return self.within(k, *formulas) if self.incremental else self.sat(*formulas)
 
     def unknown(self, what: str, rule: str | None = None) -> None:
         self.findings.append(
@@ -551,9 +634,19 @@ class _Verifier:
         for k, rule in enumerate(rules):
             if k in self.unsat_when or k == 0:
                 continue
-            track = [z3.Bool(f"reaches#{j}") for j in range(k)]
-            guards = [z3.Implies(track[j], z3.Not(enc.fires(j))) for j in range(k)]
-            result = self.sat(enc.fires(k), *guards, assumptions=tuple(track))
+            if self.incremental:
+                track, guards = self.track[:k], []
+            else:
+                track = [z3.Bool(f"reaches#{j}") for j in range(k)]
+                guards = [z3.Implies(track[j], z3.Not(enc.fires(j))) for j in range(k)]
+
+            def covered(rest: tuple[Any, ...], k: int = k, guards: list = guards) -> str:
+                """Unsat: rule k never fires where the rules tracked in ``rest`` do not."""
+                if self.incremental:
+                    return self.within(0, assumptions=(self.firing[k], *rest))
+                return self.sat(enc.fires(k), *guards, assumptions=rest)
+
+            result = covered(tuple(track))
             if result == "unknown":
                 self.unknown(f"whether rule '{rule.id}' can decide", rule.id)
             if result != "unsat":
@@ -563,7 +656,7 @@ class _Verifier:
             cover = [j for j in range(k) if str(track[j]) in core]
             for j in reversed(list(cover)):  # greedily: drop a rule while the rest still covers
                 rest = tuple(track[i] for i in cover if i != j)
-                if self.sat(enc.fires(k), *guards, assumptions=rest) == "unsat":
+                if covered(rest) == "unsat":
                     cover.remove(j)
             names = [rules[j].id for j in cover]
             quoted = ", ".join(f"'{n}'" for n in names)
@@ -590,7 +683,7 @@ class _Verifier:
         for k, rule in enumerate(self.rs.rules):
             if k in self.unsat_when or k in self.dead_rules:
                 continue
-            reached = enc.reached(k)
+            reached = z3.BoolVal(True) if self.incremental else enc.reached(k)
             self.walk(k, "when", rule.when.text, rule.when.tree, reached, True)
             if rule.hold_until is not None and k in self.latchable and k not in self.unsat_hold:
                 ctx = z3.And(reached, z3.Not(enc.when[k]), enc.latched == k)
@@ -601,13 +694,17 @@ class _Verifier:
         (``ctx``: the rule reached, the earlier clauses of a chain holding or failing)."""
         z3, rule = self.z3, self.rs.rules[k]
         term = self.enc.facts.term(node)
-        if self.sat(ctx) != "sat":
+        if self.in_reach(k, ctx) != "sat":
             return  # not reached at all: what makes it so is reported
         always: bool | None = None
         # a whole `when` is tested alone (true wherever reached is only an 'else' rule)
-        if self.sat(z3.BoolVal(True) if root else ctx, z3.Not(term)) == "unsat":
+        if (
+            self.sat(z3.BoolVal(True), z3.Not(term))
+            if root
+            else self.in_reach(k, ctx, z3.Not(term))
+        ) == "unsat":
             always = True
-        elif not root and self.sat(ctx, term) == "unsat":
+        elif not root and self.in_reach(k, ctx, term) == "unsat":
             always = False  # (a whole condition never true where reached: dead or unsatisfiable)
         if always is not None:
             where = "for every valuation" if root else "where it is evaluated"
@@ -645,7 +742,12 @@ class _Verifier:
         others dropped), and one witness valuation."""
         z3, enc, rules = self.z3, self.enc, self.rs.rules
         no_latch = enc.latched == -1
-        result = self.sat(no_latch, enc.default_decides())
+        n = len(rules)
+        result = (
+            self.within(n, no_latch, model=True)
+            if self.incremental
+            else self.sat(no_latch, enc.default_decides())
+        )
         if result == "unknown":
             self.unknown("the gaps")
         if result != "sat":
@@ -655,8 +757,13 @@ class _Verifier:
         replayed = self.rs.first_match(enc.facts.facts(model), None).rule is None
         needed = list(range(len(rules)))
         for k in reversed(range(len(rules))):  # drop a rule whose negation the others imply
-            rest = [z3.Not(enc.when[j]) for j in needed if j != k]
-            if self.sat(no_latch, *rest, enc.when[k]) == "unsat":
+            if self.incremental:
+                rest = tuple(self.unwhen[j] for j in needed if j != k)
+                result = self.within(0, no_latch, enc.when[k], assumptions=rest)
+            else:
+                others = [z3.Not(enc.when[j]) for j in needed if j != k]
+                result = self.sat(no_latch, *others, enc.when[k])
+            if result == "unsat":
                 needed.remove(k)
         expr = " and ".join(_negate(rules[k].when.text, rules[k].when.tree) for k in needed)
         self.findings.append(
@@ -704,10 +811,12 @@ def verify(
     timeout_ms: int = TIMEOUT_MS,
     properties: Sequence[Property] | None = None,
     findings: bool = True,
+    incremental: bool | None = None,
 ) -> Report:
     """What ``verify`` finds about a rule set (see the module doc; ``findings=False``: none of
-    them) and the verdict on each property (default: the rule set's own)."""
-    v = _Verifier(ruleset, timeout_ms)
+    them) and the verdict on each property (default: the rule set's own); ``incremental``:
+    force the incremental queries on or off (default: from :data:`INCREMENTAL_FROM` rules)."""
+    v = _Verifier(ruleset, timeout_ms, incremental)
     props = ruleset.properties if properties is None else properties
     return Report(
         ruleset.name,

@@ -516,3 +516,120 @@ def test_check_verify_reports_findings_and_failed_properties(tmp_path):
     lines = [x for x in res.output.splitlines() if x.startswith(str(f))]
     assert [x.split(": ")[1] for x in lines] == ["rules", "property 'excl'"]
     assert CliRunner().invoke(main, ["check", str(f)]).exit_code == 0
+
+
+# ----------------------------------------------------- agreement on random rule sets (issue #23)
+
+import os  # noqa: E402
+import re  # noqa: E402
+
+from hypothesis import HealthCheck, assume  # noqa: E402
+from test_conditions import BOOLEAN  # noqa: E402 - the condition strategies of the language
+
+from sa_rules.errors import SaRulesError  # noqa: E402
+
+AGREEMENT_EXAMPLES = int(os.environ.get("VERIFY_AGREEMENT_EXAMPLES", "25"))
+"""Random rule sets per run: the suite's few; VERIFY_AGREEMENT_EXAMPLES=1000 for the issue's."""
+
+_ACTIONS = ["proceed", "yield", "wait", "recover", "back_off"]
+_KINDS = {
+    "p": sorted(p for p, d in DOMAINS.items() if d.type is bool and not p.startswith("deadlock")),
+    "x": sorted(p for p, d in DOMAINS.items() if d.type is float),
+    "n": sorted(p for p, d in DOMAINS.items() if d.type is int),
+    "arm": sorted(p for p, d in DOMAINS.items() if d.type.__name__ == "ArmState"),
+}
+_PLACEHOLDER = re.compile(r"\b(p|q|r|x|y|n|arm)\b")
+
+
+@st.composite
+def random_rule_sets(draw):
+    """2-6 rules (random actions, some with hold_until) and 1-2 properties, their conditions
+    from the condition language's strategy (tests/test_conditions.py) over real facts: its
+    placeholders p, q, r, x, y, n, arm bound to facts of their type for this set, ``/`` made
+    ``*`` (a quotient of binary fractions is not one: doubles and exact reals would part)."""
+    names = {
+        ph: draw(st.sampled_from(_KINDS["p" if ph in "pqr" else "x" if ph in "xy" else ph]))
+        for ph in ("p", "q", "r", "x", "y", "n", "arm")
+    }
+
+    def cond() -> str:
+        text = draw(BOOLEAN).replace("/", "*")
+        return _PLACEHOLDER.sub(lambda m: names[m.group(1)], text)
+
+    body = ""
+    for i in range(draw(st.integers(2, 6))):
+        body += f"  - id: r{i}\n    description: d\n    action: {draw(st.sampled_from(_ACTIONS))}\n"
+        body += f'    when: "{cond()}"\n'
+        if draw(st.booleans()) and draw(st.booleans()):
+            body += f'    hold_until: "{cond()}"\n'
+    props = ""
+    for i in range(draw(st.integers(1, 2))):
+        acts = draw(st.lists(st.sampled_from(_ACTIONS), min_size=1, max_size=2, unique=True))
+        verdict = draw(st.sampled_from(["never", "always"]))
+        props += f'  - {{id: p{i}, when: "{cond()}", {verdict}: [{", ".join(acts)}]}}\n'
+    default = draw(st.sampled_from(_ACTIONS))
+    text = f"name: random\nrules:\n{body}default_action: {default}\nproperties:\n{props}"
+    try:
+        return parse_rules(text)
+    except SaRulesError:
+        assume(False)  # a divisor that can be 0 and the like: `check` and loading refuse it
+
+
+def _decision(enc: Encoding, rs: RuleSet, facts: dict, latched: str | None):
+    """The encoding's decision (rule id or None) with ``facts`` substituted; None when it is
+    not a number (a division by 0, which the encoding leaves open)."""
+    pairs = [(enc.latched, z3.IntVal(-1 if latched is None else rs.ids.index(latched)))]
+    for path, var in enc.facts.vars.items():
+        v, t = facts[path], DOMAINS[path].type
+        if t is bool:
+            pairs.append((var, z3.BoolVal(v)))
+        elif isinstance(v, Enum):
+            pairs.append((var, z3.IntVal(list(type(v)).index(v))))
+        else:
+            pairs.append((var, z3.IntVal(v) if t is int else z3.RealVal(str(v))))
+    got = z3.simplify(z3.substitute(enc.decision(), *pairs))
+    return ("none", None) if not z3.is_int_value(got) else ("rule", got.as_long())
+
+
+@settings(
+    max_examples=AGREEMENT_EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much],
+)
+@given(random_rule_sets(), st.data())
+def test_verify_and_the_engine_agree_on_random_rule_sets(rs, data):
+    report = verify(rs)
+    enc = Encoding(rs)
+    unsat = {(f.rule, f.key) for f in report.findings if f.kind == "unsatisfiable"}
+    dead = {f.rule for f in report.findings if f.kind == "dead"}
+    paths = sorted(set(rs.reads) | {p for prop in rs.properties for p in prop.when.paths})
+    by_id = {r.id: r for r in rs.rules}
+    for _ in range(8):  # (a) and (c) on random in-domain valuations
+        facts = default_facts({p: data.draw(_value(p)) for p in paths})
+        latched = data.draw(st.sampled_from([None, *sorted(rs.latching)]))
+        engine = rs.first_match(facts, latched)
+        kind, got = _decision(enc, rs, facts, latched)
+        if kind == "rule":
+            assert (rs.ids[got] if got >= 0 else None) == engine.rule
+        for rule, key in unsat:
+            cond = by_id[rule].when if key == "when" else by_id[rule].hold_until
+            assert cond is not None and not cond(facts)
+        if latched is None or engine.rule != latched:  # (a rule is held only after deciding)
+            assert engine.rule not in dead
+    for f in report.findings:  # (b) every witness replays
+        if f.kind == "gap" and f.witness is not None:
+            assert rs.first_match(default_facts(f.witness), None).rule is None
+    for p in report.properties:
+        if p.status == "fails":
+            cx = p.counterexample
+            d = rs.first_match(default_facts(cx["given"]), cx["held"])
+            assert (d.rule, d.action.value) == (cx["rule"], cx["action"])
+            prop = next(q for q in rs.properties if q.id == p.id)
+            assert prop.when(default_facts(cx["given"]))
+            assert (d.action in prop.actions) == (prop.kind == "never")
+    # the incremental queries (large sets) find the same on small ones
+    inc = verify(rs, incremental=True)
+    assert {(f.kind, f.rule, f.key, f.expr) for f in inc.findings} == {
+        (f.kind, f.rule, f.key, f.expr) for f in report.findings
+    }
+    assert [p.status for p in inc.properties] == [p.status for p in report.properties]
