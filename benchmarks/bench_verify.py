@@ -78,14 +78,20 @@ def _clause(rnd: random.Random) -> str:
     return f"{rnd.choice(FACTS['action'])} {rnd.choice(['==', '!='])} '{acts[0]}'"
 
 
-def ruleset(n: int, seed: int) -> RuleSet:
-    """A seeded rule set of ``n`` rules (see the module doc)."""
+def ruleset(n: int, seed: int, shape: str = "fleet") -> RuleSet:
+    """A seeded rule set of ``n`` rules (see the module doc); ``fleet``: each rule for one
+    robot of 50 (``self.index == i`` first), as a fleet's rule table is; ``flat``: no such
+    clause, so that most of a large set is dead (covered by the earlier rules)."""
     rnd = random.Random(seed)
     body = []
     actions = [a.value for a in Action]
     for i in range(n):
-        when = " and ".join(_clause(rnd) for _ in range(rnd.choice([1, 2, 2, 3, 3, 4])))
-        rule = f'  - id: r{i}\n    description: d\n    action: {rnd.choice(actions)}\n    when: "{when}"\n'
+        clauses = [_clause(rnd) for _ in range(rnd.choice([1, 2, 2, 3, 3, 4]))]
+        if shape == "fleet":
+            clauses.insert(0, f"self.index == {1 + i % 50}")
+        when = " and ".join(clauses)
+        rule = f"  - id: r{i}\n    description: d\n    action: {rnd.choice(actions)}\n"
+        rule += f'    when: "{when}"\n'
         if rnd.random() < 0.125:
             rule += f'    hold_until: "{_clause(rnd)}"\n'
         body.append(rule)
@@ -97,15 +103,16 @@ def main() -> None:
     ap.add_argument("--rules", type=int, nargs="+", default=[10, 100, 1000])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--shape", choices=["fleet", "flat"], default="fleet")
     args = ap.parse_args()
     props = open_properties("zone_safety")
     header(
         f"bench_verify: verify (findings + {len(props)} zone_safety properties) of generated "
-        f"rule sets, seed {args.seed}, median of {args.repeat}"
+        f"{args.shape} rule sets, seed {args.seed}, median of {args.repeat}"
     )
     print(f"{'rules':>6s} {'median s':>9s} {'min s':>7s}  found")
     for n in args.rules:
-        rs = ruleset(n, args.seed)
+        rs = ruleset(n, args.seed, args.shape)
         times, report = [], None
         for _ in range(args.repeat):
             t0 = time.perf_counter()

@@ -35,6 +35,7 @@ z3 is imported lazily: the rest of sa_rules never needs it.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
@@ -68,6 +69,11 @@ from sa_rules.rules import Property, RuleSet
 
 TIMEOUT_MS = 10_000
 """The solver's time limit per query; a query that runs out is reported as ``unknown``."""
+
+BUDGET_S = 10.0
+"""The time budget of one rule set's ``verify`` (findings, then properties): a query is given at
+most what is left of it, and once it is spent what is left is reported ``unknown`` (one finding
+for the findings, each property not proven yet), never as proven. The shipped sets take ~0.3 s."""
 
 INCREMENTAL_FROM = 64
 """From this many rules on, the findings are solved incrementally (docs/verify.md): one solver
@@ -507,9 +513,17 @@ def _src(text: str, node: Node) -> str:
 
 
 class _Verifier:
-    def __init__(self, ruleset: RuleSet, timeout_ms: int, incremental: bool | None = None) -> None:
+    def __init__(
+        self,
+        ruleset: RuleSet,
+        timeout_ms: int,
+        incremental: bool | None = None,
+        budget_s: float | None = BUDGET_S,
+    ) -> None:
         self.rs = ruleset
         self.timeout_ms = timeout_ms
+        self.budget_s = budget_s
+        self.deadline = math.inf if budget_s is None else time.monotonic() + budget_s
         self.incremental = (
             len(ruleset.rules) >= INCREMENTAL_FROM if incremental is None else incremental
         )
@@ -521,22 +535,45 @@ class _Verifier:
         self.solver.add(enc.facts.domain())
         # a rule is held only once it decided, and it first decides through its `when`
         # (where no earlier rule's `when` holds: any other latch only blocks it)
-        self.latchable = {
-            k
-            for k in enc.latchable
-            if self.sat(enc.latched == -1, enc.reached(k), enc.when[k]) == "sat"
-        }
+        try:
+            self.latchable = {
+                k
+                for k in enc.latchable
+                if self.sat(enc.latched == -1, enc.reached(k), enc.when[k]) == "sat"
+            }
+        except _OutOfTime:  # (every latch, then: what is left is reported unknown)
+            self.latchable = set(enc.latchable)
         self.enc = Encoding(ruleset, enc.facts, self.latchable, cache=self.incremental)
         self.solver.add(self.enc.latch_domain())
         if self.incremental:
             self._incremental_solver()
+        self.unsat_when: set[int] = set()
+        self.unsat_hold: set[int] = set()
+        self.dead_rules: set[int] = set()
         self.may = [
             bool(r.when.divisors or (r.hold_until is not None and r.hold_until.divisors))
             for r in ruleset.rules
         ]
 
+    def budget(self, solver: Any) -> None:
+        """Give ``solver``'s next query at most what is left of the budget, to within a
+        second (its timeout lowered only once the budget left is a second short of it: setting
+        it is no free call, and it would change which models z3 finds); _OutOfTime when spent."""
+        left = (self.deadline - time.monotonic()) * 1000
+        if left <= 0:
+            raise _OutOfTime
+        if left < getattr(solver, "budget_ms", self.timeout_ms) - 1000:
+            solver.budget_ms = max(1, int(left))
+            solver.set("timeout", solver.budget_ms)
+
+    def spent(self, result: str) -> str:
+        if result == "unknown" and time.monotonic() >= self.deadline:
+            raise _OutOfTime
+        return result
+
     def sat(self, *formulas: Any, assumptions: tuple[Any, ...] = ()) -> str:
         s = self.solver
+        self.budget(s)
         s.push()
         s.add(*formulas)
         result = str(s.check(*assumptions))
@@ -545,7 +582,7 @@ class _Verifier:
         elif result == "unsat":
             self.core = s.unsat_core()
         s.pop()
-        return result
+        return self.spent(result)
 
     def _incremental_solver(self) -> None:
         """The solver of the incremental queries: the domains, and for each rule j
@@ -570,15 +607,18 @@ class _Verifier:
         """Whether ``formulas`` hold somewhere rule k is reached (the incremental solver; the
         model kept only when asked for)."""
         s = self.inc
-        s.push()
-        s.add(*formulas)
+        self.budget(s)
+        if formulas:  # (an assumption-only query needs no push/pop, which is costly in z3)
+            s.push()
+            s.add(*formulas)
         result = str(s.check(*self.track[:k], *assumptions))
         if result == "sat" and model:
             self.model = s.model()
         elif result == "unsat":
             self.core = s.unsat_core()
-        s.pop()
-        return result
+        if formulas:
+            s.pop()
+        return self.spent(result)
 
     def in_reach(self, k: int, *formulas: Any) -> str:
         """``sat`` of ``formulas``, which hold rule k reached unless incremental."""
@@ -590,17 +630,28 @@ class _Verifier:
         )
 
     def run(self) -> list[Finding]:
-        self.unsatisfiable()
-        self.dead()
-        self.constants()
-        self.gaps()
+        for phase, what in (
+            (self.unsatisfiable, "the unsatisfiable conditions"),
+            (self.dead, "the rules that never decide"),
+            (self.constants, "the constant sub-conditions"),
+            (self.gaps, "the gaps"),
+        ):
+            try:
+                phase()
+            except _OutOfTime:
+                self.findings.append(
+                    Finding(
+                        "unknown",
+                        f"the time budget ({self.budget_s:g} s) ran out while looking for {what}:"
+                        " the rest was not looked for",
+                    )
+                )
+                break
         return self.findings
 
     # -- unsatisfiable conditions
 
     def unsatisfiable(self) -> None:
-        self.unsat_when: set[int] = set()
-        self.unsat_hold: set[int] = set()
         for k, rule in enumerate(self.rs.rules):
             for key, cond, term in (
                 ("when", rule.when, self.enc.when[k]),
@@ -630,7 +681,6 @@ class _Verifier:
 
     def dead(self) -> None:
         z3, enc, rules = self.z3, self.enc, self.rs.rules
-        self.dead_rules: set[int] = set()
         for k, rule in enumerate(rules):
             if k in self.unsat_when or k == 0:
                 continue
@@ -812,11 +862,13 @@ def verify(
     properties: Sequence[Property] | None = None,
     findings: bool = True,
     incremental: bool | None = None,
+    budget_s: float | None = BUDGET_S,
 ) -> Report:
     """What ``verify`` finds about a rule set (see the module doc; ``findings=False``: none of
     them) and the verdict on each property (default: the rule set's own); ``incremental``:
-    force the incremental queries on or off (default: from :data:`INCREMENTAL_FROM` rules)."""
-    v = _Verifier(ruleset, timeout_ms, incremental)
+    force the incremental queries on or off (default: from :data:`INCREMENTAL_FROM` rules);
+    ``budget_s``: the time budget (:data:`BUDGET_S`; None: none)."""
+    v = _Verifier(ruleset, timeout_ms, incremental, budget_s)
     props = ruleset.properties if properties is None else properties
     return Report(
         ruleset.name,
@@ -959,9 +1011,14 @@ def prove(v: _Verifier, prop: Property) -> PropertyResult:
         prop.source,
     )
     try:
+        if time.monotonic() >= v.deadline:
+            raise _OutOfTime  # (before the pair's two encodings are made)
         (_prove_pair if prop.pair else _prove_one)(v, prop, res)
     except _Unknown as exc:
         res.status, res.message = "unknown", str(exc)
+    except _OutOfTime:
+        res.status = "unknown"
+        res.message = f"the time budget ({v.budget_s:g} s) ran out: not proven"
     return res
 
 
@@ -969,8 +1026,12 @@ class _Unknown(Exception):
     pass
 
 
-def _check(solver: Any) -> Any:
-    result = str(solver.check())
+class _OutOfTime(Exception):
+    """The budget of one rule set's ``verify`` is spent (:data:`BUDGET_S`)."""
+
+
+def _check(solver: Any, v: _Verifier) -> Any:
+    result = v.spent(str(solver.check()))
     if result == "unknown":
         raise _Unknown("the solver gave up (time limit): not proven")
     return solver.model() if result == "sat" else None
@@ -989,7 +1050,8 @@ def _prove_one(v: _Verifier, prop: Property, res: PropertyResult) -> None:
     s = z3.Solver()
     s.set("timeout", v.timeout_ms)
     s.add(enc.domain(), when, inside if never else z3.Not(inside))
-    model = _check(s)
+    v.budget(s)
+    model = _check(s, v)
     if model is None:
         res.message = f"proven: where {res.when}, {_says(prop)}"
         return
@@ -1049,7 +1111,8 @@ def _by(d: Mapping[str, Any]) -> str:
 def _prove_pair(v: _Verifier, prop: Property, res: PropertyResult) -> None:
     z3, rs = v.z3, v.rs
     fa, fb = FactVars("a."), FactVars("b.")
-    ea, eb = Encoding(rs, fa, v.latchable), Encoding(rs, fb, v.latchable)
+    ea = Encoding(rs, fa, v.latchable, cache=v.incremental)
+    eb = Encoding(rs, fb, v.latchable, cache=v.incremental)
     terms = [pair_constraints(fa, fb), fa.term(prop.when.tree)]
     if prop.when_other is not None:
         terms.append(fb.term(prop.when_other.tree))
@@ -1067,7 +1130,8 @@ def _prove_pair(v: _Verifier, prop: Property, res: PropertyResult) -> None:
     s = z3.Solver()
     s.set("timeout", v.timeout_ms)
     s.add(*terms, bad, ea.domain(), eb.domain())  # (the domains last: every variable made)
-    model = _check(s)
+    v.budget(s)
+    model = _check(s, v)
     if model is None:
         res.message = (
             f"proven: in every two-robot situation where {res.when}"

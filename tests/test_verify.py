@@ -633,3 +633,16 @@ def test_verify_and_the_engine_agree_on_random_rule_sets(rs, data):
         (f.kind, f.rule, f.key, f.expr) for f in report.findings
     }
     assert [p.status for p in inc.properties] == [p.status for p in report.properties]
+
+
+def test_a_spent_budget_is_reported_unknown_never_proven():
+    from cli.verify import open_properties
+
+    rs = load_rules(ROOT / "rules" / "situation_aware.yaml")
+    report = verify(rs, properties=open_properties("zone_safety"), budget_s=0.0)
+    (f,) = report.findings
+    assert f.kind == "unknown" and "time budget (0 s) ran out" in f.message
+    assert {p.status for p in report.properties} == {"unknown"}
+    assert {p.status for p in verify(rs, properties=open_properties("zone_safety")).properties} == {
+        "holds"
+    }
