@@ -35,6 +35,7 @@ z3 is imported lazily: the rest of sa_rules never needs it.
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from enum import Enum
@@ -68,6 +69,18 @@ from sa_rules.rules import Property, RuleSet
 
 TIMEOUT_MS = 10_000
 """The solver's time limit per query; a query that runs out is reported as ``unknown``."""
+
+BUDGET_S = 10.0
+"""The time budget of one rule set's ``verify`` (findings, then properties): a query is given at
+most what is left of it, and once it is spent what is left is reported ``unknown`` (one finding
+for the findings, each property not proven yet), never as proven. The shipped sets take ~0.3 s."""
+
+INCREMENTAL_FROM = 64
+"""From this many rules on, the findings are solved incrementally (docs/verify.md): one solver
+holds every rule's "not reached past it" once, behind a literal, and each query assumes the
+literals of the rules before it, instead of asserting a fresh conjunction of them (quadratic in
+the rules). Same findings; only the witness z3 picks for a gap may differ, so smaller sets (the
+shipped ones) keep the fresh queries and their output byte for byte."""
 
 # --------------------------------------------------------------------------- the fact domains
 
@@ -184,6 +197,7 @@ class FactVars:
         self.prefix = prefix
         self.vars: dict[str, Any] = {}
         self._fresh = 0
+        self.ctx = self.z3.main_ctx()
 
     def var(self, path: str) -> Any:
         """The variable of fact ``path`` (Bool, Int for ints and enumerations, Real)."""
@@ -222,7 +236,9 @@ class FactVars:
         member's index) for an enumeration."""
         z3 = self.z3
         if not node.paths() and not isinstance(node, ListLiteral):
-            value = node.fn({})  # constants only: the engine's own value (finite: load checks)
+            # constants only: the engine's own value (finite: load checks); a list's items
+            # are not checked nodes (no fn): their literal value
+            value = node.value if isinstance(node, Literal) else node.fn({})
             if isinstance(value, bool):
                 return z3.BoolVal(value)
             if isinstance(value, str):
@@ -316,8 +332,10 @@ class Encoding:
         facts: FactVars | None = None,
         latchable: set[int] | None = None,
         latch_name: str = "latched",
+        cache: bool = False,
     ) -> None:
         self.ruleset = ruleset
+        self.cache = cache
         self.facts = facts if facts is not None else FactVars()
         z3 = self.z3 = self.facts.z3
         self.latched = z3.Int(self.facts.prefix + latch_name)
@@ -328,6 +346,10 @@ class Encoding:
         ]
         holding = {k for k, h in enumerate(self.hold) if h is not None}
         self.latchable = holding if latchable is None else latchable & holding
+        self._fires: dict[int, Any] = {}
+        self._unfires: dict[int, Any] = {}
+        self._reached: dict[int, Any] = {}
+        self._decides: dict[int, Any] = {}
 
     def latch_domain(self) -> Any:
         z3 = self.z3
@@ -346,15 +368,40 @@ class Encoding:
 
     def fires(self, k: int) -> Any:
         """Rule k decides if it is reached: its ``when`` holds or it carries its latch."""
-        return self.z3.Or(self.when[k], self.carries(k))
+        if not self.cache:
+            return self.z3.Or(self.when[k], self.carries(k))
+        if k not in self._fires:
+            self._fires[k] = self.z3.Or(self.when[k], self.carries(k))
+        return self._fires[k]
+
+    def unfires(self, k: int) -> Any:
+        """``Not(fires(k))``, made once."""
+        if not self.cache:
+            return self.z3.Not(self.fires(k))
+        if k not in self._unfires:
+            self._unfires[k] = self.z3.Not(self.fires(k))
+        return self._unfires[k]
 
     def reached(self, k: int) -> Any:
-        """No rule before k decides."""
-        return self.z3.And([self.z3.Not(self.fires(j)) for j in range(k)])
+        """No rule before k decides (cached: made once per k, straight through the C API, the
+        very term ``z3.And([Not(fires(j)) for j < k])`` is, without k casts per call)."""
+        if not self.cache:
+            return self.z3.And([self.z3.Not(self.fires(j)) for j in range(k)])
+        if k not in self._reached:
+            z3 = self.z3
+            args = [self.unfires(j).as_ast() for j in range(k)]
+            array = (z3.Ast * len(args))(*args)
+            ctx = self.facts.ctx
+            self._reached[k] = z3.BoolRef(z3.Z3_mk_and(ctx.ref(), len(args), array), ctx)
+        return self._reached[k]
 
     def decides(self, k: int) -> Any:
         """The formula under which rule k decides."""
-        return self.z3.And(self.reached(k), self.fires(k))
+        if not self.cache:
+            return self.z3.And(self.reached(k), self.fires(k))
+        if k not in self._decides:
+            self._decides[k] = self.z3.And(self.reached(k), self.fires(k))
+        return self._decides[k]
 
     def default_decides(self) -> Any:
         return self.reached(len(self.when))
@@ -466,31 +513,67 @@ def _src(text: str, node: Node) -> str:
 
 
 class _Verifier:
-    def __init__(self, ruleset: RuleSet, timeout_ms: int) -> None:
+    def __init__(
+        self,
+        ruleset: RuleSet,
+        timeout_ms: int,
+        incremental: bool | None = None,
+        budget_s: float | None = BUDGET_S,
+    ) -> None:
         self.rs = ruleset
         self.timeout_ms = timeout_ms
+        self.budget_s = budget_s
+        self.deadline = math.inf if budget_s is None else time.monotonic() + budget_s
+        self.incremental = (
+            len(ruleset.rules) >= INCREMENTAL_FROM if incremental is None else incremental
+        )
         z3 = self.z3 = z3_module()
         self.solver = z3.Solver()
         self.solver.set("timeout", timeout_ms)
         self.findings: list[Finding] = []
-        enc = Encoding(ruleset)
+        enc = Encoding(ruleset, cache=self.incremental)
         self.solver.add(enc.facts.domain())
         # a rule is held only once it decided, and it first decides through its `when`
         # (where no earlier rule's `when` holds: any other latch only blocks it)
-        self.latchable = {
-            k
-            for k in enc.latchable
-            if self.sat(enc.latched == -1, enc.reached(k), enc.when[k]) == "sat"
-        }
-        self.enc = Encoding(ruleset, enc.facts, self.latchable)
+        try:
+            self.latchable = {
+                k
+                for k in enc.latchable
+                if self.sat(enc.latched == -1, enc.reached(k), enc.when[k]) == "sat"
+            }
+        except _OutOfTime:  # (every latch, then: what is left is reported unknown)
+            self.latchable = set(enc.latchable)
+        self.enc = Encoding(ruleset, enc.facts, self.latchable, cache=self.incremental)
         self.solver.add(self.enc.latch_domain())
+        if self.incremental:
+            self._incremental_solver()
+        self.unsat_when: set[int] = set()
+        self.unsat_hold: set[int] = set()
+        self.dead_rules: set[int] = set()
         self.may = [
             bool(r.when.divisors or (r.hold_until is not None and r.hold_until.divisors))
             for r in ruleset.rules
         ]
 
+    def budget(self, solver: Any) -> None:
+        """Give ``solver``'s next query at most what is left of the budget, to within a
+        second (its timeout lowered only once the budget left is a second short of it: setting
+        it is no free call, and it would change which models z3 finds); _OutOfTime when spent."""
+        left = (self.deadline - time.monotonic()) * 1000
+        if left <= 0:
+            raise _OutOfTime
+        if left < getattr(solver, "budget_ms", self.timeout_ms) - 1000:
+            solver.budget_ms = max(1, int(left))
+            solver.set("timeout", solver.budget_ms)
+
+    def spent(self, result: str) -> str:
+        if result == "unknown" and time.monotonic() >= self.deadline:
+            raise _OutOfTime
+        return result
+
     def sat(self, *formulas: Any, assumptions: tuple[Any, ...] = ()) -> str:
         s = self.solver
+        self.budget(s)
         s.push()
         s.add(*formulas)
         result = str(s.check(*assumptions))
@@ -499,7 +582,47 @@ class _Verifier:
         elif result == "unsat":
             self.core = s.unsat_core()
         s.pop()
-        return result
+        return self.spent(result)
+
+    def _incremental_solver(self) -> None:
+        """The solver of the incremental queries: the domains, and for each rule j
+        ``reaches#j ⇒ not fires(j)``, ``fires#j ⇒ fires(j)``, ``unwhen#j ⇒ not when(j)``."""
+        z3, enc, n = self.z3, self.enc, len(self.rs.rules)
+        s = self.inc = z3.Solver()
+        s.set("timeout", self.timeout_ms)
+        s.add(enc.facts.domain(), enc.latch_domain())
+        self.track = [z3.Bool(f"reaches#{j}") for j in range(n)]
+        self.firing = [z3.Bool(f"fires#{j}") for j in range(n)]
+        self.unwhen = [z3.Bool(f"unwhen#{j}") for j in range(n)]
+        for j in range(n):
+            s.add(
+                z3.Implies(self.track[j], enc.unfires(j)),
+                z3.Implies(self.firing[j], enc.fires(j)),
+                z3.Implies(self.unwhen[j], z3.Not(enc.when[j])),
+            )
+
+    def within(
+        self, k: int, *formulas: Any, assumptions: tuple[Any, ...] = (), model: bool = False
+    ) -> str:
+        """Whether ``formulas`` hold somewhere rule k is reached (the incremental solver; the
+        model kept only when asked for)."""
+        s = self.inc
+        self.budget(s)
+        if formulas:  # (an assumption-only query needs no push/pop, which is costly in z3)
+            s.push()
+            s.add(*formulas)
+        result = str(s.check(*self.track[:k], *assumptions))
+        if result == "sat" and model:
+            self.model = s.model()
+        elif result == "unsat":
+            self.core = s.unsat_core()
+        if formulas:
+            s.pop()
+        return self.spent(result)
+
+    def in_reach(self, k: int, *formulas: Any) -> str:
+        """``sat`` of ``formulas``, which hold rule k reached unless incremental."""
+        return self.within(k, *formulas) if self.incremental else self.sat(*formulas)
 
     def unknown(self, what: str, rule: str | None = None) -> None:
         self.findings.append(
@@ -507,17 +630,28 @@ class _Verifier:
         )
 
     def run(self) -> list[Finding]:
-        self.unsatisfiable()
-        self.dead()
-        self.constants()
-        self.gaps()
+        for phase, what in (
+            (self.unsatisfiable, "the unsatisfiable conditions"),
+            (self.dead, "the rules that never decide"),
+            (self.constants, "the constant sub-conditions"),
+            (self.gaps, "the gaps"),
+        ):
+            try:
+                phase()
+            except _OutOfTime:
+                self.findings.append(
+                    Finding(
+                        "unknown",
+                        f"the time budget ({self.budget_s:g} s) ran out while looking for {what}:"
+                        " the rest was not looked for",
+                    )
+                )
+                break
         return self.findings
 
     # -- unsatisfiable conditions
 
     def unsatisfiable(self) -> None:
-        self.unsat_when: set[int] = set()
-        self.unsat_hold: set[int] = set()
         for k, rule in enumerate(self.rs.rules):
             for key, cond, term in (
                 ("when", rule.when, self.enc.when[k]),
@@ -547,13 +681,22 @@ class _Verifier:
 
     def dead(self) -> None:
         z3, enc, rules = self.z3, self.enc, self.rs.rules
-        self.dead_rules: set[int] = set()
         for k, rule in enumerate(rules):
             if k in self.unsat_when or k == 0:
                 continue
-            track = [z3.Bool(f"reaches#{j}") for j in range(k)]
-            guards = [z3.Implies(track[j], z3.Not(enc.fires(j))) for j in range(k)]
-            result = self.sat(enc.fires(k), *guards, assumptions=tuple(track))
+            if self.incremental:
+                track, guards = self.track[:k], []
+            else:
+                track = [z3.Bool(f"reaches#{j}") for j in range(k)]
+                guards = [z3.Implies(track[j], z3.Not(enc.fires(j))) for j in range(k)]
+
+            def covered(rest: tuple[Any, ...], k: int = k, guards: list = guards) -> str:
+                """Unsat: rule k never fires where the rules tracked in ``rest`` do not."""
+                if self.incremental:
+                    return self.within(0, assumptions=(self.firing[k], *rest))
+                return self.sat(enc.fires(k), *guards, assumptions=rest)
+
+            result = covered(tuple(track))
             if result == "unknown":
                 self.unknown(f"whether rule '{rule.id}' can decide", rule.id)
             if result != "unsat":
@@ -563,7 +706,7 @@ class _Verifier:
             cover = [j for j in range(k) if str(track[j]) in core]
             for j in reversed(list(cover)):  # greedily: drop a rule while the rest still covers
                 rest = tuple(track[i] for i in cover if i != j)
-                if self.sat(enc.fires(k), *guards, assumptions=rest) == "unsat":
+                if covered(rest) == "unsat":
                     cover.remove(j)
             names = [rules[j].id for j in cover]
             quoted = ", ".join(f"'{n}'" for n in names)
@@ -590,7 +733,7 @@ class _Verifier:
         for k, rule in enumerate(self.rs.rules):
             if k in self.unsat_when or k in self.dead_rules:
                 continue
-            reached = enc.reached(k)
+            reached = z3.BoolVal(True) if self.incremental else enc.reached(k)
             self.walk(k, "when", rule.when.text, rule.when.tree, reached, True)
             if rule.hold_until is not None and k in self.latchable and k not in self.unsat_hold:
                 ctx = z3.And(reached, z3.Not(enc.when[k]), enc.latched == k)
@@ -601,13 +744,17 @@ class _Verifier:
         (``ctx``: the rule reached, the earlier clauses of a chain holding or failing)."""
         z3, rule = self.z3, self.rs.rules[k]
         term = self.enc.facts.term(node)
-        if self.sat(ctx) != "sat":
+        if self.in_reach(k, ctx) != "sat":
             return  # not reached at all: what makes it so is reported
         always: bool | None = None
         # a whole `when` is tested alone (true wherever reached is only an 'else' rule)
-        if self.sat(z3.BoolVal(True) if root else ctx, z3.Not(term)) == "unsat":
+        if (
+            self.sat(z3.BoolVal(True), z3.Not(term))
+            if root
+            else self.in_reach(k, ctx, z3.Not(term))
+        ) == "unsat":
             always = True
-        elif not root and self.sat(ctx, term) == "unsat":
+        elif not root and self.in_reach(k, ctx, term) == "unsat":
             always = False  # (a whole condition never true where reached: dead or unsatisfiable)
         if always is not None:
             where = "for every valuation" if root else "where it is evaluated"
@@ -645,7 +792,12 @@ class _Verifier:
         others dropped), and one witness valuation."""
         z3, enc, rules = self.z3, self.enc, self.rs.rules
         no_latch = enc.latched == -1
-        result = self.sat(no_latch, enc.default_decides())
+        n = len(rules)
+        result = (
+            self.within(n, no_latch, model=True)
+            if self.incremental
+            else self.sat(no_latch, enc.default_decides())
+        )
         if result == "unknown":
             self.unknown("the gaps")
         if result != "sat":
@@ -655,8 +807,13 @@ class _Verifier:
         replayed = self.rs.first_match(enc.facts.facts(model), None).rule is None
         needed = list(range(len(rules)))
         for k in reversed(range(len(rules))):  # drop a rule whose negation the others imply
-            rest = [z3.Not(enc.when[j]) for j in needed if j != k]
-            if self.sat(no_latch, *rest, enc.when[k]) == "unsat":
+            if self.incremental:
+                rest = tuple(self.unwhen[j] for j in needed if j != k)
+                result = self.within(0, no_latch, enc.when[k], assumptions=rest)
+            else:
+                others = [z3.Not(enc.when[j]) for j in needed if j != k]
+                result = self.sat(no_latch, *others, enc.when[k])
+            if result == "unsat":
                 needed.remove(k)
         expr = " and ".join(_negate(rules[k].when.text, rules[k].when.tree) for k in needed)
         self.findings.append(
@@ -704,10 +861,14 @@ def verify(
     timeout_ms: int = TIMEOUT_MS,
     properties: Sequence[Property] | None = None,
     findings: bool = True,
+    incremental: bool | None = None,
+    budget_s: float | None = BUDGET_S,
 ) -> Report:
     """What ``verify`` finds about a rule set (see the module doc; ``findings=False``: none of
-    them) and the verdict on each property (default: the rule set's own)."""
-    v = _Verifier(ruleset, timeout_ms)
+    them) and the verdict on each property (default: the rule set's own); ``incremental``:
+    force the incremental queries on or off (default: from :data:`INCREMENTAL_FROM` rules);
+    ``budget_s``: the time budget (:data:`BUDGET_S`; None: none)."""
+    v = _Verifier(ruleset, timeout_ms, incremental, budget_s)
     props = ruleset.properties if properties is None else properties
     return Report(
         ruleset.name,
@@ -850,9 +1011,14 @@ def prove(v: _Verifier, prop: Property) -> PropertyResult:
         prop.source,
     )
     try:
+        if time.monotonic() >= v.deadline:
+            raise _OutOfTime  # (before the pair's two encodings are made)
         (_prove_pair if prop.pair else _prove_one)(v, prop, res)
     except _Unknown as exc:
         res.status, res.message = "unknown", str(exc)
+    except _OutOfTime:
+        res.status = "unknown"
+        res.message = f"the time budget ({v.budget_s:g} s) ran out: not proven"
     return res
 
 
@@ -860,8 +1026,12 @@ class _Unknown(Exception):
     pass
 
 
-def _check(solver: Any) -> Any:
-    result = str(solver.check())
+class _OutOfTime(Exception):
+    """The budget of one rule set's ``verify`` is spent (:data:`BUDGET_S`)."""
+
+
+def _check(solver: Any, v: _Verifier) -> Any:
+    result = v.spent(str(solver.check()))
     if result == "unknown":
         raise _Unknown("the solver gave up (time limit): not proven")
     return solver.model() if result == "sat" else None
@@ -880,7 +1050,8 @@ def _prove_one(v: _Verifier, prop: Property, res: PropertyResult) -> None:
     s = z3.Solver()
     s.set("timeout", v.timeout_ms)
     s.add(enc.domain(), when, inside if never else z3.Not(inside))
-    model = _check(s)
+    v.budget(s)
+    model = _check(s, v)
     if model is None:
         res.message = f"proven: where {res.when}, {_says(prop)}"
         return
@@ -940,7 +1111,8 @@ def _by(d: Mapping[str, Any]) -> str:
 def _prove_pair(v: _Verifier, prop: Property, res: PropertyResult) -> None:
     z3, rs = v.z3, v.rs
     fa, fb = FactVars("a."), FactVars("b.")
-    ea, eb = Encoding(rs, fa, v.latchable), Encoding(rs, fb, v.latchable)
+    ea = Encoding(rs, fa, v.latchable, cache=v.incremental)
+    eb = Encoding(rs, fb, v.latchable, cache=v.incremental)
     terms = [pair_constraints(fa, fb), fa.term(prop.when.tree)]
     if prop.when_other is not None:
         terms.append(fb.term(prop.when_other.tree))
@@ -958,7 +1130,8 @@ def _prove_pair(v: _Verifier, prop: Property, res: PropertyResult) -> None:
     s = z3.Solver()
     s.set("timeout", v.timeout_ms)
     s.add(*terms, bad, ea.domain(), eb.domain())  # (the domains last: every variable made)
-    model = _check(s)
+    v.budget(s)
+    model = _check(s, v)
     if model is None:
         res.message = (
             f"proven: in every two-robot situation where {res.when}"
