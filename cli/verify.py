@@ -70,6 +70,15 @@ def open_properties(name: str):
     "(DIR/NAME.yaml), for `sa-rules test DIR`: they fail until the rules are fixed.",
 )
 @click.option(
+    "--budget",
+    "budget_s",
+    type=click.FloatRange(min=0),
+    default=None,
+    metavar="SECONDS",
+    help="Time budget per rule set (default: 9.5 s); past it, what is not yet looked at is "
+    "reported unknown, never proven. 0: no budget.",
+)
+@click.option(
     "--format",
     "fmt",
     type=click.Choice(["rich", "json"]),
@@ -83,6 +92,7 @@ def verify(
     only: tuple[str, ...],
     no_findings: bool,
     emit_tests: Path | None,
+    budget_s: float | None,
     fmt: str,
 ) -> None:
     """Prove facts about rule sets RULES (shipped names or paths) with z3, without running them.
@@ -99,7 +109,10 @@ def verify(
     except ImportError:
         click.echo(NEEDS_Z3, err=True)
         sys.exit(2)
+    from sa_rules.verify import BUDGET_S
     from sa_rules.verify import verify as verify_rules
+
+    budget = BUDGET_S if budget_s is None else (budget_s or None)
 
     shared = [p for f in properties_files for p in open_properties(f)]
     rulesets = [open_rules(name) for name in rules]
@@ -125,7 +138,10 @@ def verify(
         )
     if emit_tests is not None and emit_tests.exists() and not emit_tests.is_dir():
         raise SaRulesError("is not a directory", field="--emit-tests")
-    reports = [verify_rules(rs, properties=props, findings=not no_findings) for rs, props in plan]
+    reports = [
+        verify_rules(rs, properties=props, findings=not no_findings, budget_s=budget)
+        for rs, props in plan
+    ]
     found = sum(len(r.findings) for r in reports)
     failed = sum(len(r.failed) for r in reports)
     if emit_tests is not None:

@@ -70,7 +70,7 @@ from sa_rules.rules import Property, RuleSet
 TIMEOUT_MS = 10_000
 """The solver's time limit per query; a query that runs out is reported as ``unknown``."""
 
-BUDGET_S = 10.0
+BUDGET_S = 9.5
 """The time budget of one rule set's ``verify`` (findings, then properties): a query is given at
 most what is left of it, and once it is spent what is left is reported ``unknown`` (one finding
 for the findings, each property not proven yet), never as proven. The shipped sets take ~0.3 s."""

@@ -646,3 +646,22 @@ def test_a_spent_budget_is_reported_unknown_never_proven():
     assert {p.status for p in verify(rs, properties=open_properties("zone_safety")).properties} == {
         "holds"
     }
+
+
+def test_the_cli_budget_reports_unknown_when_spent_and_zero_means_none():
+    """--budget: a spent budget proves nothing and says unknown (exit 1); 0 is no budget."""
+    from click.testing import CliRunner
+
+    from cli.main import main
+
+    tiny = CliRunner().invoke(
+        main, ["verify", "situation_aware", "--budget", "1e-9", "--format", "json"]
+    )
+    assert tiny.exit_code == 1, tiny.output
+    kinds = {f["kind"] for rs in json.loads(tiny.stdout)["rule_sets"] for f in rs["findings"]}
+    assert kinds == {"unknown"}
+    none = CliRunner().invoke(
+        main, ["verify", "situation_aware", "--budget", "0", "--format", "json"]
+    )
+    kinds = {f["kind"] for rs in json.loads(none.stdout)["rule_sets"] for f in rs["findings"]}
+    assert kinds == {"gap"}
