@@ -305,6 +305,28 @@ def compile_rules(doc: Located) -> RuleSet:
     return ruleset
 
 
+def _note_id(
+    doc: Located,
+    key: str,
+    noun: str,
+    i: int,
+    ident: Any,
+    seen: dict[str, int],
+    problems: list[SaRulesError],
+) -> None:
+    """Record ``key[i]``'s id in ``seen``, or, if an earlier entry has it, the problem."""
+    if not isinstance(ident, str):
+        return
+    if ident in seen:
+        problems.append(
+            doc.error(
+                (key, i, "id"),
+                f"duplicate {noun} id '{ident}' (first used by {key}[{seen[ident]}])",
+            )
+        )
+    seen.setdefault(ident, i)
+
+
 def compile_all(doc: Located) -> tuple[RuleSet | None, list[SaRulesError]]:
     """Compile a parsed rule set file: every problem found, and the rule set when the file's
     structure and conditions are sound (so that it can still be linted)."""
@@ -317,15 +339,7 @@ def compile_all(doc: Located) -> tuple[RuleSet | None, list[SaRulesError]]:
         if not isinstance(r, dict):
             continue
         rid = r.get("id")
-        if isinstance(rid, str) and rid in seen:
-            problems.append(
-                doc.error(
-                    ("rules", i, "id"),
-                    f"duplicate rule id '{rid}' (first used by rules[{seen[rid]}])",
-                )
-            )
-        if isinstance(rid, str):
-            seen.setdefault(rid, i)
+        _note_id(doc, "rules", "rule", i, rid, seen, problems)
         conditions = []
         for key in ("when", "hold_until"):
             text = r.get(key)
@@ -397,15 +411,7 @@ def compile_properties(
             continue
         pid = r.get("id")
         what = f"property '{pid}'"
-        if isinstance(pid, str) and pid in seen:
-            problems.append(
-                doc.error(
-                    ("properties", i, "id"),
-                    f"duplicate property id '{pid}' (first used by properties[{seen[pid]}])",
-                )
-            )
-        if isinstance(pid, str):
-            seen.setdefault(pid, i)
+        _note_id(doc, "properties", "property", i, pid, seen, problems)
         kinds = [k for k in PROPERTY_KINDS if r.get(k) is not None]
         if len(kinds) != 1:
             problems.append(

@@ -159,13 +159,14 @@ def test_more_robots_give_the_scalar_records(example: str, method: str) -> None:
     assert sim.batch.run_trials(s, r, 0, trials) == [run_trial(s, r, 0, t) for t in trials]
 
 
-def test_supports_refuses_more_robots_than_its_masks_hold_in_one_line() -> None:
+def _many_robots():
+    """A scenario of 64 robots: more than the batch engine's bit masks tell apart."""
     robots = [
         {"id": f"r{i}", "start": {"x_m": 1.0 + i, "y_m": 1.0}, "goal": [1.0 + i, 3.0],
          "waypoints": [[1.0 + i, 3.0]]}
         for i in range(64)
     ]  # fmt: skip
-    s = scenario_from_mapping(
+    return scenario_from_mapping(
         {
             "name": "many", "title": "many", "timeout_s": 10, "d_min_m": 0.5, "horizon_s": 1.5,
             "workspace": {"x_m": [0, 70], "y_m": [0, 4]},
@@ -173,6 +174,10 @@ def test_supports_refuses_more_robots_than_its_masks_hold_in_one_line() -> None:
         },
         "many.yaml",
     )  # fmt: skip
+
+
+def test_supports_refuses_more_robots_than_its_masks_hold_in_one_line() -> None:
+    s = _many_robots()
     reason = sim.batch.supports(s, load_rules(resolve("rules", "independent")))
     assert reason is not None and "\n" not in reason and "63 robots" in reason
     with pytest.raises(ValueError, match="63 robots"):
@@ -183,17 +188,7 @@ def test_a_cell_the_batch_engine_cannot_run_falls_back_and_says_why_once(capsys)
     """cell_engine: the scalar engine for a cell the loop refuses, the reason on stderr once."""
     from sim.campaign import _FELL_BACK, cell_engine
 
-    robots = [
-        {"id": f"r{i}", "start": {"x_m": 1.0 + i, "y_m": 1.0}, "goal": [1.0 + i, 3.0],
-         "waypoints": [[1.0 + i, 3.0]]}
-        for i in range(64)
-    ]  # fmt: skip
-    s = scenario_from_mapping(
-        {"name": "many", "title": "many", "timeout_s": 10, "d_min_m": 0.5, "horizon_s": 1.5,
-         "workspace": {"x_m": [0, 70], "y_m": [0, 4]},
-         "zone": {"center": [30, 2], "length_m": 1, "width_m": 1}, "robots": robots},
-        "many.yaml",
-    )  # fmt: skip
+    s = _many_robots()
     r = load_rules(resolve("rules", "independent"))
     _FELL_BACK.clear()
     assert [cell_engine("batch", s, r) for _ in range(3)] == ["scalar"] * 3
