@@ -496,11 +496,7 @@ def check(files: tuple[Path, ...], with_verify: bool) -> None:
     from sim.checks import check_file
 
     if with_verify:
-        try:
-            import z3  # noqa: F401
-        except ImportError:
-            click.echo(verify.NEEDS_Z3, err=True)
-            sys.exit(2)
+        verify.require_z3()
     found, unreadable = 0, 0
     for f in files:
         try:

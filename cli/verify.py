@@ -17,26 +17,19 @@ NEEDS_Z3 = "verify needs z3: pip install 'sa-rules[verify]'"
 
 def open_properties(name: str):
     """A properties file: a path, or a shipped one by name (rules/properties/NAME.yaml)."""
-    from importlib.resources import files
-
     from sa_rules.rules import load_properties
+    from sim.catalog import resolve
 
-    p = Path(name)
-    if p.suffix in (".yaml", ".yml") or p.exists():
-        if not p.exists():
-            raise SaRulesError("file not found", file=name, field="--properties")
-        return load_properties(p)
-    root = files("rules").joinpath("properties")
-    table = {
-        q.name[: -len(".yaml")]: Path(str(q)) for q in root.iterdir() if q.name.endswith(".yaml")
-    }
-    if name not in table:
-        raise SaRulesError(
-            f"unknown properties file '{name}'{did_you_mean(name, list(table))}; shipped: "
-            + ", ".join(sorted(table)),
-            field="--properties",
-        )
-    return load_properties(table[name])
+    return load_properties(resolve("properties", name, field="--properties"))
+
+
+def require_z3() -> None:
+    """Exit 2 with one line when the verify extra (z3) is not installed."""
+    try:
+        import z3  # noqa: F401
+    except ImportError:
+        click.echo(NEEDS_Z3, err=True)
+        sys.exit(2)
 
 
 @click.command()
@@ -104,11 +97,7 @@ def verify(
     through the engine, with a ready-to-paste rule test. Exit code 0 when nothing is found
     and every property holds, 1 otherwise, 2 for bad input. Needs the verify extra (z3-solver).
     """
-    try:
-        import z3  # noqa: F401
-    except ImportError:
-        click.echo(NEEDS_Z3, err=True)
-        sys.exit(2)
+    require_z3()
     from sa_rules.verify import BUDGET_S
     from sa_rules.verify import verify as verify_rules
 

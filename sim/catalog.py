@@ -12,9 +12,11 @@ PAPER_METHODS = ("independent", "fixed_priority", "situation_aware")
 
 
 def shipped(kind: str) -> dict[str, Path]:
-    """``{'s1_loaded_priority': path, ...}`` for kind ``'scenarios'``, ``'rules'`` or
-    ``'families'`` (scenario families, in ``scenarios/families/``)."""
-    root = files("scenarios").joinpath("families") if kind == "families" else files(kind)
+    """``{'s1_loaded_priority': path, ...}`` for kind ``'scenarios'``, ``'rules'``,
+    ``'families'`` (scenario families, in ``scenarios/families/``) or ``'properties'``
+    (properties files for ``verify``, in ``rules/properties/``)."""
+    sub = {"families": ("scenarios", "families"), "properties": ("rules", "properties")}
+    root = files(sub[kind][0]).joinpath(sub[kind][1]) if kind in sub else files(kind)
     return {
         p.name[: -len(".yaml")]: Path(str(p))
         for p in root.iterdir()
@@ -22,12 +24,13 @@ def shipped(kind: str) -> dict[str, Path]:
     }
 
 
-def resolve(kind: str, name: str) -> Path:
-    """A path as given when it exists, else a shipped file by name or unique prefix (``s1``)."""
+def resolve(kind: str, name: str, field: str | None = None) -> Path:
+    """A path as given when it exists, else a shipped file by name or unique prefix (``s1``);
+    ``field``: the option the name came from, for the error."""
     p = Path(name)
     if p.suffix in (".yaml", ".yml") or p.exists():
         if not p.exists():
-            raise SaRulesError("file not found", file=name)
+            raise SaRulesError("file not found", file=name, field=field)
         return p
     table = shipped(kind)
     if name in table:
@@ -35,10 +38,18 @@ def resolve(kind: str, name: str) -> Path:
     matches = [k for k in table if k.startswith(name.lower())]
     if len(matches) == 1:
         return table[matches[0]]
-    noun = {"scenarios": "scenario", "rules": "rule set", "families": "family"}[kind]
+    noun = {
+        "scenarios": "scenario",
+        "rules": "rule set",
+        "families": "family",
+        "properties": "properties file",
+    }[kind]
     if len(matches) > 1:
         plural = "families" if kind == "families" else f"{noun}s"
-        raise SaRulesError(f"'{name}' matches several {plural}: {', '.join(sorted(matches))}")
+        raise SaRulesError(
+            f"'{name}' matches several {plural}: {', '.join(sorted(matches))}", field=field
+        )
     raise SaRulesError(
-        f"unknown {noun} '{name}'{did_you_mean(name, list(table))}; shipped: {', '.join(sorted(table))}"
+        f"unknown {noun} '{name}'{did_you_mean(name, list(table))}; shipped: {', '.join(sorted(table))}",
+        field=field,
     )
