@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import functools
 import hashlib
 import importlib.metadata
 import os
@@ -36,9 +37,17 @@ def cache_dir() -> Path:
 
 
 def source_key() -> str:
-    """16 hex digits of the sha256 of this package's sources, numba's version and Python's."""
+    """16 hex digits of the sha256 of this package's sources, numba's version and Python's
+    (hashed again only when a source's size or modification time changes: numba asks for the
+    key once per compiled function)."""
+    stats = [(p, p.stat()) for p in sorted(PACKAGE.glob("*.py"))]
+    return _key(tuple((p, st.st_mtime_ns, st.st_size) for p, st in stats))
+
+
+@functools.lru_cache(maxsize=8)
+def _key(stamps: tuple[tuple[Path, int, int], ...]) -> str:
     digest = hashlib.sha256()
-    for path in sorted(PACKAGE.glob("*.py")):
+    for path, _, _ in stamps:
         digest.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
     digest.update(importlib.metadata.version("numba").encode())
     digest.update(sys.version.encode())
