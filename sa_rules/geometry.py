@@ -106,6 +106,77 @@ def polyline_hits_rect(points: list[tuple[float, float]], r: Rect) -> bool:
     return False
 
 
+def _clip_segment(
+    x0: float, y0: float, x1: float, y1: float, r: Rect
+) -> tuple[float, float] | None:
+    """Liang–Barsky: the parameters [t0, t1] ⊆ [0, 1] of the segment inside the closed
+    rectangle, or None."""
+    dx, dy = x1 - x0, y1 - y0
+    t0, t1 = 0.0, 1.0
+    for p, q in ((-dx, x0 - r.xmin), (dx, r.xmax - x0), (-dy, y0 - r.ymin), (dy, r.ymax - y0)):
+        if p == 0.0:
+            if q < 0.0:
+                return None
+            continue
+        t = q / p
+        if p < 0.0:
+            if t > t1:
+                return None
+            t0 = max(t0, t)
+        else:
+            if t < t0:
+                return None
+            t1 = min(t1, t)
+    return t0, t1
+
+
+def span_along(points: list[tuple[float, float]], r: Rect) -> tuple[float, float] | None:
+    """Where the polyline is first inside the rectangle, as arc lengths from its start: (where
+    it enters, where it leaves that stretch); None if it never touches it."""
+    if not points:
+        return None
+    if len(points) == 1:
+        return (0.0, 0.0) if inside(*points[0], r) else None
+    s = 0.0
+    start: float | None = None
+    end = 0.0
+    for (ax, ay), (bx, by) in zip(points, points[1:], strict=False):
+        length = math.hypot(bx - ax, by - ay)
+        got = _clip_segment(ax, ay, bx, by, r)
+        if got is not None:
+            t0, t1 = got
+            if start is None:
+                start = s + t0 * length
+            elif t0 > 1e-12:  # left the rectangle and came back: the first stretch ended
+                break
+            end = s + t1 * length
+            if t1 < 1.0 - 1e-12:
+                break
+        elif start is not None:
+            break
+        s += length
+    return None if start is None else (start, end)
+
+
+def entry_along(points: list[tuple[float, float]], r: Rect) -> float | None:
+    """The arc length along the polyline at which it first touches the rectangle."""
+    span = span_along(points, r)
+    return None if span is None else span[0]
+
+
+def point_along(points: list[tuple[float, float]], s: float) -> tuple[float, float]:
+    """The point at arc length ``s`` along the polyline (clamped to its ends)."""
+    if s <= 0.0 or len(points) == 1:
+        return points[0]
+    for (ax, ay), (bx, by) in zip(points, points[1:], strict=False):
+        length = math.hypot(bx - ax, by - ay)
+        if s <= length and length > 0.0:
+            t = s / length
+            return (ax + t * (bx - ax), ay + t * (by - ay))
+        s -= length
+    return points[-1]
+
+
 def distance_to_polyline(x: float, y: float, points: list[tuple[float, float]]) -> float:
     """Distance from (x, y) to the polyline through ``points`` (one point: to that point)."""
     best = math.hypot(x - points[0][0], y - points[0][1])

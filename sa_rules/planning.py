@@ -15,7 +15,7 @@ robot strays toward it. A plan keeps r plus the larger of two margins from every
 d_min leaves between two robots' footprints (d_min − 2r: the same free gap to a box as to a
 robot at d_min, 0.1 m for the paper's robots) and the caller's ``margin_m``, how far the
 robot's tracking strays toward a box as the filter sees it (``sim.controller.
-tracking_margin_m``: 0.18 m for the paper's controller, which binds). Where the robot or the
+Controller.tracking_margin_m``: 0.18 m for the paper's controller, which binds). Where the robot or the
 point where the detour rejoins the route is itself nearer a box than that, that box is
 inflated only to just short of it.
 """

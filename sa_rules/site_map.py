@@ -82,7 +82,7 @@ import hashlib
 import math
 import re
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Final
 
@@ -158,6 +158,8 @@ class OccupancyMap:
     squared_distance_cells: npt.NDArray[np.int32]
     """Per cell centre: squared distance, in cells², to the nearest not-free cell's centre
     (the ring outside the map counts), exact; 0 on a not-free cell."""
+    _cover: list[tuple[Rect, ...]] = field(default_factory=list, repr=False)
+    """:meth:`rectangles`, once computed."""
 
     @property
     def bounds(self) -> Rect:
@@ -217,6 +219,17 @@ class OccupancyMap:
             squared_distance_cells=d2,
         )
 
+    def rectangles(self) -> tuple[Rect, ...]:
+        """The not-free cells as a few axis-aligned rectangles that cover exactly them: runs
+        of not-free cells along each row, a run merged with the one of the same columns in the
+        row below. What the engine treats as obstacle boxes, so that a tick costs what the
+        map's shapes cost, not its cells: a map drawn as k boxes gives about k rectangles,
+        while a scanned map with speckle gives one per speck (see docs/sites.md). Computed
+        once per map."""
+        if not self._cover:
+            self._cover.append(cover_rectangles(self.occupied, self.origin_m, self.resolution_m))
+        return self._cover[0]
+
     def cell_of(self, x: float, y: float) -> tuple[int, int] | None:
         """``(i, j)`` of the cell containing the point, or None outside the map (or NaN)."""
         fx = (x - self.origin_m[0]) / self.resolution_m
@@ -259,6 +272,36 @@ class OccupancyMap:
         xs = x0 + (np.arange(self.width, dtype=np.float64) + 0.5) * r
         ys = y0 + (np.arange(self.height, dtype=np.float64) + 0.5) * r
         return xs.astype(np.float64), ys.astype(np.float64)
+
+
+def cover_rectangles(
+    occupied: npt.NDArray[np.bool_], origin_m: tuple[float, float], resolution_m: float
+) -> tuple[Rect, ...]:
+    """Rectangles (metres) covering exactly the True cells of ``occupied`` (rows from the
+    bottom): each row's runs, merged upward while the run above spans the same columns.
+    Ordered by their lower-left cell (row, then column)."""
+    height, width = occupied.shape
+    x0, y0 = origin_m
+    r = resolution_m
+    open_: dict[tuple[int, int], int] = {}  # (i0, i1) → the row the rectangle starts on
+    done: list[tuple[int, int, int, int]] = []  # (j0, i0, i1, j1)
+    edges = np.zeros(width + 2, dtype=np.int8)
+    for j in range(height + 1):
+        runs: set[tuple[int, int]] = set()
+        if j < height:
+            row = occupied[j]
+            if row.any():
+                edges[1:-1] = row
+                d = np.flatnonzero(np.diff(edges))
+                runs = set(zip(d[0::2].tolist(), d[1::2].tolist(), strict=True))
+        for run in [k for k in open_ if k not in runs]:
+            done.append((open_.pop(run), run[0], run[1], j))
+        for run in runs:
+            open_.setdefault(run, j)
+    done.sort()
+    return tuple(
+        Rect(x0 + i0 * r, y0 + j0 * r, x0 + i1 * r, y0 + j1 * r) for j0, i0, i1, j1 in done
+    )
 
 
 # --- loading ------------------------------------------------------------------------------------

@@ -176,6 +176,15 @@ class SituationState(_Model):
     liveness: LivenessState | None = None
 
 
+class SiteZone(NamedTuple):
+    """One shared zone of a site: an axis-aligned rectangle with its own admission queue."""
+
+    id: str
+    rect: Rect
+    approach_m: float
+    capacity: int
+
+
 @dataclass(frozen=True)
 class Site:
     """What every robot knows of the workspace: the map the engine reasons over.
@@ -197,6 +206,26 @@ class Site:
     parks_in_way: dict[str, tuple[str, ...]] = field(default_factory=dict)
     """Per robot: the robots whose whole default route (from their start) its goal lies within
     d_min + PARKING_MARGIN_M of — whom it would block, parked, even after they backed off."""
+    zones: tuple[SiteZone, ...] = ()
+    """Every shared zone, in the scenario's order; empty: the one zone above (id ``zone``).
+    With more than one, ``zone``, ``approach_m`` and ``zone_capacity`` are the first one's."""
+
+    @cached_property
+    def shared_zones(self) -> tuple[SiteZone, ...]:
+        return self.zones or (SiteZone("zone", self.zone, self.approach_m, self.zone_capacity),)
+
+    @cached_property
+    def multi_zone(self) -> bool:
+        """More than one shared zone: perception and the queue work per zone."""
+        return len(self.shared_zones) > 1
+
+    def zone_at(self, x: float, y: float) -> int:
+        """The index of the shared zone the point is inside, or -1 (zones do not overlap)."""
+        for k, z in enumerate(self.shared_zones):
+            r = z.rect
+            if r.xmin <= x <= r.xmax and r.ymin <= y <= r.ymax:
+                return k
+        return -1
 
     @cached_property
     def inflated_obstacles(self) -> tuple[Rect, ...]:

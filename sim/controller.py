@@ -32,11 +32,3 @@ def advance(pose: Pose, path: list[tuple[float, float]], index: int, gains: Cont
         index += 1
     return index
 
-
-def tracking_margin_m(gains: Controller) -> float:
-    """How far the robot may stray toward an obstacle from a polyline it tracks, as the safety
-    filter sees it: it leaves each corner up to ``waypoint_tolerance_m`` early, and a turning
-    command's constant-ω rollout curls up to 2 v/ω_max to the side at the slowed-down speed
-    (at full speed, below the slowdown angle, less: 9 cm for the paper's gains)."""
-    v_turning = gains.slowdown_factor * gains.v_max_mps
-    return gains.waypoint_tolerance_m + 2.0 * v_turning / gains.omega_max_radps

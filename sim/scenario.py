@@ -4,16 +4,26 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
 
 from sa_rules.common import ArmState
-from sa_rules.errors import SaRulesError
-from sa_rules.geometry import Rect, distance_to_polyline, distance_to_rect, inside
+from sa_rules.errors import SaRulesError, did_you_mean
+from sa_rules.geometry import (
+    Rect,
+    distance_to_polyline,
+    distance_to_rect,
+    entry_along,
+    inside,
+    point_along,
+    polyline_hits_rect,
+)
 from sa_rules.loading import Located, Path_, expect_kind, parse_yaml, read_yaml, validate
 from sa_rules.perception import PARKING_MARGIN_M
-from sa_rules.state import Site
-from sa_rules.text import Description, RobotId, ScenarioName, Title
+from sa_rules.site_map import OccupancyMap, load_map
+from sa_rules.state import Site, SiteZone
+from sa_rules.text import Description, RobotId, ScenarioName, Title, ZoneId
 
 Point = tuple[float, float]
 
@@ -61,6 +71,12 @@ class Zone(Box):
     )
 
 
+class NamedZone(Zone):
+    """One of several shared zones (``zones:``), each with its own admission queue."""
+
+    id: ZoneId = Field(description="Unique zone id (at most 64 letters, digits, '_' and '-').")
+
+
 class StartPose(_Strict):
     x_m: float
     y_m: float
@@ -81,6 +97,16 @@ class Controller(_Strict):
     waypoint_tolerance_m: PositiveFloat = 0.08
     goal_tolerance_m: PositiveFloat = 0.05
 
+    @property
+    def tracking_margin_m(self) -> float:
+        """How far the robot may stray toward an obstacle from a polyline it tracks, as the
+        safety filter sees it: it leaves each corner up to ``waypoint_tolerance_m`` early, and
+        a turning command's constant-ω rollout curls up to 2 v/ω_max to the side at the
+        slowed-down speed (at full speed, below the slowdown angle, less: 9 cm for the
+        paper's gains)."""
+        v_turning = self.slowdown_factor * self.v_max_mps
+        return self.waypoint_tolerance_m + 2.0 * v_turning / self.omega_max_radps
+
 
 class Perturbation(_Strict):
     """Seeded initial-pose noise: uniform in ±position_m (x and y) and ±heading_rad."""
@@ -96,10 +122,24 @@ class RobotSpec(_Strict):
     start: StartPose
     goal: Point
     waypoints: list[Point] = Field(
-        min_length=1,
-        description="Default waypoint sequence P_i^default; it is completed with the goal.",
+        [],
+        description="Default waypoint sequence P_i^default; it is completed with the goal. "
+        "Required unless route is 'plan'.",
     )
-    waiting_point: Point | None = None
+    route: Literal["plan"] | None = Field(
+        None,
+        description="'plan': the default route is planned from start to goal around the "
+        "obstacles and the map's occupied cells (sa_rules.planning), instead of drawn.",
+    )
+    waiting_point: Point | None = Field(
+        None, description="Where the robot waits for the zone (one zone: zone, or zones of one)."
+    )
+    waiting_points: dict[ZoneId, Point] = Field(
+        {},
+        description="Per zone id: where the robot waits for that zone. A zone on the robot's "
+        "route with none is waited for on the route before it, where the robot keeps d_min "
+        "from every other robot's route through that zone (computed once).",
+    )
     recovery_path: list[Point] | None = Field(None, min_length=1)
     load: int = Field(0, ge=0, le=1)
     arm: ArmState = ArmState.SAFE_LOCOMOTION
@@ -117,7 +157,7 @@ class RobotSpec(_Strict):
 def _ending_at(points: list[Point], goal: Point) -> list[Point]:
     pts = [(x, y) for x, y in points]  # validated 2-tuples (a list from code works too)
     gx, gy = goal
-    return pts if math.dist(pts[-1], goal) < 1e-9 else [*pts, (gx, gy)]
+    return pts if pts and math.dist(pts[-1], goal) < 1e-9 else [*pts, (gx, gy)]
 
 
 class ScenarioFile(_Strict):
@@ -149,34 +189,85 @@ class ScenarioFile(_Strict):
     )
     perturbation: Perturbation = Field(default_factory=Perturbation)
     controller: Controller = Field(default_factory=Controller)
-    zone: Zone
+    zone: Zone | None = Field(None, description="The one shared zone (id 'zone'); or zones.")
+    zones: list[NamedZone] | None = Field(
+        None,
+        min_length=1,
+        description="The shared zones of a site, each with its own admission queue; a robot's "
+        "route crosses them in order. Give zone or zones, not both.",
+    )
+    map: str | None = Field(
+        None,
+        description="A Nav2 map_server map (its YAML file, relative to this file): occupied and "
+        "unknown cells are obstacles beside the boxes, and its bounds are the workspace unless "
+        "workspace is given.",
+    )
     obstacles: list[Box] = []
     robots: list[RobotSpec] = Field(min_length=2)
 
+    @property
+    def zone_list(self) -> list[tuple[str, Zone]]:
+        """Every shared zone with its id, in order (the one-zone form: id ``zone``)."""
+        if self.zones is not None:
+            return [(z.id, z) for z in self.zones]
+        assert self.zone is not None
+        return [("zone", self.zone)]
+
 
 class Scenario:
-    """A validated scenario and the site map it gives the engine."""
+    """A validated scenario and the site map it gives the engine.
 
-    def __init__(self, spec: ScenarioFile, source: str, sha256: str) -> None:
+    ``map`` is the Nav2 map the file names (None: none); its occupied and unknown cells are
+    obstacles too, as the few rectangles that cover them (:meth:`OccupancyMap.rectangles`),
+    after the file's boxes. ``waiting`` holds, per robot, where it waits for each zone.
+    """
+
+    def __init__(
+        self,
+        spec: ScenarioFile,
+        source: str,
+        sha256: str,
+        occupancy: OccupancyMap | None = None,
+        waiting: dict[str, dict[str, Point]] | None = None,
+    ) -> None:
         self.spec = spec
         self.source = source
         self.sha256 = sha256
+        self.map = occupancy
+        zones = tuple(
+            SiteZone(zid, z.rect, z.approach_m, z.capacity) for zid, z in spec.zone_list
+        )
+        first = zones[0]
         self.site = Site(
-            zone=spec.zone.rect,
-            approach_m=spec.zone.approach_m,
-            obstacles=tuple(o.rect for o in spec.obstacles),
+            zone=first.rect,
+            approach_m=first.approach_m,
+            obstacles=obstacle_rects(spec, occupancy),
             footprint_radius_m=spec.footprint_radius_m,
             d_min_m=spec.d_min_m,
             horizon_s=spec.horizon_s,
             dt_s=spec.dt_s,
             workspace=spec.workspace.rect,
-            zone_capacity=spec.zone.capacity,
+            zone_capacity=first.capacity,
             parks_in_way=_parks_in_way(spec),
+            zones=zones if spec.zones is not None else (),
         )
+        self.waiting = waiting if waiting is not None else _one_zone_waiting(spec)
 
     @property
     def name(self) -> str:
         return self.spec.name
+
+
+def obstacle_rects(spec: ScenarioFile, occupancy: OccupancyMap | None) -> tuple[Rect, ...]:
+    boxes = tuple(o.rect for o in spec.obstacles)
+    return boxes if occupancy is None else boxes + occupancy.rectangles()
+
+
+def _one_zone_waiting(spec: ScenarioFile) -> dict[str, dict[str, Point]]:
+    zid = spec.zone_list[0][0]
+    return {
+        r.id: {zid: r.waiting_point} if r.waiting_point is not None else {} for r in spec.robots
+    }
 
 
 def _parks_in_way(spec: ScenarioFile) -> dict[str, tuple[str, ...]]:
@@ -214,13 +305,133 @@ def scenario_from_mapping(data: dict, file: str) -> Scenario:
 def _build(doc: Located) -> Scenario:
     expect_kind(doc, "scenario")
     spec = validate(ScenarioFile, doc)
-    problems = geometry_problems(spec, doc)
+    if (spec.zone is None) == (spec.zones is None):
+        raise doc.error(("zones",) if spec.zones is not None else ("zone",),
+            "give either zone (one shared zone) or zones (a list of them), not both"
+            if spec.zones is not None else "missing: give zone (one shared zone) or zones (a list)")  # fmt: skip
+    occupancy = None
+    if spec.map is not None:
+        occupancy = load_map(_relative(doc.file, spec.map))
+        if "workspace" not in spec.model_fields_set:
+            b = occupancy.bounds
+            spec = spec.model_copy(
+                update={"workspace": Workspace(x_m=(b.xmin, b.xmax), y_m=(b.ymin, b.ymax))}
+            )
+    problems = geometry_problems(spec, doc, occupancy)
     if problems:
         raise problems[0]
-    return Scenario(spec, doc.file, doc.sha256)
+    spec = _planned_routes(spec, doc, occupancy)
+    waiting = _site_waiting(spec, doc, occupancy) if spec.zones is not None else None
+    return Scenario(spec, doc.file, doc.sha256, occupancy, waiting)
 
 
-def geometry_problems(spec: ScenarioFile, doc: Located) -> list[SaRulesError]:
+def _relative(file: str, name: str) -> Path:
+    path = Path(name)
+    if path.is_absolute() or file.startswith("<"):
+        return path
+    return Path(file).parent / path
+
+
+def _planned_routes(spec: ScenarioFile, doc: Located, occupancy: OccupancyMap | None) -> ScenarioFile:
+    """The spec with every ``route: plan`` robot's waypoints planned start → goal around the
+    obstacles (the planner the detours use), or a located error naming the robot's route."""
+    from sa_rules.planning import plan_detour  # (the planner needs a site: built here)
+
+    if not any(r.route == "plan" for r in spec.robots):
+        return spec
+    site = _site_of(spec, occupancy)
+    robots = list(spec.robots)
+    for i, r in enumerate(robots):
+        if r.route != "plan":
+            continue
+        start = (r.start.x_m, r.start.y_m)
+        route = [start, *r.default_path]
+        plan = plan_detour(site, route, spec.controller.tracking_margin_m)
+        if plan.path is not None:
+            robots[i] = r.model_copy(update={"waypoints": [tuple(p) for p in plan.path]})
+        elif plan.obstacles:  # blocked, and no way around
+            raise doc.error(("robots", i, "route"), f"cannot plan from start to goal: {plan.why}")
+        else:  # nothing in the way: the drawn waypoints (or straight to the goal)
+            robots[i] = r.model_copy(update={"waypoints": r.default_path})
+    return spec.model_copy(update={"robots": robots})
+
+
+def _site_of(spec: ScenarioFile, occupancy: OccupancyMap | None) -> Site:
+    z = spec.zone_list[0][1]
+    return Site(
+        zone=z.rect,
+        approach_m=z.approach_m,
+        obstacles=obstacle_rects(spec, occupancy),
+        footprint_radius_m=spec.footprint_radius_m,
+        d_min_m=spec.d_min_m,
+        horizon_s=spec.horizon_s,
+        dt_s=spec.dt_s,
+        workspace=spec.workspace.rect,
+    )
+
+
+HOLD_STEP_M = 0.05
+"""How finely the route is searched back from a zone for where to wait for it."""
+
+
+def _site_waiting(
+    spec: ScenarioFile, doc: Located, occupancy: OccupancyMap | None
+) -> dict[str, dict[str, Point]]:
+    """Per robot, per zone its default route enters: where it waits for that zone. Given
+    (``waiting_points``, or ``waiting_point`` with one zone), or else the point of its route
+    before the zone, nearest the zone, that is outside every zone, clear of the obstacles by
+    the footprint, and d_min from every other robot's route through that zone (none such: the
+    robot stands where it decides to wait)."""
+    zones = spec.zone_list
+    routes = {r.id: [(r.start.x_m, r.start.y_m), *r.default_path] for r in spec.robots}
+    through = {
+        zid: [rid for rid, route in routes.items() if polyline_hits_rect(route, z.rect)]
+        for zid, z in zones
+    }
+    boxes = [o.inflated(spec.footprint_radius_m) for o in obstacle_rects(spec, occupancy)]
+    rects = [z.rect for _, z in zones]
+    out: dict[str, dict[str, Point]] = {}
+    for r in spec.robots:
+        mine: dict[str, Point] = {}
+        for zid, z in zones:
+            if r.id not in through[zid]:
+                continue
+            given = r.waiting_points.get(zid)
+            if given is None and len(zones) == 1:
+                given = r.waiting_point
+            if given is not None:
+                mine[zid] = (float(given[0]), float(given[1]))
+                continue
+            others = [routes[o] for o in through[zid] if o != r.id]
+            point = _hold_before(routes[r.id], z.rect, others, rects, boxes, spec.d_min_m)
+            if point is not None:
+                mine[zid] = point
+        out[r.id] = mine
+    return out
+
+
+def _hold_before(route, zone, others, rects, boxes, d_min) -> Point | None:
+    """Walking back along ``route`` from where it first enters ``zone``: the first point
+    outside every zone and obstacle, d_min from each route of ``others``."""
+    entry = entry_along(route, zone)
+    if entry is None or entry <= 0.0:
+        return None
+    s = entry - HOLD_STEP_M
+    while s >= 0.0:
+        x, y = point_along(route, s)
+        if (
+            not any(inside(x, y, z) for z in rects)
+            and not any(inside(x, y, b) for b in boxes)
+            and all(distance_to_polyline(x, y, o) >= d_min for o in others)
+        ):
+            return (round(x, 6), round(y, 6))
+        s -= HOLD_STEP_M
+    return None
+
+
+def geometry_problems(
+    spec: ScenarioFile, doc: Located, occupancy: OccupancyMap | None = None
+) -> list[SaRulesError]:
     """Every layout problem that cannot work, each naming the field that is wrong."""
     problems: list[SaRulesError] = []
     ws = spec.workspace.rect
@@ -255,9 +466,9 @@ def geometry_problems(spec: ScenarioFile, doc: Located) -> list[SaRulesError]:
                 f"must be shorter than timeout_s = {spec.timeout_s:g} (got {spec.dt_s:g})",
             )
         )
-    z = spec.zone.rect
-    if not (ws.xmin <= z.xmin and z.xmax <= ws.xmax and ws.ymin <= z.ymin and z.ymax <= ws.ymax):
-        problems.append(doc.error(("zone",), f"the zone must lie inside the workspace {bounds}"))
+    problems.extend(_zone_problems(spec, doc, bounds))
+    rects = [(zid, z.rect) for zid, z in spec.zone_list]
+    zone_ids = [zid for zid, _ in rects]
     seen: dict[str, int] = {}
     boxes = [o.rect.inflated(spec.footprint_radius_m) for o in spec.obstacles]
     for i, r in enumerate(spec.robots):
@@ -276,15 +487,39 @@ def geometry_problems(spec: ScenarioFile, doc: Located) -> list[SaRulesError]:
             in_ws(("robots", i, "waypoints", j), p)
         for j, p in enumerate(r.recovery_path or []):
             in_ws(("robots", i, "recovery_path", j), p)
+        if not r.waypoints and r.route is None:
+            problems.append(
+                doc.error(("robots", i, "waypoints"), "give at least one waypoint, or route: plan")
+            )
+        if r.waiting_point is not None and len(rects) > 1:
+            problems.append(
+                doc.error(
+                    ("robots", i, "waiting_point"),
+                    "with several zones, give waiting_points: {ZONE_ID: [x, y]} per zone",
+                )
+            )
+        waits: list[tuple[Path_, Point]] = [
+            (("robots", i, "waiting_points", zid), p) for zid, p in r.waiting_points.items()
+        ]
         if r.waiting_point is not None:
-            in_ws(("robots", i, "waiting_point"), r.waiting_point)
-            if distance_to_rect(*r.waiting_point, z) == 0.0:
+            waits.append((("robots", i, "waiting_point"), r.waiting_point))
+        for where, p in waits:
+            if where[-1] != "waiting_point" and where[-1] not in zone_ids:
                 problems.append(
                     doc.error(
-                        ("robots", i, "waiting_point"),
-                        f"must lie outside the shared zone (got {list(r.waiting_point)})",
+                        where,
+                        f"no zone has id '{where[-1]}'{did_you_mean(str(where[-1]), zone_ids)}",
                     )
                 )
+            in_ws(where, p)
+            for zid, z in rects:
+                if distance_to_rect(*p, z) == 0.0:
+                    what = "the shared zone" if spec.zones is None else f"zone '{zid}'"
+                    problems.append(
+                        doc.error(where, f"must lie outside {what} (got {list(p)})")
+                    )
+        if occupancy is not None:
+            problems.extend(_map_problems(r, i, doc, occupancy, spec.footprint_radius_m))
         for k, box in enumerate(boxes):
             if inside(*start, box):
                 problems.append(
@@ -326,4 +561,69 @@ def geometry_problems(spec: ScenarioFile, doc: Located) -> list[SaRulesError]:
                         ("robots", i, "start"), f"overlaps robot '{b.id}' (centres {d:.2f} m apart)"
                     )
                 )
+    return problems
+
+
+def _zone_problems(spec: ScenarioFile, doc: Located, bounds: str) -> list[SaRulesError]:
+    ws = spec.workspace.rect
+    problems = []
+    zones = spec.zone_list
+    where = (lambda k: ("zone",)) if spec.zones is None else (lambda k: ("zones", k))
+    first: dict[str, int] = {}
+    for k, (zid, zone) in enumerate(zones):
+        z = zone.rect
+        if zid in first:
+            problems.append(
+                doc.error(
+                    (*where(k), "id"), f"duplicate zone id '{zid}' (first used by zones[{first[zid]}])"
+                )
+            )
+        first.setdefault(zid, k)
+        if not (
+            ws.xmin <= z.xmin and z.xmax <= ws.xmax and ws.ymin <= z.ymin and z.ymax <= ws.ymax
+        ):
+            what = "the zone" if spec.zones is None else f"zone '{zid}'"
+            problems.append(doc.error(where(k), f"{what} must lie inside the workspace {bounds}"))
+        for m in range(k):
+            o = zones[m][1].rect
+            w = min(z.xmax, o.xmax) - max(z.xmin, o.xmin)
+            h = min(z.ymax, o.ymax) - max(z.ymin, o.ymin)
+            if w > 1e-9 and h > 1e-9:
+                problems.append(
+                    doc.error(
+                        where(k),
+                        f"zone '{zid}' overlaps zone '{zones[m][0]}' ({w:.2f} m × {h:.2f} m); "
+                        "zones may touch but not overlap",
+                    )
+                )
+    return problems
+
+
+def _map_problems(
+    r: RobotSpec, i: int, doc: Located, occupancy: OccupancyMap, radius: float
+) -> list[SaRulesError]:
+    """A start, goal, waypoint or waiting point in (or within the footprint of) a not-free
+    cell of the map. A route that merely crosses one is blocked, and planned around."""
+    points: list[tuple[Path_, Point]] = [
+        (("robots", i, "start"), (r.start.x_m, r.start.y_m)),
+        (("robots", i, "goal"), r.goal),
+        *((("robots", i, "waypoints", j), p) for j, p in enumerate(r.waypoints)),
+        *((("robots", i, "waiting_points", z), p) for z, p in r.waiting_points.items()),
+    ]
+    if r.waiting_point is not None:
+        points.append((("robots", i, "waiting_point"), r.waiting_point))
+    problems = []
+    for where, p in points:
+        if occupancy.occupied_at(*p):
+            problems.append(
+                doc.error(where, f"lies in an occupied (or unknown) cell of the map (got {list(p)})")
+            )
+        elif occupancy.clearance_m(*p) < radius:
+            problems.append(
+                doc.error(
+                    where,
+                    f"lies within footprint_radius_m = {radius:g} m of an occupied cell of the "
+                    f"map (got {list(p)})",
+                )
+            )
     return problems

@@ -155,7 +155,7 @@ def run_trial(
     }
     ids = [b.id for b in world.bodies]
     coordinator = Coordinator(rules, scenario.site, ids, spec.deadlock_s)
-    metrics = Metrics(ids, spec.dt_s, spec.stop_hold_s, spec.zone.capacity)
+    metrics = Metrics(ids, spec.dt_s, spec.stop_hold_s, scenario.site.zone_capacity)
     metrics.distance([(b.pose.x, b.pose.y) for b in world.bodies])
     coordinator.progress(0, _remaining(world))
     n_ticks = round(spec.timeout_s / spec.dt_s)

@@ -13,7 +13,7 @@ from sa_rules.geometry import clip, distance_to_polyline, inside, wrap_angle
 from sa_rules.motion import STOP, Command, Pose, new_tuple, step
 from sa_rules.planning import Plan, blocking, plan_detour
 from sa_rules.state import RobotObservation, Site
-from sim.controller import advance, track, tracking_margin_m
+from sim.controller import advance, track
 from sim.scenario import Controller, RobotSpec, Scenario
 
 # Enum members looked up once (a class attribute lookup on an Enum is slow in the hot path).
@@ -114,7 +114,7 @@ class Body:
             self.detour = self._blockage = None
         elif self._blockage != (self.wp, boxes):
             self.detour, self._blockage = (
-                plan_detour(site, route, tracking_margin_m(self.gains)),
+                plan_detour(site, route, self.gains.tracking_margin_m),
                 (self.wp, boxes),
             )
         return self.detour
@@ -296,7 +296,7 @@ class Body:
         if math.dist(here, plan.origin) > self.gains.waypoint_tolerance_m:
             assert self.site is not None and plan.path is not None
             plan = self.detour = plan_detour(
-                self.site, [here, *self.path[self.wp :]], tracking_margin_m(self.gains)
+                self.site, [here, *self.path[self.wp :]], self.gains.tracking_margin_m
             )
         return list(plan.path) if plan.path is not None else None
 

@@ -119,7 +119,7 @@ CASES = {
     "empty_waypoints": (
         "s",
         S.replace("waypoints: [[3.6, 2.0]]", "waypoints: []"),
-        "error: FILE:16: robots[0].waypoints: list should have at least 1 item after validation, not 0",
+        "error: FILE:16: robots[0].waypoints: give at least one waypoint, or route: plan",
     ),
     "dup_robot": (
         "s",

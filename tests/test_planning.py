@@ -19,12 +19,12 @@ from sa_rules.motion import Pose, step
 from sa_rules.planning import blocking, clearance_m, plan_detour
 from sa_rules.safety import filter_command
 from sa_rules.state import Site
-from sim.controller import advance, tracking_margin_m
+from sim.controller import advance
 from sim.scenario import Controller, RobotSpec, StartPose
 from sim.world import Body
 
 GAINS = Controller()
-MARGIN = tracking_margin_m(GAINS)
+MARGIN = GAINS.tracking_margin_m
 PALLET = Rect.centered(2.0, 0.8, 0.5, 0.8)  # S3's
 
 

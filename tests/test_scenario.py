@@ -64,7 +64,7 @@ CASES = [
     (
         "waypoints: [[3.6, 2.0]]",
         "waypoints: []",
-        "s2.yaml:16: robots[0].waypoints: list should have at least 1 item after validation, not 0",
+        "s2.yaml:16: robots[0].waypoints: give at least one waypoint, or route: plan",
     ),
     (
         "timeout_s: 50",

@@ -22,7 +22,7 @@ from sa_rules.liveness import MAX_LOGGED
 from sa_rules.perception import PARKING_MARGIN_M
 from sa_rules.planning import plan_detour
 from sa_rules.rules import RuleSet
-from sim.controller import advance, tracking_margin_m
+from sim.controller import advance
 from sim.scenario import Scenario
 from sim.trial import trial_rng
 from sim.world import start_poses
@@ -442,7 +442,7 @@ class Plans:
         i, x, y, wp = int(request[0]), float(request[1]), float(request[2]), int(request[3])
         spec = self.cell.scenario.spec
         route = [(x, y), *spec.robots[i].default_path[wp:]]
-        plan = plan_detour(self.cell.scenario.site, route, tracking_margin_m(spec.controller))
+        plan = plan_detour(self.cell.scenario.site, route, spec.controller.tracking_margin_m)
         k = self.n
         self.key[k] = i, x, y, wp
         if plan.path is None:
