@@ -74,10 +74,15 @@ def evaluate(
     )
     w = ruleset.weights
     conflicts = projected.robots if projected is not None else None
+    zs = state.robot_zone  # of several zones, D_i is the distance to the robot's own
     zone_d = state.zone.distance_m
     scores = {
         rid: score(
-            w, r.load, r.urgency, zone_d[rid], 0.0 if conflicts is None else conflicts[rid].cost
+            w,
+            r.load,
+            r.urgency,
+            zone_d[rid] if zs is None else zs[rid].distance_m[rid],
+            0.0 if conflicts is None else conflicts[rid].cost,
         )
         for rid, r in state.robots.items()
     }
@@ -117,8 +122,9 @@ def _held_by(ctx: Context, rid: str, blame: tuple[bool, bool] | None) -> tuple[s
     by_other, by_queue = blame
     out: tuple[str, ...] = (ctx.other[rid],) if by_other else ()
     if by_queue:
-        if rid in ctx.claimants:
-            ahead = ctx.claimants[: ctx.claimants.index(rid)]
+        claimants = ctx.claims[rid] if ctx.claims else ctx.claimants
+        if rid in claimants:
+            ahead = claimants[: claimants.index(rid)]
         else:  # out of the queue while it lets others pass first
             ahead = ctx.defers.get(rid, ())
         out += tuple(o for o in ahead if o not in out)

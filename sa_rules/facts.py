@@ -14,7 +14,7 @@ reads (see :func:`fact_builder`).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Container, Mapping, Sequence
 from enum import Enum
 from functools import lru_cache
 from itertools import count
@@ -32,6 +32,10 @@ from sa_rules.state import LivenessState, Site, SituationState
 
 
 class RobotZoneFacts(BaseModel):
+    """The robot and *the zone*: this robot's zone (for ``other.zone.*`` too: the other robot
+    and the deciding robot's zone). A robot's zone is the one it is in; else the first its
+    remaining route enters; else the nearest. A scenario of one zone has just that one."""
+
     inside: bool = Field(description="The robot is inside the shared zone (rectangle test).")
     approaching: bool = Field(
         description="Outside the zone, within its approach distance, and the remaining route enters it."
@@ -41,7 +45,14 @@ class RobotZoneFacts(BaseModel):
     admitted: bool = Field(
         description="The zone admits the robot: it is inside, or it claims the zone (approaching, "
         "not backing off, letting no robot pass first) and is among the first `capacity` "
-        "claimants of the queue (robots inside first, then the approaching ones by rank)."
+        "claimants of the queue (robots inside first, then the approaching ones by rank). Of "
+        "several zones: and every zone of its chain (see exit_clear) has room for it too.",
+    )
+    exit_clear: bool = Field(
+        description="Every zone its route enters right after this one (less than two footprint "
+        "radii after leaving the one before: it cannot wait between them) can admit it, at its "
+        "turn in the queue: the 'don't block the box' fact. True with no such zone (always, "
+        "with one zone).",
     )
 
 
@@ -240,7 +251,7 @@ class Context(NamedTuple):
     rank: dict[str, int]
     claimants: Sequence[str]
     """The zone's queue: robots inside first, then those approaching it (not backing off, not
-    letting another pass first), each by rank."""
+    letting another pass first), each by rank (of several zones: empty, see ``claims``)."""
     admitted: frozenset[str]
     queue: Mapping[str, int]
     """Queue position of each claimant not admitted (1: next)."""
@@ -252,12 +263,26 @@ class Context(NamedTuple):
     """Per robot held last tick: the index of the highest-ranked robot holding it."""
     lowest: Mapping[str, int]
     """Per robot in a deadlock: deadlock.lowest_rank."""
+    claims: Mapping[str, Sequence[str]]
+    """Of several zones: per robot, the queue of its zone (robots inside first, then those
+    inside a zone chained to it, then the claimants by rank); empty with one zone."""
+    exit_clear: Container[str]
+    """The robots whose chained zones have room for them (with one zone: every robot)."""
 
 
 _NOBODY: frozenset[str] = frozenset()
 _EMPTY: Mapping[str, Any] = MappingProxyType({})
 """What a context leaves empty, shared (read-only) rather than made afresh each tick."""
 
+
+class _Everyone:
+    """A container that holds every robot: exit_clear with one zone."""
+
+    def __contains__(self, rid: object) -> bool:
+        return True
+
+
+EVERYONE: Container[str] = _Everyone()
 
 _NO_LIVENESS = LivenessState.build(
     {"edges": [], "held_s": {}, "deadlocks": [], "holders": {}, "blocking": {}, "membership": {}}
@@ -329,13 +354,20 @@ def context(
     if two and not queue and lv is None:  # what the rest makes of such a tick
         a, b = ids
         return new_tuple(
-            Context, (scores, rank, (), _NOBODY, _EMPTY, {a: b, b: a}, _EMPTY, _EMPTY, _EMPTY)
-        )
+            Context,
+            (scores, rank, (), _NOBODY, _EMPTY, {a: b, b: a}, _EMPTY, _EMPTY, _EMPTY, _EMPTY,
+             EVERYONE),
+        )  # fmt: skip
     claimants: Sequence[str] = ()
     admitted: frozenset[str] = _NOBODY
     queue_at: Mapping[str, int] = _EMPTY
     defers: dict[str, list[str]] = {}
-    if queue or not two:
+    claims: Mapping[str, Sequence[str]] = _EMPTY
+    exit_clear: Container[str] = EVERYONE
+    if state.zones is not None:
+        defers = _defers(state, rank)
+        admitted, queue_at, claims, exit_clear = site_queue(state, rank, defers, site)
+    elif queue or not two:
         # (loops, not comprehensions: a comprehension is a call, and these are of a robot or two)
         by_rank = rank.__getitem__
         parked = state.obstacles.parked_in_way
@@ -373,7 +405,7 @@ def context(
         a, b = ids
         other = {a: b, b: a}
     else:
-        other = important_others(state, rank, claimants)
+        other = important_others(state, rank, claimants, claims)
     blocked_by: Mapping[str, int] = _EMPTY
     lowest: Mapping[str, int] = _EMPTY
     if lv is not None and lv.holders:
@@ -386,8 +418,94 @@ def context(
             gives_way = [m for m in d.members if m not in admitted] or d.members
             lowest[rid] = max(rank[m] for m in gives_way)
     return new_tuple(
-        Context, (scores, rank, claimants, admitted, queue_at, other, defers, blocked_by, lowest)
-    )
+        Context,
+        (scores, rank, claimants, admitted, queue_at, other, defers, blocked_by, lowest, claims,
+         exit_clear),
+    )  # fmt: skip
+
+
+def _defers(state: SituationState, rank: dict[str, int]) -> dict[str, list[str]]:
+    """Per robot: the robots it lets pass first (see RouteFacts.goal_in_way)."""
+    parked = state.obstacles.parked_in_way
+    defers = {}
+    for r, way in parked.items():
+        lets_pass = [o for o in way if not (r in parked.get(o, ()) and rank[r] < rank[o])]
+        if lets_pass:
+            defers[r] = lets_pass
+    return defers
+
+
+def site_queue(
+    state: SituationState,
+    rank: dict[str, int],
+    defers: Mapping[str, list[str]],
+    site: Site | None,
+) -> tuple[frozenset[str], dict[str, int], dict[str, list[str]], frozenset[str]]:
+    """The queues of a site of several zones: (admitted, queue positions, each robot's queue,
+    exit_clear).
+
+    A robot is admitted to its zone only together with every zone chained after it (see
+    ``SituationState.chains``): the claims are granted in one order — first the robots inside
+    a zone, for the zones chained after theirs, then the robots approaching their zone (not
+    backing off, not letting another pass first; within a zone, those no other waiting robot
+    stands in the way of first), each group by rank — each claim granted when every zone it
+    names has room left, a robot inside a zone taking its place there before any claim. So a
+    robot never enters a zone it could not leave, and two robots never each hold a zone the
+    other needs next (with zones that admit one robot at a time)."""
+    zones, chains, robots = state.zones, state.chains, state.robots
+    assert zones is not None and chains is not None and state.robot_zone is not None
+    own = {rid: z.id for rid, z in state.robot_zone.items()}
+    room = {zid: z.capacity for zid, z in zones.items()}
+    queues: dict[str, list[str]] = {zid: [] for zid in zones}
+    inside_any: list[str] = []
+    for zid, z in zones.items():
+        ins = sorted(z.inside, key=rank.__getitem__)
+        queues[zid].extend(ins)
+        room[zid] -= len(ins)
+        inside_any.extend(ins)
+    inside_any.sort(key=rank.__getitem__)
+    committed = [(rid, chains[rid]) for rid in inside_any if chains[rid]]
+    approaching = []
+    for zid, z in zones.items():
+        waiting = [
+            r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers
+        ]
+        waiting.sort(key=rank.__getitem__)
+        if len(waiting) > 1 and site is not None:
+            clear = [r for r in waiting if not _stands_in_way(state, r, waiting, site.d_min_m)]
+            waiting = clear + [r for r in waiting if r not in clear]
+        approaching.extend((k, rank[r], r, (zid, *chains[r])) for k, r in enumerate(waiting))
+    approaching.sort()
+    granted: set[str] = set(inside_any)
+    exit_clear = {rid for rid in robots if not chains[rid]}
+    needs: dict[str, tuple[str, ...]] = {}
+    for rid, need in [*committed, *((r, need) for _, _, r, need in approaching)]:
+        needs[rid] = need
+        for zid in need:
+            queues[zid].append(rid)
+        if all(room[z] > 0 for z in (need if rid in granted else need[1:])):
+            exit_clear.add(rid)  # (a robot inside needs only its chain)
+        if all(room[z] > 0 for z in need):
+            for z in need:
+                room[z] -= 1
+            granted.add(rid)
+    queue_at: dict[str, int] = {}
+    claims: dict[str, list[str]] = {}
+    for rid in robots:
+        queue = queues[own[rid]]
+        if rid not in needs:
+            claims[rid] = queue
+            continue
+        ahead: list[str] = []
+        for zid in dict.fromkeys((own[rid], *needs[rid])):
+            q = queues[zid]
+            if rid in q:
+                ahead.extend(o for o in q[: q.index(rid)] if o not in ahead)
+        after = queue[queue.index(rid) + 1 :] if rid in queue else []
+        claims[rid] = [*ahead, rid, *(o for o in after if o not in ahead)]
+        if rid not in granted:
+            queue_at[rid] = 1 + sum(1 for o in ahead if o not in granted)
+    return frozenset(granted), queue_at, claims, frozenset(exit_clear)
 
 
 def _stands_in_way(state: SituationState, rid: str, waiting: list[str], d_min: float) -> bool:
@@ -407,7 +525,10 @@ def _stands_in_way(state: SituationState, rid: str, waiting: list[str], d_min: f
 
 
 def important_others(
-    state: SituationState, rank: dict[str, int], claimants: Sequence[str]
+    state: SituationState,
+    rank: dict[str, int],
+    claimants: Sequence[str],
+    claims: Mapping[str, Sequence[str]] = _EMPTY,
 ) -> dict[str, str]:
     """The robot that matters most to each robot: the highest-ranked one it is predicted to
     collide with; else, when it is in the zone's queue, the robot at the head of the queue
@@ -416,6 +537,8 @@ def important_others(
     out = {}
     for rid in state.robots:
         with_ = conflicts[rid].conflicts_with if conflicts is not None else ()
+        if claims:
+            claimants = claims[rid]
         if with_:
             out[rid] = min(with_, key=rank.__getitem__)
         elif rid in claimants and len(claimants) > 1:
@@ -451,7 +574,8 @@ ROBOT_FACTS: dict[str, str] = {
     "zone.approaching": "{ID} in z.approaching",
     "zone.on_route": "{ID} in z.on_route",
     "zone.distance_m": "z.distance_m[{ID}]",
-    "zone.admitted": "{ID} in c.admitted",
+    "zone.admitted": "{ID} in c.admitted{SAME_ZONE}",
+    "zone.exit_clear": "{ID} in c.exit_clear",
     "route.blocked": "bool(st.obstacles.on_route[{ID}])",
     "route.obstacles": "len(st.obstacles.on_route[{ID}])",
     "route.has_recovery": "{R}.has_recovery",
@@ -465,11 +589,12 @@ observation ``R`` and its id ``ID``, the tick's :class:`Context` ``c``, the zone
 and the state ``st`` (its robots: ``robots``)."""
 assert list(ROBOT_FACTS) == _ROBOT_KEYS, "ROBOT_FACTS must list every RobotFacts field in order"
 _ROLES = {
-    "self": {"R": "me", "ID": "rid", "DISTANCE": "0.0"},
+    "self": {"R": "me", "ID": "rid", "DISTANCE": "0.0", "SAME_ZONE": ""},
     "other": {
         "R": "it",
         "ID": "oid",
         "DISTANCE": "hypot(it.pose.x - me.pose.x, it.pose.y - me.pose.y)",
+        "SAME_ZONE": " and (zs is None or zs[oid] is z)",
     },
 }
 SHARED_FACTS = {
@@ -533,7 +658,8 @@ def fact_builder(paths: frozenset[str] | None = None) -> Callable[..., dict[str,
     source = (
         "def build(st, rid, oid, c):\n"
         "    robots = st.robots\n"
-        "    me, it, z = robots[rid], robots[oid], st.zone\n"
+        "    me, it, zs = robots[rid], robots[oid], st.robot_zone\n"
+        "    z = st.zone if zs is None else zs[rid]\n"
         + ("    p = st.conflicts.robots[rid]\n" if PROJECTION_PATHS.intersection(selected) else "")
         + ("    lv = st.liveness or NONE\n" if LIVENESS_FACTS.intersection(selected) else "")
         + f"    return {{{entries}}}\n"

@@ -2,7 +2,13 @@
 
 from __future__ import annotations
 
-from sa_rules.geometry import distance_to_polyline, distance_to_rect, inside, polyline_hits_rect
+from sa_rules.geometry import (
+    distance_to_polyline,
+    distance_to_rect,
+    inside,
+    polyline_hits_rect,
+    span_along,
+)
 from sa_rules.state import (
     LivenessState,
     ObstacleState,
@@ -33,6 +39,8 @@ def perceive(
     """Build S_t: shared-zone occupancy and approach, obstacles on each remaining route and,
     with ``relations``, whose way each robot approaching the zone would be in, parked at its
     goal (the zone's queue reads it; a rule set that does not read the queue goes without)."""
+    if site.multi_zone:
+        return _perceive_site(t_s, robots, site, relations, liveness)
     zone = site.zone
     inside_ids, approaching, on_route, dist = [], [], [], {}
     blocked: dict[str, list[int]] = {}
@@ -86,6 +94,7 @@ def perceive(
             "robots": by_id,
             "zone": ZoneState.build(
                 {
+                    "id": site.shared_zones[0].id,
                     "occupied": bool(inside_ids),
                     "inside": inside_ids,
                     "approaching": approaching,
@@ -97,5 +106,125 @@ def perceive(
             "obstacles": ObstacleState.build({"on_route": blocked, "parked_in_way": parked}),
             "conflicts": None,
             "liveness": liveness,
+            "zones": None,
+            "robot_zone": None,
+            "chains": None,
+        }
+    )
+
+
+def _perceive_site(
+    t_s: float,
+    robots: list[RobotObservation],
+    site: Site,
+    relations: bool,
+    liveness: LivenessState | None,
+) -> SituationState:
+    """:func:`perceive` on a site of several shared zones: each zone's state, each robot's
+    zone (the one it is in; else the first its remaining route enters; else the nearest, the
+    first on a tie) and its chain (the zones after that one its route enters, each less than
+    ``site.link_m`` after leaving the one before). A robot approaches only its own zone."""
+    zones = site.shared_zones
+    ids = [z.id for z in zones]
+    inside_of: dict[str, list[str]] = {z: [] for z in ids}
+    approaching: dict[str, list[str]] = {z: [] for z in ids}
+    on_route: dict[str, list[str]] = {z: [] for z in ids}
+    dist: dict[str, dict[str, float]] = {z: {} for z in ids}
+    mine: dict[str, str] = {}
+    chains: dict[str, tuple[str, ...]] = {}
+    blocked: dict[str, list[int]] = {}
+    routes, by_id, driving = {}, {}, []
+    boxes = site.inflated_obstacles
+    link = site.link_m
+    for r in robots:
+        rid, at_goal = r.id, r.at_goal
+        by_id[rid] = r
+        if not at_goal:
+            driving.append(rid)
+        x, y = r.pose.x, r.pose.y
+        route = routes[rid] = route_of(r)
+        k_in = site.zone_at(x, y)
+        spans = []
+        for k, z in enumerate(zones):
+            d = distance_to_rect(x, y, z.rect)
+            dist[z.id][rid] = d
+            if k == k_in:
+                inside_of[z.id].append(rid)
+            span = None if at_goal else span_along(route, z.rect)
+            if span is not None:
+                on_route[z.id].append(rid)
+                spans.append((span[0], k, span[1]))
+        spans.sort()
+        if k_in >= 0:
+            own = k_in
+            ahead = [s for s in spans if s[1] != k_in]
+            last_exit = next((s[2] for s in spans if s[1] == k_in), 0.0)
+        elif spans:
+            own = spans[0][1]
+            ahead, last_exit = spans[1:], spans[0][2]
+        else:
+            own = min(range(len(zones)), key=lambda k: (dist[ids[k]][rid], k))
+            ahead, last_exit = [], 0.0
+        chain = []
+        for enter, k, leave in ahead:
+            if enter - last_exit >= link:
+                break
+            chain.append(ids[k])
+            last_exit = leave
+        mine[rid] = ids[own]
+        chains[rid] = tuple(chain)
+        z = zones[own]
+        if k_in < 0 and spans and dist[z.id][rid] <= z.approach_m:
+            approaching[z.id].append(rid)
+        blocked[rid] = (
+            []
+            if at_goal or not boxes
+            else [i for i, box in enumerate(boxes) if polyline_hits_rect(route, box)]
+        )
+    parked: dict[str, list[str]] = {}
+    if relations and len(robots) > 1:
+        reach = site.d_min_m + PARKING_MARGIN_M
+        rects = {z.id: z.rect for z in zones}
+        for zid, queue in approaching.items():
+            for rid in queue:
+                gx, gy = by_id[rid].goal
+                goal_in_zone = inside(gx, gy, rects[zid])
+                way = [
+                    o
+                    for o in driving
+                    if o != rid
+                    and (
+                        (goal_in_zone and o in on_route[zid])
+                        or distance_to_polyline(gx, gy, routes[o]) < reach
+                    )
+                ]
+                if way:
+                    parked[rid] = way
+        parked = {rid: parked[rid] for rid in by_id if rid in parked}  # in the robots' order
+    states = {
+        z.id: ZoneState.build(
+            {
+                "id": z.id,
+                "occupied": bool(inside_of[z.id]),
+                "inside": inside_of[z.id],
+                "approaching": approaching[z.id],
+                "on_route": on_route[z.id],
+                "distance_m": dist[z.id],
+                "capacity": z.capacity,
+            }
+        )
+        for z in zones
+    }
+    return SituationState.build(
+        {
+            "t_s": t_s,
+            "robots": by_id,
+            "zone": states[ids[0]],
+            "obstacles": ObstacleState.build({"on_route": blocked, "parked_in_way": parked}),
+            "conflicts": None,
+            "liveness": liveness,
+            "zones": states,
+            "robot_zone": {rid: states[mine[rid]] for rid in by_id},
+            "chains": chains,
         }
     )

@@ -35,7 +35,11 @@ def project(
     robots = state.robots
     ids = list(robots)
     intended = requested if intended is None else intended
-    zone_d = state.zone.distance_m
+    multi = state.zones is not None
+    if state.zones is not None:  # of several zones: the nearest
+        zone_d = {rid: min(z.distance_m[rid] for z in state.zones.values()) for rid in ids}
+    else:
+        zone_d = state.zone.distance_m
     # per robot: its track as requested and as intended (one track when the two commands are
     # the same), its reach as requested, whether it can reach the zone within the horizon
     # moving as requested / as intended, and whether it intends to stand
@@ -71,8 +75,23 @@ def project(
             in_zone[id(track)] = got
         return got
 
+    labels: dict[int, list[int]] = {}
+
+    def samples_zones(track: Track) -> list[int]:
+        """Of several zones: which each sample is in (-1: none)."""
+        got = labels.get(id(track))
+        if got is None:
+            got = labels[id(track)] = [
+                site.zone_at(x, y) for x, y in zip(track.xs, track.ys, strict=True)
+            ]
+        return got
+
     def zone_clash(mover: Track, other: Track) -> bool:
-        """One robot's track as requested and another's as intended are in the zone at once."""
+        """One robot's track as requested and another's as intended are in the zone (of
+        several: the same zone) at once."""
+        if multi:
+            mine_k = samples_zones(mover)
+            return any(a >= 0 and a == b for a, b in zip(mine_k, samples_zones(other), strict=True))
         mine = samples_in_zone(mover)
         return True in mine and any(map(and_, mine, samples_in_zone(other)))
 
@@ -143,16 +162,9 @@ def project(
                 "cost": float(robot_conflict + zone_conflict[rid] + obstacle_conflict),
             }
         )
-    return SituationState.build(
-        {
-            "t_s": state.t_s,
-            "robots": robots,
-            "zone": state.zone,
-            "obstacles": state.obstacles,
-            "conflicts": ConflictState.build({"horizon_s": site.horizon_s, "robots": out}),
-            "liveness": state.liveness,
-        }
-    )
+    values = dict(state.__dict__)
+    values["conflicts"] = ConflictState.build({"horizon_s": site.horizon_s, "robots": out})
+    return SituationState.build(values)
 
 
 def _closes(track: Track, other: Pose, d_min: float, d0: float) -> bool:

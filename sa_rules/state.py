@@ -75,13 +75,14 @@ class RobotObservation(_Model):
 
 
 class ZoneState(_Model):
-    """Z: the shared zone, from the robots' poses and routes (the paper's rectangle test)."""
+    """Z: one shared zone, from the robots' poses and routes (the paper's rectangle test)."""
 
+    id: str = Field("zone", description="The zone's id (the one-zone form: 'zone').")
     occupied: bool
     inside: list[str] = Field(description="Ids of the robots inside the zone.")
     approaching: list[str] = Field(
         description="Ids of robots outside the zone, within its approach distance, whose "
-        "remaining route enters it."
+        "remaining route enters it (of several zones: first)."
     )
     on_route: list[str] = Field(description="Ids of robots whose remaining route enters the zone.")
     distance_m: dict[str, float] = Field(description="D_i: distance of each robot to the zone.")
@@ -166,7 +167,10 @@ class LivenessState(_Model):
 
 
 class SituationState(_Model):
-    """S_t."""
+    """S_t. With several shared zones, ``zones`` holds each one's state, ``robot_zone`` each
+    robot's zone (the one it is in, else the first its remaining route enters, else the
+    nearest) and ``chains`` the zones each robot cannot stop between after that one; ``zone``
+    is then the first zone's state."""
 
     t_s: float
     robots: dict[str, RobotObservation]
@@ -174,6 +178,9 @@ class SituationState(_Model):
     obstacles: ObstacleState
     conflicts: ConflictState | None = None
     liveness: LivenessState | None = None
+    zones: dict[str, ZoneState] | None = None
+    robot_zone: dict[str, ZoneState] | None = None
+    chains: dict[str, tuple[str, ...]] | None = None
 
 
 class SiteZone(NamedTuple):
@@ -218,6 +225,13 @@ class Site:
     def multi_zone(self) -> bool:
         """More than one shared zone: perception and the queue work per zone."""
         return len(self.shared_zones) > 1
+
+    @cached_property
+    def link_m(self) -> float:
+        """Two zones a route enters one after the other are chained when it leaves the first
+        less than this before it enters the second: the robot's body (two footprint radii)
+        does not fit between them, so it cannot wait there without blocking one."""
+        return 2.0 * self.footprint_radius_m
 
     def zone_at(self, x: float, y: float) -> int:
         """The index of the shared zone the point is inside, or -1 (zones do not overlap)."""

@@ -37,7 +37,7 @@ from typing import Any
 from sa_rules.common import Action
 from sa_rules.comprehension import Evaluation
 from sa_rules.safety import Verdict
-from sa_rules.state import SituationState
+from sa_rules.state import SituationState, ZoneState
 
 ADMITTING = (Action.PROCEED, Action.RECOVER)
 _NAME = {a: a.value for a in Action}
@@ -123,22 +123,28 @@ class Metrics:
             elif tally.stopping:
                 tally.stop_events[-1]["until_s"] = round(state.t_s, 6)
             tally.stopping = v.intervened
-        z = state.zone
-        if self.both_inside_at is None and len(z.inside) > self.capacity:
+        for z in (state.zone,) if state.zones is None else state.zones.values():
+            self._zone(state, z, evals)
+
+    def _zone(self, state: SituationState, z: ZoneState, evals: dict[str, Evaluation]) -> None:
+        """The zone conflicts of one zone this tick (of several zones, named by id)."""
+        capacity = self.capacity if state.zones is None else z.capacity
+        name = "the zone" if state.zones is None else f"zone '{z.id}'"
+        if self.both_inside_at is None and len(z.inside) > capacity:
             self.both_inside_at = state.t_s
-            self._reason(state.t_s, f"both inside the zone: {', '.join(z.inside)}")
+            self._reason(state.t_s, f"both inside {name}: {', '.join(z.inside)}")
         # an admitted robot is inside or approaching: with no more of those, none to count
-        if self.admitted_at is None and len(z.inside) + len(z.approaching) > self.capacity:
+        if self.admitted_at is None and len(z.inside) + len(z.approaching) > capacity:
             admitted = [
                 rid
                 for rid in state.robots
                 if (rid in z.inside or rid in z.approaching)
                 and evals[rid].decision.action in ADMITTING
             ]
-            if len(admitted) > self.capacity:
+            if len(admitted) > capacity:
                 self.admitted_at = state.t_s
                 self._reason(
-                    state.t_s, f"admitted to the zone without a yield: {', '.join(admitted)}"
+                    state.t_s, f"admitted to {name} without a yield: {', '.join(admitted)}"
                 )
 
     def _reason(self, t: float, reason: str) -> None:

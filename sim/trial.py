@@ -80,6 +80,9 @@ def control(
     if not projecting:
         intended = nominal
     state, evals = coordinator.decide(t_s, obs, nominal, intended, explain=explain)
+    if state.robot_zone is not None:  # of several zones: each waits for its own
+        for b in bodies:
+            b.zone_id = state.robot_zone[b.id].id
     requested = {}
     for b in bodies:
         e = evals[b.id]

@@ -48,6 +48,10 @@ class Body:
     away: tuple[tuple[float, float], ...] = ()
     """What it backs off from, as it last decided to: of each robot it holds up, the point of
     that robot's route nearest to it."""
+    waits: dict[str, tuple[float, float]] = field(default_factory=dict)
+    """Where it waits for each zone (by id): the scenario's ``waiting``."""
+    zone_id: str = "zone"
+    """The zone it waits for: its zone this tick (perception's, set by the tick)."""
     back_turn: float | None = 0.0
     """How far from the way straight away it last backed off (see :meth:`_backing_off`; None:
     it found no free way and stood)."""
@@ -59,6 +63,8 @@ class Body:
         self._drawn_recovery = bool(self.spec.recovery_path)
         self._blockage: tuple | None = None
         self._may_plan = bool(self.site and self.site.obstacles) and self.spec.recovery is None
+        if not self.waits and self.spec.waiting_point is not None:  # (a body made by hand)
+            self.waits = {"zone": self.spec.waiting_point}
 
     @property
     def at_goal(self) -> bool:
@@ -167,11 +173,7 @@ class Body:
         longer needs to."""
         if self.action is _BACK_OFF:
             self.hold = (self.pose.x, self.pose.y)
-        elif (
-            self.hold is not None
-            and self.site is not None
-            and inside(self.pose.x, self.pose.y, self.site.zone)
-        ):
+        elif self.hold is not None and self.site is not None and self._in_zone(self.pose):
             self.hold = None
 
     def intent(self, nominal: Command) -> Command:
@@ -193,7 +195,7 @@ class Body:
         back-off, stay where it ended."""
         cmd = self._toward_waiting()
         site = self.site
-        target = self.hold or self.spec.waiting_point
+        target = self.hold or self.waits.get(self.zone_id)
         if clear_of and site is not None and cmd.v > 0.0 and target is not None:
             d_min = site.d_min_m
             x, y, _ = step(self.pose, cmd, site.dt_s)
@@ -215,7 +217,7 @@ class Body:
             if ahead <= 0.0 or math.dist(here, self.hold) <= self.gains.waypoint_tolerance_m:
                 return STOP
             return self._outside_zone(track(self.pose, self.hold, self.gains))
-        target = self.spec.waiting_point
+        target = self.waits.get(self.zone_id)
         if target is None or math.dist(here, target) <= self.gains.waypoint_tolerance_m:
             return STOP
         return self._outside_zone(track(self.pose, target, self.gains))
@@ -224,10 +226,18 @@ class Body:
         """``cmd``, or a stop if its next step would take the robot from outside into the zone
         (a robot waiting or backing off stays out of it)."""
         site = self.site
-        if site is None or cmd.v <= 0.0 or inside(self.pose.x, self.pose.y, site.zone):
+        if site is None or cmd.v <= 0.0 or self._in_zone(self.pose):
             return cmd
         x, y, _ = step(self.pose, cmd, site.dt_s)
-        return STOP if inside(x, y, site.zone) else cmd
+        return STOP if self._in_zone(Pose(x, y, 0.0)) else cmd
+
+    def _in_zone(self, pose: Pose) -> bool:
+        """Inside the shared zone (of several: any)."""
+        site = self.site
+        assert site is not None
+        if site.multi_zone:
+            return site.zone_at(pose.x, pose.y) >= 0
+        return inside(pose.x, pose.y, site.zone)
 
     def _backing_off(self, free: Callable[[Pose, Command], bool] | None = None) -> Command:
         """Back or ahead at full speed, whichever leads away from ``self.away`` (the points of
@@ -284,6 +294,9 @@ class Body:
         nx, ny, _ = step(pose, cmd, site.dt_s)
         if site.free_space is not None and not inside(nx, ny, site.free_space):
             return False
+        if site.multi_zone:
+            k = site.zone_at(nx, ny)
+            return k < 0 or k == site.zone_at(pose.x, pose.y)
         return not inside(nx, ny, site.zone) or inside(pose.x, pose.y, site.zone)
 
     def _planned_path(self) -> list[tuple[float, float]] | None:
@@ -334,8 +347,11 @@ class World:
             path = r.default_path
             wp = advance(pose, path, 0, spec.controller)
             self.bodies.append(
-                Body(r, i + 1, pose, spec.controller, path=path, wp=wp, site=scenario.site)
-            )
+                Body(
+                    r, i + 1, pose, spec.controller, path=path, wp=wp, site=scenario.site,
+                    waits=scenario.waiting[r.id],
+                )
+            )  # fmt: skip
 
     @property
     def arrived(self) -> bool:

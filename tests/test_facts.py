@@ -89,6 +89,7 @@ def plainly(state, rid: str, ctx) -> dict:
             "zone.on_route": who in state.zone.on_route,
             "zone.distance_m": state.zone.distance_m[who],
             "zone.admitted": who in ctx.admitted,
+            "zone.exit_clear": True,  # one zone: nothing chained after it
             "route.blocked": len(blocking) > 0,
             "route.obstacles": len(blocking),
             "route.has_recovery": r.has_recovery,

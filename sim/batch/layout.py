@@ -80,14 +80,15 @@ class R(IntEnum):
     ZONE_ON_ROUTE = 23
     ZONE_DISTANCE_M = 24
     ZONE_ADMITTED = 25
-    ROUTE_BLOCKED = 26
-    ROUTE_OBSTACLES = 27
-    ROUTE_HAS_RECOVERY = 28
-    ROUTE_ON_RECOVERY = 29
-    ROUTE_GOAL_IN_WAY = 30
-    ROUTE_REMAINING_M = 31
-    ROUTE_WAYPOINTS_LEFT = 32
-    COUNT = 33
+    ZONE_EXIT_CLEAR = 26
+    ROUTE_BLOCKED = 27
+    ROUTE_OBSTACLES = 28
+    ROUTE_HAS_RECOVERY = 29
+    ROUTE_ON_RECOVERY = 30
+    ROUTE_GOAL_IN_WAY = 31
+    ROUTE_REMAINING_M = 32
+    ROUTE_WAYPOINTS_LEFT = 33
+    COUNT = 34
 
 
 class S(IntEnum):
@@ -164,6 +165,9 @@ def supports(scenario: Scenario, rules: RuleSet) -> str | None:
     """None if the compiled loop computes every trial of the cell the scalar engine's way (a
     trial it cannot finish falls back by itself); else why not, in one line."""
     n = len(scenario.spec.robots)
+    zones = len(scenario.site.shared_zones)
+    if zones > 1:
+        return f"the batch engine runs one shared zone (this site has {zones})"
     if n > 63:
         return f"the batch engine tells at most 63 robots apart (this cell has {n})"
     boxes = len(scenario.site.obstacles)

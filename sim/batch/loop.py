@@ -536,6 +536,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             t_rob[i, R.RANK] = rank[i]
             t_rob[i, R.QUEUE_POSITION] = queue_at[i]
             t_rob[i, R.ZONE_ADMITTED] = admitted[i]
+            t_rob[i, R.ZONE_EXIT_CLEAR] = 1.0  # (one zone: nothing chained after it)
             t_rob[i, R.ROUTE_HAS_RECOVERY] = (
                 spec[i, SP.DRAWN_RECOVERY] != 0.0
                 or on_rec[i]
