@@ -34,6 +34,8 @@ def entry(e: dict[str, Any]) -> Group:
         head.append("  (held from an earlier tick)", style="italic")
     lines = [head]
     zone = "inside" if z["inside"] else ("approaching" if z["approaching"] else "away")
+    if "id" in z:  # of several zones: which one, and whether the zones chained after it admit it
+        zone = f"'{z['id']}' {zone}{'' if z['exit_clear'] else ' (exit not clear)'}"
     blocked = f"blocked by obstacles {r['obstacles']}" if r["blocked"] else "clear"
     lines.append(
         Text(

@@ -67,7 +67,7 @@ def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:
     "-f",
     "family",
     required=True,
-    help="Family: shipped name (crossing, aisle, blocked, corridor, multi) or a family file.",
+    help="Family: shipped name (crossing, aisle, blocked, corridor, multi, warehouse, doors) or a family file.",
 )
 @click.option(
     "--n",

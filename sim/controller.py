@@ -31,4 +31,3 @@ def advance(pose: Pose, path: list[tuple[float, float]], index: int, gains: Cont
     ):
         index += 1
     return index
-

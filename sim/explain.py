@@ -91,6 +91,7 @@ def tick_entries(t: Tick, rules: RuleSet | None = None) -> list[dict[str, Any]]:
                         "admitted": f["self.zone.admitted"],
                         "queue_position": f["self.queue_position"],
                         "lets_pass": list(e.lets_pass),
+                        **_site_zone(t.state, rid, f),
                     },
                     "route": {
                         "blocked": f["self.route.blocked"],
@@ -287,3 +288,10 @@ def first_divergence(
         if any(ta.get(r, done) != tb.get(r, done) for r in robots):
             return tick
     return None
+
+
+def _site_zone(state: Any, rid: str, f: dict[str, Any]) -> dict[str, Any]:
+    """Of several zones: which one the robot's zone facts are about, and its exit_clear."""
+    if state.robot_zone is None:
+        return {}
+    return {"id": state.robot_zone[rid].id, "exit_clear": f["self.zone.exit_clear"]}

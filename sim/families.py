@@ -36,9 +36,15 @@ from pydantic import BaseModel, ConfigDict, Field
 from sa_rules.errors import SaRulesError, did_you_mean
 from sa_rules.geometry import Rect, inside, segment_hits_rect
 from sa_rules.loading import Located, Path_, format_path, read_yaml, validate
-from sim.scenario import Scenario, ScenarioFile, geometry_problems
+from sim.scenario import Scenario, ScenarioFile, assemble, geometry_problems, prepare
 
 MAX_EXPRESSION = 400
+MAX_ROBOTS = 8
+"""The most robots a family sample may have (the oracle's cost grows with their orders)."""
+LIST_FIELDS = {"zones": "z", "obstacles": ""}
+"""Scenario lists a family may give as ``{count, let, each}`` (copies numbered by i of n),
+and the id prefix of their items (z1 … zn; obstacles have none)."""
+MAX_ITEMS = 64
 CHECK_SAMPLES = 20
 """Layouts ``sa-rules check`` draws from a family to find mistakes that only sampling shows."""
 IDENT = r"^[a-z][a-z0-9_]{0,31}$"
@@ -196,6 +202,8 @@ _BIN = {
     ast.Sub: lambda a, b: a - b,
     ast.Mult: lambda a, b: a * b,
     ast.Div: lambda a, b: a / b,
+    ast.FloorDiv: lambda a, b: a // b,
+    ast.Mod: lambda a, b: a % b,
 }
 _CMP = {
     ast.Lt: lambda a, b: a < b,
@@ -294,7 +302,7 @@ class Evaluator:
             a, b = ev(node.left, env), ev(node.right, env)
             if not (_is_num(a) and _is_num(b)):
                 raise ValueError(f"arithmetic needs numbers (got {a!r} and {b!r})")
-            if isinstance(node.op, ast.Div) and b == 0:
+            if isinstance(node.op, (ast.Div, ast.FloorDiv, ast.Mod)) and b == 0:
                 raise ValueError(f"division by zero in {self.expr.text!r}")
             return _BIN[type(node.op)](a, b)
         if isinstance(node, ast.UnaryOp):
@@ -355,7 +363,7 @@ class _Strict(BaseModel):
 
 class RobotsTemplate(_Strict):
     count: int | str = Field(
-        description="Number of robots, 2–4: a number or an expression such as randint(3, 4)."
+        description="Number of robots, 2–8: a number or an expression such as randint(3, 4)."
     )
     let: dict[str, Any] = Field(
         default_factory=dict,
@@ -411,6 +419,13 @@ class Family:
             if key in spec.scenario:
                 raise doc.error(("scenario", key), f"is set by the family; remove '{key}' here")
         self._parse(("let",), spec.let, names_only=True)
+        self.lists: dict[str, RobotsTemplate] = {}
+        for key, value in spec.scenario.items():
+            if key in LIST_FIELDS and isinstance(value, dict):
+                if not set(value) <= {"count", "let", "each"} or "each" not in value:
+                    raise doc.error(("scenario", key), "must be a list, or {count, let, each}")
+                self.lists[key] = RobotsTemplate.model_validate(value)
+                self._parse(("scenario", key, "let"), self.lists[key].let, names_only=True)
         self._parse(("scenario",), spec.scenario)
         for k, text in enumerate(spec.require):
             self._expr(("require", k), text)
@@ -418,13 +433,15 @@ class Family:
             t = spec.robots
             if isinstance(t.count, str):
                 self._expr(("robots", "count"), t.count)
-            elif not 2 <= t.count <= 4:
-                raise doc.error(("robots", "count"), f"must be 2–4 (got {t.count})")
+            elif not 2 <= t.count <= MAX_ROBOTS:
+                raise doc.error(("robots", "count"), f"must be 2–{MAX_ROBOTS} (got {t.count})")
             self._parse(("robots", "let"), t.let, names_only=True)
             self._parse(("robots", "each"), t.each)
         else:
-            if not 2 <= len(spec.robots) <= 4:
-                raise doc.error(("robots",), f"needs 2–4 robots (got {len(spec.robots)})")
+            if not 2 <= len(spec.robots) <= MAX_ROBOTS:
+                raise doc.error(
+                    ("robots",), f"needs 2–{MAX_ROBOTS} robots (got {len(spec.robots)})"
+                )
             for i, r in enumerate(spec.robots):
                 self._parse(("robots", i), r)
         self._check_names()
@@ -467,6 +484,15 @@ class Family:
             order.append((("let", name), set(known)))
             known.add(name)
         robot_names = known | {"i", "n"}
+        for key, t in self.lists.items():
+            names = set(known | {"i", "n"})
+            for name in t.let:
+                order.append((("scenario", key, "let", name), set(names)))
+                names.add(name)
+            order.append((("scenario", key, "count"), set(known)))
+            for path in self.exprs:
+                if path[:3] == ("scenario", key, "each"):
+                    order.append((path, names))
         if isinstance(self.spec.robots, RobotsTemplate):
             for name in self.spec.robots.let:
                 order.append((("robots", "let", name), set(robot_names)))
@@ -500,7 +526,12 @@ class Family:
             "name": "",
             "title": "",
             "description": "",
-            **{k: self._value(("scenario", k), v, env, ev) for k, v in self.spec.scenario.items()},
+            **{
+                k: self._items(k, env, ev)
+                if k in self.lists
+                else self._value(("scenario", k), v, env, ev)
+                for k, v in self.spec.scenario.items()
+            },
         }
         zone = data.get("zone")
         if isinstance(zone, dict) and "center" in zone:
@@ -520,8 +551,10 @@ class Family:
                 if isinstance(t.count, str)
                 else t.count
             )
-            if not (isinstance(n, int) and 2 <= n <= 4):
-                raise self.doc.error(("robots", "count"), f"must give 2–4 robots (got {n!r})")
+            if not (isinstance(n, int) and 2 <= n <= MAX_ROBOTS):
+                raise self.doc.error(
+                    ("robots", "count"), f"must give 2–{MAX_ROBOTS} robots (got {n!r})"
+                )
             for i in range(n):
                 renv = {**env, "i": i, "n": n}
                 for name in t.let:
@@ -543,13 +576,48 @@ class Family:
         data["robots"] = robots
         return data
 
+    def _items(self, key: str, env: dict[str, Any], ev: Evaluator) -> list[Any]:
+        """A scenario list given as {count, let, each}: its n items, numbered by i."""
+        t = self.lists[key]
+        n = (
+            self._value(("scenario", key, "count"), t.count, env, ev)
+            if isinstance(t.count, str)
+            else t.count
+        )
+        if not (isinstance(n, int) and 0 <= n <= MAX_ITEMS):
+            raise self.doc.error(
+                ("scenario", key, "count"), f"must give 0–{MAX_ITEMS} items (got {n!r})"
+            )
+        items = []
+        for i in range(n):
+            ienv = {**env, "i": i, "n": n}
+            for name in t.let:
+                ienv[name] = self._value(
+                    ("scenario", key, "let", name), t.let[name], ienv, ev, item=(key, i)
+                )
+            item = {
+                k: self._value(("scenario", key, "each", k), v, ienv, ev, item=(key, i))
+                for k, v in t.each.items()
+            }
+            prefix = LIST_FIELDS[key]
+            items.append(
+                {"id": f"{prefix}{i + 1}", **item} if prefix and "id" not in item else item
+            )
+        return items
+
     def _value(
-        self, path: Path_, value: Any, env: dict[str, Any], ev: Evaluator, robot: int | None = None
+        self,
+        path: Path_,
+        value: Any,
+        env: dict[str, Any],
+        ev: Evaluator,
+        robot: int | None = None,
+        item: tuple[str, int] | None = None,
     ) -> Any:
         if isinstance(value, dict):
-            return {k: self._value((*path, k), v, env, ev, robot) for k, v in value.items()}
+            return {k: self._value((*path, k), v, env, ev, robot, item) for k, v in value.items()}
         if isinstance(value, list):
-            return [self._value((*path, k), v, env, ev, robot) for k, v in enumerate(value)]
+            return [self._value((*path, k), v, env, ev, robot, item) for k, v in enumerate(value)]
         expr = self.exprs.get(path) if isinstance(value, str) else None
         if expr is None:
             return value
@@ -557,6 +625,8 @@ class Family:
             return value  # a bare word that names nothing: the text itself (arm: sensing)
         if robot is not None:  # each robot draws under its own names
             expr = Expr(expr.text, expr.tree, f"robots[{robot}].{format_path(path[2:])}")
+        elif item is not None:  # and each item of a list
+            expr = Expr(expr.text, expr.tree, f"{item[0]}[{item[1]}].{format_path(path[3:])}")
         try:
             return rounded(ev(expr, env))
         except ValueError as exc:
@@ -610,11 +680,18 @@ class Family:
             spec = validate(ScenarioFile, doc)
         except SaRulesError as exc:  # a type or range the template got wrong: name its line
             raise self._template_error(exc) from None
-        problems = geometry_problems(spec, doc)
+        try:
+            spec, occupancy = prepare(spec, doc)
+        except SaRulesError as exc:
+            raise self._template_error(exc) from None
+        problems = geometry_problems(spec, doc, occupancy)
         if problems:
             raise _Rejected(_reason(problems[0]))
         identity = hashlib.sha256(f"{self.sha256} {seed} {index}".encode()).hexdigest()
-        return Scenario(spec, f"{self.source}#{seed}:{index}", identity)
+        try:
+            return assemble(spec, doc, occupancy, f"{self.source}#{seed}:{index}", identity)
+        except SaRulesError as exc:  # a route that cannot be planned
+            raise _Rejected(_reason(exc)) from None
 
     def header(self, seed: int, index: int) -> str:
         return (

@@ -234,9 +234,7 @@ class Scenario:
         self.source = source
         self.sha256 = sha256
         self.map = occupancy
-        zones = tuple(
-            SiteZone(zid, z.rect, z.approach_m, z.capacity) for zid, z in spec.zone_list
-        )
+        zones = tuple(SiteZone(zid, z.rect, z.approach_m, z.capacity) for zid, z in spec.zone_list)
         first = zones[0]
         self.site = Site(
             zone=first.rect,
@@ -304,7 +302,16 @@ def scenario_from_mapping(data: dict, file: str) -> Scenario:
 
 def _build(doc: Located) -> Scenario:
     expect_kind(doc, "scenario")
-    spec = validate(ScenarioFile, doc)
+    spec, occupancy = prepare(validate(ScenarioFile, doc), doc)
+    problems = geometry_problems(spec, doc, occupancy)
+    if problems:
+        raise problems[0]
+    return assemble(spec, doc, occupancy, doc.file, doc.sha256)
+
+
+def prepare(spec: ScenarioFile, doc: Located) -> tuple[ScenarioFile, OccupancyMap | None]:
+    """A validated spec's zone form checked and its map loaded (the map's bounds its
+    workspace, unless it gives one); then :func:`geometry_problems`, then :func:`assemble`."""
     if (spec.zone is None) == (spec.zones is None):
         raise doc.error(("zones",) if spec.zones is not None else ("zone",),
             "give either zone (one shared zone) or zones (a list of them), not both"
@@ -317,12 +324,16 @@ def _build(doc: Located) -> Scenario:
             spec = spec.model_copy(
                 update={"workspace": Workspace(x_m=(b.xmin, b.xmax), y_m=(b.ymin, b.ymax))}
             )
-    problems = geometry_problems(spec, doc, occupancy)
-    if problems:
-        raise problems[0]
+    return spec, occupancy
+
+
+def assemble(
+    spec: ScenarioFile, doc: Located, occupancy: OccupancyMap | None, source: str, sha256: str
+) -> Scenario:
+    """The scenario of a spec without geometry problems: routes planned, waiting points found."""
     spec = _planned_routes(spec, doc, occupancy)
-    waiting = _site_waiting(spec, doc, occupancy) if spec.zones is not None else None
-    return Scenario(spec, doc.file, doc.sha256, occupancy, waiting)
+    waiting = _site_waiting(spec, occupancy) if spec.zones is not None else None
+    return Scenario(spec, source, sha256, occupancy, waiting)
 
 
 def _relative(file: str, name: str) -> Path:
@@ -332,7 +343,9 @@ def _relative(file: str, name: str) -> Path:
     return Path(file).parent / path
 
 
-def _planned_routes(spec: ScenarioFile, doc: Located, occupancy: OccupancyMap | None) -> ScenarioFile:
+def _planned_routes(
+    spec: ScenarioFile, doc: Located, occupancy: OccupancyMap | None
+) -> ScenarioFile:
     """The spec with every ``route: plan`` robot's waypoints planned start → goal around the
     obstacles (the planner the detours use), or a located error naming the robot's route."""
     from sa_rules.planning import plan_detour  # (the planner needs a site: built here)
@@ -375,13 +388,14 @@ HOLD_STEP_M = 0.05
 
 
 def _site_waiting(
-    spec: ScenarioFile, doc: Located, occupancy: OccupancyMap | None
+    spec: ScenarioFile, occupancy: OccupancyMap | None
 ) -> dict[str, dict[str, Point]]:
     """Per robot, per zone its default route enters: where it waits for that zone. Given
     (``waiting_points``, or ``waiting_point`` with one zone), or else the point of its route
     before the zone, nearest the zone, that is outside every zone, clear of the obstacles by
-    the footprint, and d_min from every other robot's route through that zone (none such: the
-    robot stands where it decides to wait)."""
+    the footprint, and d_min from every other robot's route through that zone from where that
+    route enters it on (a robot coming up behind queues behind it; none such: the robot stands
+    where it decides to wait)."""
     zones = spec.zone_list
     routes = {r.id: [(r.start.x_m, r.start.y_m), *r.default_path] for r in spec.robots}
     through = {
@@ -402,11 +416,23 @@ def _site_waiting(
             if given is not None:
                 mine[zid] = (float(given[0]), float(given[1]))
                 continue
-            others = [routes[o] for o in through[zid] if o != r.id]
+            others = [_from_entry(routes[o], z.rect) for o in through[zid] if o != r.id]
             point = _hold_before(routes[r.id], z.rect, others, rects, boxes, spec.d_min_m)
             if point is not None:
                 mine[zid] = point
         out[r.id] = mine
+    return out
+
+
+def _from_entry(route: list[Point], zone: Rect) -> list[Point]:
+    """The part of ``route`` from where it first enters ``zone`` on."""
+    s = entry_along(route, zone) or 0.0
+    out = [point_along(route, s)]
+    travelled = 0.0
+    for a, b in zip(route, route[1:], strict=False):
+        travelled += math.dist(a, b)
+        if travelled > s:
+            out.append(b)
     return out
 
 
@@ -515,9 +541,7 @@ def geometry_problems(
             for zid, z in rects:
                 if distance_to_rect(*p, z) == 0.0:
                     what = "the shared zone" if spec.zones is None else f"zone '{zid}'"
-                    problems.append(
-                        doc.error(where, f"must lie outside {what} (got {list(p)})")
-                    )
+                    problems.append(doc.error(where, f"must lie outside {what} (got {list(p)})"))
         if occupancy is not None:
             problems.extend(_map_problems(r, i, doc, occupancy, spec.footprint_radius_m))
         for k, box in enumerate(boxes):
@@ -575,7 +599,8 @@ def _zone_problems(spec: ScenarioFile, doc: Located, bounds: str) -> list[SaRule
         if zid in first:
             problems.append(
                 doc.error(
-                    (*where(k), "id"), f"duplicate zone id '{zid}' (first used by zones[{first[zid]}])"
+                    (*where(k), "id"),
+                    f"duplicate zone id '{zid}' (first used by zones[{first[zid]}])",
                 )
             )
         first.setdefault(zid, k)
@@ -616,7 +641,9 @@ def _map_problems(
     for where, p in points:
         if occupancy.occupied_at(*p):
             problems.append(
-                doc.error(where, f"lies in an occupied (or unknown) cell of the map (got {list(p)})")
+                doc.error(
+                    where, f"lies in an occupied (or unknown) cell of the map (got {list(p)})"
+                )
             )
         elif occupancy.clearance_m(*p) < radius:
             problems.append(

@@ -22,7 +22,7 @@ FAMILIES = sorted(shipped("families"))
 
 
 def test_the_issue_families_ship():
-    assert FAMILIES == ["aisle", "blocked", "corridor", "crossing", "multi"]
+    assert FAMILIES == ["aisle", "blocked", "corridor", "crossing", "doors", "multi", "warehouse"]
 
 
 @pytest.mark.parametrize("name", FAMILIES)
