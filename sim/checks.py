@@ -9,7 +9,7 @@ from sa_rules.loading import kind_of, read_yaml, validate_all
 from sa_rules.rules import compile_all, lint_rules
 from sa_rules.ruletests import RuleTestFile
 from sim.families import CHECK_SAMPLES, Family, FamilyFile
-from sim.scenario import ScenarioFile, geometry_problems
+from sim.scenario import ScenarioFile, assemble, geometry_problems, prepare
 
 
 def check_file(path: str | Path) -> list[SaRulesError]:
@@ -37,7 +37,7 @@ def check_file(path: str | Path) -> list[SaRulesError]:
     elif kind == "scenario":
         spec, problems = validate_all(ScenarioFile, doc)
         if spec is not None:
-            problems = geometry_problems(spec, doc)
+            problems = site_problems(spec, doc)
     else:
         problems = [
             SaRulesError(
@@ -63,3 +63,19 @@ def family_problems(doc) -> list[SaRulesError]:
     except SaRulesError as exc:
         return [exc]
     return []
+
+
+def site_problems(spec: ScenarioFile, doc) -> list[SaRulesError]:
+    """A valid scenario's zone form and map (loaded: a missing or unreadable image, a map too
+    large, are its problems), its geometry against the map, and its planned routes."""
+    try:
+        spec, occupancy = prepare(spec, doc)
+    except SaRulesError as exc:
+        return [exc]
+    problems = geometry_problems(spec, doc, occupancy)
+    if not problems:
+        try:
+            assemble(spec, doc, occupancy, doc.file, doc.sha256)
+        except SaRulesError as exc:
+            problems = [exc]
+    return problems

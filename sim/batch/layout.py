@@ -167,7 +167,7 @@ def supports(scenario: Scenario, rules: RuleSet) -> str | None:
     n = len(scenario.spec.robots)
     zones = len(scenario.site.shared_zones)
     if zones > 1:
-        return f"the batch engine runs one shared zone (this site has {zones})"
+        return "the batch engine runs one shared zone, not a site of several"
     if n > 63:
         return f"the batch engine tells at most 63 robots apart (this cell has {n})"
     boxes = len(scenario.site.obstacles)
