@@ -63,8 +63,10 @@ class Body:
         self._drawn_recovery = bool(self.spec.recovery_path)
         self._blockage: tuple | None = None
         self._may_plan = bool(self.site and self.site.obstacles) and self.spec.recovery is None
+        if self.site is not None:  # the zone it waits for, until the tick says (one: that one)
+            self.zone_id = self.site.shared_zones[0].id
         if not self.waits and self.spec.waiting_point is not None:  # (a body made by hand)
-            self.waits = {"zone": self.spec.waiting_point}
+            self.waits = {self.zone_id: self.spec.waiting_point}
 
     @property
     def at_goal(self) -> bool:
