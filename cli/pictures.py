@@ -18,6 +18,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
 import matplotlib
+import numpy as np
+import numpy.typing as npt
 
 matplotlib.use("Agg")
 
@@ -33,6 +35,8 @@ from sa_rules.geometry import Rect, inside  # noqa: E402
 from sa_rules.motion import Pose  # noqa: E402
 from sa_rules.planning import Plan  # noqa: E402
 from sa_rules.rules import RuleSet  # noqa: E402
+from sa_rules.site_map import OccupancyMap  # noqa: E402
+from sa_rules.state import SiteZone  # noqa: E402
 from sim.scenario import Scenario  # noqa: E402
 from sim.trial import Tick, run_trial  # noqa: E402
 from sim.world import start_detours  # noqa: E402
@@ -69,6 +73,8 @@ STOP_MARKER: dict[str, Any] = {
 }
 STOP_BAR: dict[str, Any] = {"fc": "#ff3030", "ec": "black", "lw": 0.8}
 ZONE_COLOR, OBSTACLE_COLOR = "#f2d16b", "#7f7f7f"
+MAP_FREE, MAP_OCCUPIED, MAP_UNKNOWN = (255, 255, 255), (51, 51, 51), (176, 176, 176)
+"""A map's cells: free white, occupied dark, unknown grey (RGB, 0..255)."""
 FONT: dict[RcKeyType, Any] = {
     "font.size": 11,
     "axes.titlesize": 12,
@@ -144,12 +150,72 @@ def _rect(r: Rect, **kw: Any) -> Rectangle:
     return Rectangle((r.xmin, r.ymin), r.xmax - r.xmin, r.ymax - r.ymin, **kw)
 
 
+def map_image(occupancy: OccupancyMap) -> npt.NDArray[np.uint8]:
+    """The map's cells as RGB, rows from the bottom (draw with ``origin="lower"``): free white,
+    occupied dark, unknown grey, scale/raw's in-between values 1..99 shaded between."""
+    values = occupancy.occupancy
+    known = np.clip(values, 0, 100).astype(np.float32) / 100.0
+    free, occupied = np.array(MAP_FREE, np.float32), np.array(MAP_OCCUPIED, np.float32)
+    shade = free + (occupied - free) * known[..., None]
+    rgb = np.rint(shade).astype(np.uint8)
+    rgb[values < 0] = MAP_UNKNOWN
+    return rgb
+
+
+def draw_map(ax, occupancy: OccupancyMap) -> None:
+    """The map beneath everything else, each cell where the engine puts it."""
+    b = occupancy.bounds
+    ax.imshow(
+        map_image(occupancy),
+        extent=(b.xmin, b.xmax, b.ymin, b.ymax),
+        origin="lower",
+        interpolation="nearest",
+        zorder=-1,
+        gid="map",
+    )
+
+
+def map_handles(occupancy: OccupancyMap) -> list:
+    """Legend entries for the kinds of cell the map has (besides free)."""
+    values = occupancy.occupancy
+    out = []
+    if (values > 0).any():
+        out.append(Patch(fc=_hex(MAP_OCCUPIED), ec="black", label="occupied (map)"))
+    if (values < 0).any():
+        out.append(Patch(fc=_hex(MAP_UNKNOWN), ec="black", label="unknown (map)"))
+    return out
+
+
+def _hex(rgb: tuple[int, int, int]) -> str:
+    return "#" + "".join(f"{v:02x}" for v in rgb)
+
+
 def draw_layout(ax, scenario: Scenario, *, labels: bool = True) -> list:
-    """The workspace, zone, obstacles and every robot's planned routes; returns legend handles."""
+    """The map (if any), workspace, shared zones, obstacles, and every robot's planned routes
+    and waiting points; returns legend handles."""
     spec = scenario.spec
     ws = spec.workspace.rect
     ax.add_patch(_rect(ws, fill=False, lw=1.5, ec="black"))
-    ax.add_patch(_rect(spec.zone.rect, fc=ZONE_COLOR, ec="#b8962e", alpha=0.45, zorder=0))
+    if scenario.map is not None:
+        draw_map(ax, scenario.map)
+    zones = scenario.site.shared_zones
+    for z in zones:
+        ax.add_patch(
+            _rect(z.rect, fc=ZONE_COLOR, ec="#b8962e", alpha=0.45, zorder=0, gid=f"zone:{z.id}")
+        )
+        if len(zones) > 1:  # named inside its top edge, clear of routes through the centre
+            ax.annotate(
+                z.id,
+                ((z.rect.xmin + z.rect.xmax) / 2, z.rect.ymax),
+                xytext=(0, -2),
+                textcoords="offset points",
+                ha="center",
+                va="top",
+                fontsize=9,
+                color="#7a5c00",
+                zorder=1,
+                gid=f"zone_label:{z.id}",
+            )
     for o in spec.obstacles:
         ax.add_patch(_rect(o.rect, fc=OBSTACLE_COLOR, ec="black", zorder=1))
         ax.add_patch(
@@ -163,8 +229,9 @@ def draw_layout(ax, scenario: Scenario, *, labels: bool = True) -> list:
         if r.recovery:
             xs, ys = zip(*r.recovery, strict=True)  # taken up from wherever the robot is
             ax.plot(xs, ys, ls="-.", marker=".", ms=6, color=c, lw=1.3, alpha=0.8)
-        if r.waiting_point is not None:
-            ax.plot(*r.waiting_point, marker="s", ms=9, mfc="white", mec=c, mew=1.8, ls="none")
+        for zid, point in scenario.waiting.get(r.id, {}).items():
+            ax.plot(*point, marker="s", ms=9, mfc="white", mec=c, mew=1.8, ls="none",
+                    gid=f"waiting:{r.id}:{zid}")  # fmt: skip
         ax.plot(*start, marker="o", ms=9, color=c, ls="none", zorder=4)
         ax.plot(*r.goal, marker="*", ms=15, color=c, mec="white", ls="none", zorder=4)
         if labels:
@@ -189,7 +256,12 @@ def draw_layout(ax, scenario: Scenario, *, labels: bool = True) -> list:
     ax.grid(True, lw=0.4, alpha=0.5)
     grey = "#555555"
     handles = [
-        Patch(fc=ZONE_COLOR, ec="#b8962e", alpha=0.45, label="shared zone"),
+        Patch(
+            fc=ZONE_COLOR,
+            ec="#b8962e",
+            alpha=0.45,
+            label="shared zone" if len(zones) == 1 else "shared zones",
+        ),
         Line2D([], [], ls=":", marker=".", color=grey, label="default waypoints"),
         Line2D([], [], ls="none", marker="s", mfc="white", mec=grey, label="waiting point"),
         Line2D([], [], ls="none", marker="o", color=grey, label="start"),
@@ -197,6 +269,8 @@ def draw_layout(ax, scenario: Scenario, *, labels: bool = True) -> list:
     ]
     if any(r.recovery for r in spec.robots):
         handles.insert(2, Line2D([], [], ls="-.", color=grey, label="recovery path"))
+    if scenario.map is not None:
+        handles += map_handles(scenario.map)
     if spec.obstacles:
         handles += [
             Patch(fc=OBSTACLE_COLOR, ec="black", label="obstacle"),
@@ -421,8 +495,9 @@ def gif_frames(scenario: Scenario, rec: Recording) -> list:
         ax.set_title(
             f"{scenario.name} × {r['method']} · seed {r['seed']} trial {r['trial']}", fontsize=9
         )
-        zone = ax.add_patch(_rect(spec.zone.rect, fc="#e4572e", alpha=0.35, zorder=0))
-        dynamic: list = [zone]
+        shared = scenario.site.shared_zones
+        zones = [ax.add_patch(_rect(z.rect, fc="#e4572e", alpha=0.35, zorder=0)) for z in shared]
+        dynamic: list = [*zones]
         robots = []
         for i, rid in enumerate(rec.ids):
             c = ROBOT_COLORS[i % len(ROBOT_COLORS)]
@@ -444,7 +519,7 @@ def gif_frames(scenario: Scenario, rec: Recording) -> list:
         background = canvas.copy_from_bbox(fig.bbox)
         frames = []
         for k in gif_instants(len(rec.t_s)):
-            occupied = False
+            occupied = [False] * len(shared)
             for rid, trail, circle, heading, label in robots:
                 poses = rec.poses[rid]
                 p = poses[k]
@@ -459,9 +534,11 @@ def gif_frames(scenario: Scenario, rec: Recording) -> list:
                 bbox = label.get_bbox_patch()
                 assert bbox is not None  # the labels are made with a bbox
                 bbox.set_edgecolor(DECISION_COLORS[act])
-                occupied |= inside(p.x, p.y, spec.zone.rect)
-            zone.set_visible(occupied)
-            clock.set_text(f"t = {rec.t_s[k]:5.1f} s" + ("   zone occupied" if occupied else ""))
+                for j, z in enumerate(shared):
+                    occupied[j] |= inside(p.x, p.y, z.rect)
+            for patch, busy in zip(zones, occupied, strict=True):
+                patch.set_visible(busy)
+            clock.set_text(f"t = {rec.t_s[k]:5.1f} s" + _occupied_text(shared, occupied))
             canvas.restore_region(background)
             for a in dynamic:
                 ax.draw_artist(a)
@@ -474,6 +551,14 @@ def gif_frames(scenario: Scenario, rec: Recording) -> list:
         montage.paste(f, (0, h * j))
     palette = montage.quantize(colors=64)
     return [f.quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+
+
+def _occupied_text(zones: Sequence[SiteZone], occupied: Sequence[bool]) -> str:
+    """What the GIF's clock says of the zones: "zone occupied" with one, else which ones."""
+    if len(zones) == 1:
+        return "   zone occupied" if occupied[0] else ""
+    busy = [z.id for z, o in zip(zones, occupied, strict=True) if o]
+    return f"   occupied: {', '.join(busy)}" if busy else ""
 
 
 def write_gif(scenario: Scenario, rec: Recording, path: Path) -> None:
