@@ -3,8 +3,9 @@
 Stamps are simulated time from a fixed epoch, so the same trial gives the same bytes. Odometry
 and ``/tf`` are states, sampled at every tick boundary (ticks + 1 messages: the start and the
 final pose); commands, decision texts and decision records belong to a tick (one per tick, the
-decision records one per tick and robot, as ``explain --format jsonl`` writes them). The zone,
-obstacles, routes and waiting points are written once, on a transient-local topic.
+decision records one per tick and robot, as ``explain --format jsonl`` writes them). The
+zones, obstacles, routes and waiting points are written once, on a transient-local topic; a
+scenario's Nav2 map once on ``/map``, as map_server latches it.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from typing import Any
 from interop.messages import (
     CMD_TYPES,
     MARKERS,
+    OCCUPANCY_GRID,
     ODOMETRY,
     ROS_EXTRA,
     STRING,
@@ -26,6 +28,7 @@ from interop.messages import (
     Builder,
 )
 from sa_rules.errors import SaRulesError
+from sa_rules.geometry import Rect
 from sa_rules.motion import STOP
 from sa_rules.rules import RuleSet
 from sim.explain import header, tick_entries
@@ -35,6 +38,9 @@ from sim.trial import Tick, run_trial
 EPOCH_NS = 1_704_067_200 * 10**9
 """2024-01-01T00:00:00Z: simulated time 0 of every bag."""
 SITE_TOPIC = "/sa_rules/site"
+MAP_TOPIC = "/map"
+"""The scenario's Nav2 map, if it has one: one nav_msgs/OccupancyGrid at the start,
+reliable, transient local, keep last 1 (map_server's QoS)."""
 DECISIONS_TOPIC = "/sa_rules/decisions"
 TEXT_TOPIC = "/sa_rules/decision_text"
 HEADER_KEY = "sa_rules.header"
@@ -60,14 +66,34 @@ def decision_text(entry: dict[str, Any]) -> str:
     return f"{entry['robot']}: {d['action']} ← {rule}{held}{stop}"
 
 
+def drawn_obstacles(scenario: Scenario) -> tuple[Rect, ...]:
+    """The obstacles drawn as boxes: all of them, or with a map only the file's boxes (the
+    map's cells travel on ``/map``, not as one box per covering rectangle)."""
+    if scenario.map is None:
+        return scenario.site.obstacles
+    return tuple(o.rect for o in scenario.spec.obstacles)
+
+
 def site_markers(b: Builder, scenario: Scenario, t_ns: int) -> Any:
-    """The zone, obstacles, walls, routes, waiting points and goals, as one MarkerArray."""
+    """Every shared zone (ns ``zone``, id = its index; named by a text marker in ns
+    ``zone_label`` when there are several), obstacles, walls, routes, waiting points (ns
+    ``ROBOT/waiting_point``, id = the zone's index) and goals, as one MarkerArray."""
     spec, site = scenario.spec, scenario.site
-    ms = [b.box(t_ns, "zone", 0, site.zone, (1.0, 0.8, 0.2, 0.25), 0.02)]
+    zones = site.shared_zones
+    ms = [b.box(t_ns, "zone", k, z.rect, (1.0, 0.8, 0.2, 0.25), 0.02) for k, z in enumerate(zones)]
+    if len(zones) > 1:
+        for k, z in enumerate(zones):
+            zr = z.rect
+            centre = ((zr.xmin + zr.xmax) / 2, (zr.ymin + zr.ymax) / 2, 0.0)
+            ms.append(
+                b.marker(t_ns, "zone_label", k, "TEXT_VIEW_FACING", pose=centre, z_m=0.1,
+                         scale=(0, 0, 0.12), rgba=(0.5, 0.35, 0.0, 1.0), text=z.id)
+            )  # fmt: skip
     ms += [
         b.box(t_ns, "obstacles", i, r, (0.5, 0.5, 0.5, 0.9), 0.4)
-        for i, r in enumerate(site.obstacles)
+        for i, r in enumerate(drawn_obstacles(scenario))
     ]
+    zone_index = {z.id: k for k, z in enumerate(zones)}
     w = site.workspace
     if w is not None:
         corners = [(w.xmin, w.ymin), (w.xmax, w.ymin), (w.xmax, w.ymax), (w.xmin, w.ymax)]
@@ -85,10 +111,10 @@ def site_markers(b: Builder, scenario: Scenario, t_ns: int) -> Any:
                 b.marker(t_ns, f"{r.id}/{name}_path", 0, "LINE_STRIP", scale=(0.02, 0, 0),
                          rgba=rgba, points=[start, *path], z_m=0.01)
             )  # fmt: skip
-        if r.waiting_point is not None:
+        for zid, point in scenario.waiting.get(r.id, {}).items():
             ms.append(
-                b.marker(t_ns, f"{r.id}/waiting_point", 0, "CYLINDER", pose=(*r.waiting_point, 0.0),
-                         scale=(0.1, 0.1, 0.02), rgba=(1.0, 0.75, 0.1, 0.9))
+                b.marker(t_ns, f"{r.id}/waiting_point", zone_index[zid], "CYLINDER",
+                         pose=(*point, 0.0), scale=(0.1, 0.1, 0.02), rgba=(1.0, 0.75, 0.1, 0.9))
             )  # fmt: skip
         ms.append(
             b.marker(t_ns, f"{r.id}/goal", 0, "CYLINDER", pose=(*r.goal, 0.0),
@@ -146,7 +172,9 @@ def write_trial_bag(
             def conn(topic: str, msgtype: str, q: list[Any] = volatile) -> Any:
                 return w.add_connection(topic, msgtype, typestore=ts, offered_qos_profiles=q)
 
-            site = conn(SITE_TOPIC, MARKERS, qos(1, QosDurability.TRANSIENT_LOCAL))
+            latched = qos(1, QosDurability.TRANSIENT_LOCAL)  # as map_server publishes /map
+            site = conn(SITE_TOPIC, MARKERS, latched)
+            grid = None if scenario.map is None else conn(MAP_TOPIC, OCCUPANCY_GRID, latched)
             odom = {rid: conn(f"/{rid}/odom", ODOMETRY) for rid in ids}
             cmd = {rid: conn(f"/{rid}/cmd_vel", cmd_msgtype) for rid in ids}
             req = {rid: conn(f"/{rid}/cmd_vel_requested", cmd_msgtype) for rid in ids}
@@ -155,6 +183,8 @@ def write_trial_bag(
             decisions = conn(DECISIONS_TOPIC, STRING)
             ser = b.serialize
             w.write(site, EPOCH_NS, ser(site_markers(b, scenario, EPOCH_NS)))
+            if grid is not None and scenario.map is not None:
+                w.write(grid, EPOCH_NS, ser(b.occupancy_grid(EPOCH_NS, scenario.map)))
             last: list[Tick] = []
             life_ns = 2 * round(dt * 1e9)
 

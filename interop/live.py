@@ -1,8 +1,9 @@
 """A trial played live to Foxglove over its WebSocket protocol (foxglove-sdk).
 
 The same ROS 2 topics as a bag (CDR with ros2msg schemas, so Foxglove's ROS panels read them),
-plus a 3-D scene on ``/sa_rules/scene``: footprints coloured by decision, headings, the zone
-shaded while occupied, waiting points and each robot's remaining active path. Playback starts
+plus a 3-D scene on ``/sa_rules/scene``: footprints coloured by decision, headings, each shared
+zone shaded while occupied, waiting points and each robot's remaining active path; a
+scenario's Nav2 map on ``/map`` (nav_msgs/OccupancyGrid). Playback starts
 when a client subscribes, paced at ``speed`` × wall time; afterwards the last state stays up
 (site and scene re-sent every second, for panels opened late) until Ctrl-C.
 """
@@ -18,13 +19,16 @@ from typing import Any
 from interop.bag import (
     ACTION_RGBA,
     DECISIONS_TOPIC,
+    MAP_TOPIC,
     SITE_TOPIC,
     TEXT_TOPIC,
     decision_text,
+    drawn_obstacles,
     site_markers,
 )
-from interop.messages import CMD_TYPES, MARKERS, ODOMETRY, STRING, TF, Builder
+from interop.messages import CMD_TYPES, MARKERS, OCCUPANCY_GRID, ODOMETRY, STRING, TF, Builder
 from sa_rules.errors import SaRulesError
+from sa_rules.geometry import inside
 from sa_rules.rules import RuleSet
 from sim.explain import tick_entries
 from sim.scenario import Scenario
@@ -32,6 +36,15 @@ from sim.trial import Tick, run_trial
 
 SCENE_TOPIC = "/sa_rules/scene"
 FOXGLOVE_EXTRA = "needs the foxglove extra: pip install 'sa-rules[foxglove]'"
+
+
+def zones_occupied(scenario: Scenario, t: Tick, poses: dict[str, Any]) -> list[bool]:
+    """Per shared zone, whether it is occupied: the engine's view with one zone (as before),
+    a robot's centre inside it with several."""
+    zones = scenario.site.shared_zones
+    if len(zones) == 1:
+        return [bool(t.state.zone.occupied)]
+    return [any(inside(p[0], p[1], z.rect) for p in poses.values()) for z in zones]
 
 
 def _scene(fm: Any, scenario: Scenario, t: Tick, poses: dict[str, Any], entries: list[dict]) -> Any:
@@ -54,16 +67,24 @@ def _scene(fm: Any, scenario: Scenario, t: Tick, poses: dict[str, Any], entries:
             color=color(rgba),
         )
 
-    occupied = t.state.zone.occupied
-    zone_rgba = (1.0, 0.3, 0.2, 0.35) if occupied else (1.0, 0.8, 0.2, 0.15)
-    entities = [
-        fm.SceneEntity(frame_id="map", id="zone", cubes=[box(site.zone, 0.02, zone_rgba)]),
+    zones = site.shared_zones
+    entities = []
+    for z, occupied in zip(zones, zones_occupied(scenario, t, poses), strict=True):
+        zone_rgba = (1.0, 0.3, 0.2, 0.35) if occupied else (1.0, 0.8, 0.2, 0.15)
+        entities.append(
+            fm.SceneEntity(
+                frame_id="map",
+                id="zone" if len(zones) == 1 else f"zone/{z.id}",
+                cubes=[box(z.rect, 0.02, zone_rgba)],
+            )
+        )
+    entities.append(
         fm.SceneEntity(
             frame_id="map",
             id="obstacles",
-            cubes=[box(o, 0.4, (0.5, 0.5, 0.5, 0.9)) for o in site.obstacles],
-        ),
-    ]
+            cubes=[box(o, 0.4, (0.5, 0.5, 0.5, 0.9)) for o in drawn_obstacles(scenario)],
+        )
+    )
     by_robot = {e["robot"]: e for e in entries}
     r_m = site.footprint_radius_m
     for spec_r in spec.robots:
@@ -82,8 +103,7 @@ def _scene(fm: Any, scenario: Scenario, t: Tick, poses: dict[str, Any], entries:
                 color=color((*rgba[:3], 0.6)),
             )
         ]
-        if spec_r.waiting_point is not None:
-            wx, wy = spec_r.waiting_point
+        for wx, wy in scenario.waiting.get(rid, {}).values():
             cylinders.append(
                 fm.CylinderPrimitive(
                     pose=pose(wx, wy, 0.005),
@@ -177,6 +197,7 @@ def play(
         return foxglove.Channel(topic, schema=schema, message_encoding="cdr", context=ctx)
 
     site_ch = channel(SITE_TOPIC, MARKERS)
+    map_ch = None if scenario.map is None else channel(MAP_TOPIC, OCCUPANCY_GRID)
     odom = {rid: channel(f"/{rid}/odom", ODOMETRY) for rid in ids}
     cmd = {rid: channel(f"/{rid}/cmd_vel", cmd_msgtype) for rid in ids}
     req = {rid: channel(f"/{rid}/cmd_vel_requested", cmd_msgtype) for rid in ids}
@@ -186,6 +207,11 @@ def play(
 
     def ser(msg: Any) -> bytes:
         return bytes(b.serialize(msg))  # the SDK takes bytes, not memoryview
+
+    def send_site(now: int) -> None:
+        site_ch.log(ser(site_markers(b, scenario, now)), log_time=now)
+        if map_ch is not None and scenario.map is not None:
+            map_ch.log(ser(b.occupancy_grid(now, scenario.map)), log_time=now)
 
     def send(t: Tick, entries: list[dict], now: int) -> None:
         robots = t.state.robots
@@ -218,7 +244,7 @@ def play(
         while not subscribed:
             time.sleep(0.02)
         time.sleep(0.3)  # let the client subscribe to the rest of the channels
-        site_ch.log(ser(site_markers(b, scenario, time.time_ns())))
+        send_site(time.time_ns())
         start, last_site = time.monotonic(), time.monotonic()
         entries: list[dict] = []
         for t in ticks:
@@ -228,7 +254,7 @@ def play(
                 time.sleep(delay)
             send(t, entries, time.time_ns())
             if time.monotonic() - last_site > 1.0:
-                site_ch.log(ser(site_markers(b, scenario, time.time_ns())))
+                send_site(time.time_ns())
                 last_site = time.monotonic()
         ok = "success" if record["success"] else "failure"
         announce(
@@ -236,7 +262,7 @@ def play(
         )
         while True:
             now = time.time_ns()
-            site_ch.log(ser(site_markers(b, scenario, now)))
+            send_site(now)
             if ticks:
                 send(ticks[-1], entries, now)
             time.sleep(1.0)

@@ -11,10 +11,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from functools import lru_cache
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, wrap_angle
+
+if TYPE_CHECKING:
+    from sa_rules.site_map import OccupancyMap
 
 ROS_EXTRA = "needs the ros extra: pip install 'sa-rules[ros]'"
 
@@ -24,6 +27,7 @@ TWIST_STAMPED = "geometry_msgs/msg/TwistStamped"
 TF = "tf2_msgs/msg/TFMessage"
 MARKERS = "visualization_msgs/msg/MarkerArray"
 STRING = "std_msgs/msg/String"
+OCCUPANCY_GRID = "nav_msgs/msg/OccupancyGrid"
 CMD_TYPES = {"twist": TWIST, "stamped": TWIST_STAMPED}
 
 
@@ -182,6 +186,23 @@ class Builder:
             z_m=height_m / 2,
             scale=(r.xmax - r.xmin, r.ymax - r.ymin, height_m),
             rgba=rgba,
+        )
+
+    def occupancy_grid(self, stamp_ns: int, occupancy: OccupancyMap) -> Any:
+        """The map as map_server publishes it: frame ``map``, the origin the map's lower-left
+        corner (yaw 0), ``data`` the cell values row-major from the bottom row."""
+        t = self._t
+        x0, y0 = occupancy.origin_m
+        return t[OCCUPANCY_GRID](
+            header=self.header(stamp_ns, "map"),
+            info=t["nav_msgs/msg/MapMetaData"](
+                map_load_time=self.header(stamp_ns, "").stamp,
+                resolution=occupancy.resolution_m,
+                width=occupancy.width,
+                height=occupancy.height,
+                origin=self.pose(x0, y0, 0.0),
+            ),
+            data=self._np.ascontiguousarray(occupancy.occupancy, dtype=self._np.int8).ravel(),
         )
 
     def markers(self, markers: list[Any]) -> Any:
