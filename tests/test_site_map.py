@@ -481,3 +481,80 @@ def test_transform_in_column_blocks_matches_brute_force(monkeypatch):
     blocked[2, 255:258] = False
     assert (squared_distance_to_blocked(blocked) == brute_squared(blocked)).all()
     assert (squared_distance_to_blocked(blocked.T) == brute_squared(blocked.T)).all()
+
+
+# --- the covering rectangles ------------------------------------------------------------------
+
+
+def raster(m: OccupancyMap, rects) -> np.ndarray:
+    """How many of the rectangles (metres) cover each cell, ``[j, i]`` as the map's arrays."""
+    count = np.zeros((m.height, m.width), np.int64)
+    x0, y0 = m.origin_m
+    r = m.resolution_m
+    for rect in rects:
+        i0, i1 = (round((v - x0) / r) for v in (rect.xmin, rect.xmax))
+        j0, j1 = (round((v - y0) / r) for v in (rect.ymin, rect.ymax))
+        for v, want in ((rect.xmin, i0), (rect.xmax, i1)):
+            assert v == pytest.approx(x0 + want * r, abs=1e-9)  # on cell boundaries
+        for v, want in ((rect.ymin, j0), (rect.ymax, j1)):
+            assert v == pytest.approx(y0 + want * r, abs=1e-9)
+        assert 0 <= i0 < i1 <= m.width and 0 <= j0 < j1 <= m.height
+        count[j0:j1, i0:i1] += 1
+    return count
+
+
+@given(grid_of(st.sampled_from([0, 0, 100, -1, 37]), 14), st.sampled_from([0.05, 0.1, 0.25, 1.0]))
+def test_rectangles_cover_exactly_the_not_free_cells_without_overlap(rows, res):
+    """Rasterised, the rectangles are ``occupied``: every not-free cell (occupied, unknown,
+    in between) covered once, no free cell covered."""
+    m = OccupancyMap.from_grid(np.array(rows, np.int8), resolution_m=res, origin_m=(-1.5, 2.25))
+    count = raster(m, m.rectangles())
+    assert (count <= 1).all(), "rectangles overlap"
+    assert ((count == 1) == m.occupied).all()
+    assert m.rectangles() is m.rectangles()  # computed once
+
+
+def separated_boxes(max_boxes: int, side: int) -> st.SearchStrategy[list[tuple[int, ...]]]:
+    """Up to ``max_boxes`` boxes (i0, j0, i1, j1) in cells on a side × side grid, no two
+    touching: at least one free cell between them along x or along y (diagonal gaps too)."""
+    box = st.tuples(st.integers(0, side - 1), st.integers(0, side - 1)).flatmap(
+        lambda ij: st.tuples(
+            st.just(ij[0]),
+            st.just(ij[1]),
+            st.integers(ij[0] + 1, min(side, ij[0] + 8)),
+            st.integers(ij[1] + 1, min(side, ij[1] + 8)),
+        )
+    )
+
+    def apart(a: tuple[int, ...], b: tuple[int, ...]) -> bool:
+        return a[2] < b[0] or b[2] < a[0] or a[3] < b[1] or b[3] < a[1]
+
+    return st.lists(box, max_size=max_boxes).filter(
+        lambda bs: all(apart(a, b) for k, a in enumerate(bs) for b in bs[:k])
+    )
+
+
+@given(separated_boxes(5, 24))
+def test_k_boxes_that_do_not_touch_give_k_rectangles(boxes):
+    """A map drawn as k boxes (none touching another) is k rectangles: the boxes themselves."""
+    grid = np.zeros((24, 24), np.int8)
+    for i0, j0, i1, j1 in boxes:
+        grid[j0:j1, i0:i1] = 100
+    m = OccupancyMap.from_grid(grid, resolution_m=0.1, origin_m=(1.0, -2.0))
+    got = sorted(tuple(round(v, 9) for v in r) for r in m.rectangles())
+    expected = sorted(
+        (round(1.0 + i0 * 0.1, 9), round(-2.0 + j0 * 0.1, 9), round(1.0 + i1 * 0.1, 9),
+         round(-2.0 + j1 * 0.1, 9))
+        for i0, j0, i1, j1 in boxes
+    )  # fmt: skip
+    assert got == expected
+
+
+def test_a_drawn_map_gives_its_boxes(tmp_path):
+    """Two shelves and an unknown patch drawn into a PGM: three rectangles, where drawn."""
+    from sites import SHELVES, UNKNOWN_BOX, map_pixels
+
+    Image.fromarray(map_pixels()).save(tmp_path / "site.pgm")
+    m = load_map(write_map(tmp_path, image="site.pgm"))
+    got = sorted(tuple(round(v, 9) for v in r) for r in m.rectangles())
+    assert got == sorted([*SHELVES, UNKNOWN_BOX])
