@@ -71,6 +71,10 @@ def site_problems(spec: ScenarioFile, doc) -> list[SaRulesError]:
     try:
         spec, occupancy = prepare(spec, doc)
     except SaRulesError as exc:
+        if exc.file != doc.file:  # the map cannot be read: as a file that cannot be
+            raise UnreadableFile(
+                exc.message, file=exc.file, line=exc.line, field=exc.field
+            ) from None
         return [exc]
     problems = geometry_problems(spec, doc, occupancy)
     if not problems:

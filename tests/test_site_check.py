@@ -18,11 +18,6 @@ from sites import SCENARIO, write_site
 
 from cli.main import main
 
-CHECK_LOADS_NO_MAP = pytest.mark.xfail(
-    strict=True,
-    reason="sim/checks.py check_file calls geometry_problems(spec, doc) without loading map: "
-    "no map problem is found, and the default workspace [0, 4] x [0, 4] is checked instead",
-)
 START_IN_SHELF = SCENARIO.format(map="site_map.yaml").replace(
     "start: {x_m: 0.5, y_m: 2.0", "start: {x_m: 1.0, y_m: 3.0"
 )
@@ -122,14 +117,12 @@ def test_the_site_itself_is_usable(here):
     assert res.exit_code == 0, res.output
 
 
-@CHECK_LOADS_NO_MAP
 def test_check_on_a_clean_site_is_clean(here):
     write_site(here)
     res = CliRunner().invoke(main, ["check", "site.yaml"])
     assert (res.exit_code, res.stdout) == (0, "")
 
 
-@CHECK_LOADS_NO_MAP
 @pytest.mark.parametrize(("make", "line"), IMAGE_CASES, ids=["missing", "garbage", "jpeg", "huge"])
 def test_check_a_map_that_cannot_be_read_is_one_line_and_exit_2(here, make, line):
     """As for an unreadable file: the line on stderr, then the summary; exit 2."""
@@ -140,7 +133,6 @@ def test_check_a_map_that_cannot_be_read_is_one_line_and_exit_2(here, make, line
     assert res.stderr.splitlines() == [line, "1 file checked: 0 problems, 1 unreadable"]
 
 
-@CHECK_LOADS_NO_MAP
 def test_check_a_start_in_an_occupied_cell_is_one_problem(here):
     """A problem of the scenario, as a start inside an obstacle box: one line, exit 1."""
     start_in_shelf(here)
