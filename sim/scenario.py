@@ -392,7 +392,8 @@ def _site_waiting(
 ) -> dict[str, dict[str, Point]]:
     """Per robot, per zone its default route enters: where it waits for that zone. Given
     (``waiting_points``, or ``waiting_point`` with one zone), or else the point of its route
-    before the zone, nearest the zone, that is outside every zone, clear of the obstacles by
+    before the zone within its approach distance, nearest the zone, that is outside every
+    zone, clear of the obstacles by
     the footprint, and d_min from every other robot's route through that zone from where that
     route enters it on (a robot coming up behind queues behind it; none such: the robot stands
     where it decides to wait)."""
@@ -417,7 +418,9 @@ def _site_waiting(
                 mine[zid] = (float(given[0]), float(given[1]))
                 continue
             others = [_from_entry(routes[o], z.rect) for o in through[zid] if o != r.id]
-            point = _hold_before(routes[r.id], z.rect, others, rects, boxes, spec.d_min_m)
+            point = _hold_before(
+                routes[r.id], z.rect, others, rects, boxes, spec.d_min_m, z.approach_m
+            )
             if point is not None:
                 mine[zid] = point
         out[r.id] = mine
@@ -436,15 +439,18 @@ def _from_entry(route: list[Point], zone: Rect) -> list[Point]:
     return out
 
 
-def _hold_before(route, zone, others, rects, boxes, d_min) -> Point | None:
-    """Walking back along ``route`` from where it first enters ``zone``: the first point
-    outside every zone and obstacle, d_min from each route of ``others``."""
+def _hold_before(route, zone, others, rects, boxes, d_min, approach_m) -> Point | None:
+    """Walking back along ``route`` from where it first enters ``zone``, within its approach
+    distance (a robot farther away is not approaching it, and would never be admitted): the
+    first point outside every zone and obstacle, d_min from each route of ``others``."""
     entry = entry_along(route, zone)
     if entry is None or entry <= 0.0:
         return None
     s = entry - HOLD_STEP_M
     while s >= 0.0:
         x, y = point_along(route, s)
+        if distance_to_rect(x, y, zone) > approach_m - HOLD_STEP_M:
+            return None
         if (
             not any(inside(x, y, z) for z in rects)
             and not any(inside(x, y, b) for b in boxes)

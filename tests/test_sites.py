@@ -180,7 +180,8 @@ def test_situation_aware_crosses_the_corridor_and_the_baselines_deadlock(trial):
 def test_the_corridor_robots_wait_clear_of_each_other_s_route():
     scenario = load_scenario(CORRIDOR)
     w = scenario.waiting
-    assert set(w) == {"r1", "r2"} and set(w["r1"]) == {"west", "east"}
+    assert w == {"r1": {"west": w["r1"]["west"]}, "r2": {"east": w["r2"]["east"]}}  # east is beyond
+    # r1's approach to it (as west is beyond r2's): it never waits for it from outside
     from sa_rules.geometry import distance_to_polyline
 
     r2 = scenario.spec.robots[1]

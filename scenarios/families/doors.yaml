@@ -16,6 +16,8 @@ let:
   door_y1: uniform(1.0, 3.0)
   door_y: [door_y0, door_y1]
   wall_x: [room, 2 * room]
+  first_slot: randint(0, 3 * rooms - 1)
+  shift: randint(1, rooms - 1)
 scenario:
   workspace: {x_m: [0.0, rooms * room], y_m: [0.0, room]}
   timeout_s: 300
@@ -40,18 +42,18 @@ scenario:
       length_m: wall
       width_m: top - bottom
 robots:
-  count: randint(3, 6)
+  count: randint(3, min(6, 3 * rooms))
   let:
-    a: randint(0, rooms - 1)
-    b: (a + randint(1, rooms - 1)) % rooms
+    start_slot: (first_slot + i) % (3 * rooms)
+    a: start_slot // 3
+    b: (a + shift) % rooms
+    slot_y: 0.8 + 1.2 * (start_slot % 3)
     s: 1 if b > a else -1
     lo: min(a, b)
-    a_lo: a * room + (1.6 if a > 0 else 0.6)
-    a_hi: (a + 1) * room - (1.6 if a < rooms - 1 else 0.6)
-    b_lo: b * room + (1.6 if b > 0 else 0.6)
-    b_hi: (b + 1) * room - (1.6 if b < rooms - 1 else 0.6)
-    start: ['uniform(a_lo, a_hi)', 'uniform(0.6, room - 0.6)']
-    goal: ['uniform(b_lo, b_hi)', 'uniform(0.6, room - 0.6)']
+    a_x: a * room + (room / 2 if 0 < a < rooms - 1 else (1.4 if a == 0 else room - 1.4))
+    b_x: b * room + (room / 2 if 0 < b < rooms - 1 else (1.4 if b == 0 else room - 1.4))
+    start: ['a_x + uniform(-0.15, 0.15)', 'slot_y + uniform(-0.15, 0.15)']
+    goal: ['b_x + uniform(-0.15, 0.15)', 'slot_y + uniform(-0.15, 0.15)']
     near: "[[wall_x[lo] - s, door_y[lo]], [wall_x[lo] + s, door_y[lo]]]"
     two: "[[wall_x[0] - s, door_y[0]], [wall_x[0] + s, door_y[0]], [wall_x[1] - s, door_y[1]], [wall_x[1] + s, door_y[1]]] if s == 1 else [[wall_x[1] - s, door_y[1]], [wall_x[1] + s, door_y[1]], [wall_x[0] - s, door_y[0]], [wall_x[0] + s, door_y[0]]]"
     load: choice([0, 0, 1])
