@@ -497,7 +497,13 @@ def _tune(rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed
     ),
     help="With --layout: only this policy.",
 )
-def fuzz(trials, seed, workers, timeout_s, rerun_every, engine, layout, policy) -> None:  # fmt: skip
+@click.option(
+    "--sites",
+    is_flag=True,
+    help="Fuzz sites: several shared zones (some touching: chained), waiting points per zone, "
+    "occupancy grids beside the boxes.",
+)
+def fuzz(trials, seed, workers, timeout_s, rerun_every, engine, layout, policy, sites) -> None:  # fmt: skip
     """Fuzz the safety filter over random layouts: on every tick of every trial, no two robots
     closer than the filter allows, no obstacle or wall entered, the executed command the
     requested one or zero, every number finite, every record reproducible. Exit 1 on any
@@ -508,5 +514,5 @@ def fuzz(trials, seed, workers, timeout_s, rerun_every, engine, layout, policy) 
         raise SaRulesError("needs --layout SEED (the layout to replay)", field="--policy")
     if layout is not None:
         fz.load_engine(engine)
-        sys.exit(fz.replay(layout, policy, engine, timeout_s))
-    sys.exit(fz.fuzz(fz.FuzzRun(trials, seed, workers, timeout_s, rerun_every, engine)))
+        sys.exit(fz.replay(layout, policy, engine, timeout_s, sites))
+    sys.exit(fz.fuzz(fz.FuzzRun(trials, seed, workers, timeout_s, rerun_every, engine, sites)))

@@ -91,9 +91,10 @@ from sa_rules.loading import Located
 from sa_rules.motion import STOP, Command, Pose, step
 from sa_rules.rules import RuleSet, load_rules, parse_rules
 from sa_rules.safety import Verdict, filter_command
+from sa_rules.site_map import OccupancyMap
 from sa_rules.verify import domain_violations, pair_violations
 from sim.catalog import PAPER_METHODS, resolve
-from sim.scenario import Scenario, ScenarioFile, geometry_problems
+from sim.scenario import Scenario, ScenarioFile, assemble, geometry_problems
 from sim.trial import Tick, run_trial, trial_rng
 from sim.world import Body, World
 
@@ -260,32 +261,105 @@ def _draw_layout(
     }
 
 
+def _site_of(rng: np.random.Generator, doc: dict[str, Any]) -> dict[str, Any]:
+    """A site from a drawn layout (``--sites``): its zone and one or two more (one of them, now
+    and then, touching it: a chain), some routes through the extra zones too, waiting points
+    per zone or none (computed), and now and then a Nav2-like occupancy grid (``_grid``: blocks
+    of cells at 5 cm, which the layout's map becomes) beside the boxes."""
+
+    def u(a: float, b: float) -> float:
+        return float(rng.uniform(a, b))
+
+    first = doc.pop("zone")
+    zones = [{"id": "a", **first}]
+    for k in range(int(rng.integers(1, 3))):
+        zl, zw = u(0.3, 1.5), u(0.3, 1.5)
+        if rng.random() < 0.5:  # touching the first, east or west of it: a chain
+            side = 1 if rng.random() < 0.5 else -1
+            cx = first["center"][0] + side * (first["length_m"] + zl) / 2
+            center = [cx, first["center"][1] + u(-0.2, 0.2)]
+        else:
+            center = [u(zl / 2, WORKSPACE - zl / 2), u(zw / 2, WORKSPACE - zw / 2)]
+        zones.append({
+            "id": "bc"[k], "center": center, "length_m": zl, "width_m": zw,
+            "approach_m": u(0.2, 1.5), "capacity": 1 if rng.random() < 0.8 else 2,
+        })  # fmt: skip
+    doc["zones"] = zones
+    for robot in doc["robots"]:
+        if rng.random() < 0.5:  # through an extra zone as well
+            z = zones[int(rng.integers(1, len(zones)))]
+            robot["waypoints"].insert(
+                int(rng.integers(0, len(robot["waypoints"]))),
+                [z["center"][0] + u(-0.1, 0.1), z["center"][1] + u(-0.1, 0.1)],
+            )
+        point = robot.pop("waiting_point", None)
+        if point is not None and rng.random() < 0.7:
+            robot["waiting_points"] = {str(rng.choice([z["id"] for z in zones])): point}
+    if rng.random() < 0.5:
+        cells = int(WORKSPACE / GRID_M)
+        blocks = []
+        for _ in range(int(rng.integers(1, 4))):
+            i0, j0 = int(rng.integers(0, cells - 4)), int(rng.integers(0, cells - 4))
+            blocks.append([i0, j0, i0 + int(rng.integers(1, 10)), j0 + int(rng.integers(1, 10))])
+        doc["_grid"] = blocks
+    return doc
+
+
+GRID_M = 0.05
+"""The cell of a fuzzed site's occupancy grid."""
+
+
+def _occupancy(doc: dict[str, Any]) -> OccupancyMap | None:
+    blocks = doc.get("_grid")
+    if not blocks:
+        return None
+    cells = int(WORKSPACE / GRID_M)
+    grid = np.zeros((cells, cells), dtype=np.int8)
+    for i0, j0, i1, j1 in blocks:
+        grid[j0 : min(j1, cells), i0 : min(i1, cells)] = 100
+    return OccupancyMap.from_grid(grid, resolution_m=GRID_M, file="<fuzz grid>")
+
+
+def _spec_of(doc: dict[str, Any]) -> tuple[ScenarioFile, OccupancyMap | None]:
+    return ScenarioFile.model_validate({k: v for k, v in doc.items() if k != "_grid"}), _occupancy(
+        doc
+    )
+
+
 def layout_problems(doc: dict[str, Any]) -> list[str]:
     """Why ``doc`` is not a valid scenario (empty when it is), via the project's own checks."""
     try:
-        spec = ScenarioFile.model_validate(doc)
+        spec, occupancy = _spec_of(doc)
     except Exception as exc:  # pydantic ValidationError
         return [str(exc).splitlines()[0]]
-    return [str(e) for e in geometry_problems(spec, Located(doc, {}, "<fuzz>", ""))]
+    problems = geometry_problems(spec, Located(doc, {}, "<fuzz>", ""), occupancy)
+    return [str(e) for e in problems]
 
 
 @lru_cache(maxsize=64)
-def layout_doc(layout_seed: int, timeout_s: float = TIMEOUT_S) -> tuple[str, int]:
+def layout_doc(
+    layout_seed: int, timeout_s: float = TIMEOUT_S, sites: bool = False
+) -> tuple[str, int]:
     """(JSON text of the layout, number of candidates drawn): the first valid candidate."""
     rng = np.random.default_rng(layout_seed)
     name = f"fuzz_{layout_seed}"
     n = robots_in_layout(layout_seed)
     for attempt in range(1, LAYOUT_ATTEMPTS + 1):
         doc = _draw_layout(rng, name, timeout_s, n)
+        if sites:
+            doc = _site_of(rng, doc)
         if not layout_problems(doc):
             return json.dumps(doc), attempt
     raise RuntimeError(f"no valid layout for seed {layout_seed} in {LAYOUT_ATTEMPTS} attempts")
 
 
-def make_layout(layout_seed: int, timeout_s: float = TIMEOUT_S) -> Scenario:
+def make_layout(layout_seed: int, timeout_s: float = TIMEOUT_S, sites: bool = False) -> Scenario:
     """The scenario of ``layout_seed``: valid by construction (``geometry_problems`` is empty)."""
-    doc = json.loads(layout_doc(layout_seed, timeout_s)[0])
-    return Scenario(ScenarioFile.model_validate(doc), source="<fuzz>", sha256="")
+    doc = json.loads(layout_doc(layout_seed, timeout_s, sites)[0])
+    if not sites:
+        return Scenario(ScenarioFile.model_validate(doc), source="<fuzz>", sha256="")
+    spec, occupancy = _spec_of(doc)
+    return assemble(spec, Located(doc, {}, "<fuzz>", ""), occupancy, "<fuzz>", "")
 
 
 @cache
@@ -536,7 +610,9 @@ def run_method(
         for r, e in t.evaluations.items():  # what `sa-rules verify` assumes of every fact
             for problem in domain_violations(e.facts):
                 checker[0].fail("domain", t.tick, f"{r}: {problem}")
-        if len(t.evaluations) == 2:  # and of the two views of a two-robot situation
+        zones = t.state.robot_zone
+        if len(t.evaluations) == 2 and (zones is None or len({z.id for z in zones.values()}) == 1):
+            # and of the two views of a two-robot situation (about one zone)
             (ra, a), (rb, b) = ((r, e.facts) for r, e in t.evaluations.items())
             for problem in pair_violations(a, b):
                 checker[0].fail("pair", t.tick, f"{ra}, {rb}: {problem}")
@@ -716,9 +792,10 @@ def check_trial(
     timeout_s: float = TIMEOUT_S,
     rerun_it: bool = True,
     engine: str = "scalar",
+    sites: bool = False,
 ) -> dict:
     """Run (layout seed, policy) with every invariant checked; a small picklable summary."""
-    scenario = make_layout(layout_seed, timeout_s)
+    scenario = make_layout(layout_seed, timeout_s, sites)
     rec, chk, ran_on = run_policy(scenario, policy, layout_seed, engine)
     text = json.dumps(rec)
     if rerun_it:
@@ -752,14 +829,15 @@ def fuzz_trial(
     rerun_every: int = 1,
     timeout_s: float = TIMEOUT_S,
     engine: str = "scalar",
+    sites: bool = False,
 ) -> dict:
     """Run and check trial ``k`` of the campaign (see the module docstring for the plan)."""
     layout_seed, policy = trial_plan(k, base_seed)
     rerun_it = bool(rerun_every) and k % rerun_every == 0
-    return {"trial": k, **check_trial(layout_seed, policy, timeout_s, rerun_it, engine)}
+    return {"trial": k, **check_trial(layout_seed, policy, timeout_s, rerun_it, engine, sites)}
 
 
-def _job(args: tuple[int, int, int, float, str]) -> dict:
+def _job(args: tuple[int, int, int, float, str, bool]) -> dict:
     return fuzz_trial(*args)
 
 
@@ -884,6 +962,7 @@ def summarise(results: list[dict], wall_s: float, args: FuzzRun) -> int:
         print(
             f"    reproduce: sa-rules fuzz --layout {r['layout_seed']} "
             f"--policy {r['policy']} --timeout {args.timeout_s:g}"
+            f"{' --sites' if args.sites else ''}"
         )
     if len(bad) > 20:
         print(f"... and {len(bad) - 20} more violating trials")
@@ -893,12 +972,14 @@ def summarise(results: list[dict], wall_s: float, args: FuzzRun) -> int:
     return 1 if bad or coverage_failed else 0
 
 
-def replay(layout: int, policy: str | None, engine: str, timeout_s: float) -> int:
+def replay(
+    layout: int, policy: str | None, engine: str, timeout_s: float, sites: bool = False
+) -> int:
     """One layout seed, verbosely: the layout, then each policy's ticks, bounds and violations."""
-    text, attempts = layout_doc(layout, timeout_s)
+    text, attempts = layout_doc(layout, timeout_s, sites)
     print(f"layout {layout} (valid after {attempts} candidate(s)):")
     print(json.dumps(json.loads(text), indent=1))
-    scenario = make_layout(layout, timeout_s)
+    scenario = make_layout(layout, timeout_s, sites)
     status = 0
     for name in [policy] if policy else POLICIES:
         rec, chk, ran_on = run_policy(scenario, name, layout, engine)
@@ -928,6 +1009,8 @@ class FuzzRun:
     rerun_every: int = 1
     """Rerun every K-th trial for determinism (0: none)."""
     engine: str = "scalar"
+    sites: bool = False
+    """Fuzz sites: several zones (some chained), waiting points per zone, occupancy grids."""
 
 
 def load_engine(engine: str) -> None:
@@ -943,7 +1026,10 @@ def load_engine(engine: str) -> None:
 def fuzz(run: FuzzRun) -> int:
     """Run the campaign, print its report; 1 if an invariant was violated or coverage is missing."""
     load_engine(run.engine)
-    jobs = [(k, run.seed, run.rerun_every, run.timeout_s, run.engine) for k in range(run.trials)]
+    jobs = [
+        (k, run.seed, run.rerun_every, run.timeout_s, run.engine, run.sites)
+        for k in range(run.trials)
+    ]
     t0 = time.perf_counter()
     if run.workers <= 1:
         results = [_job(j) for j in jobs]
