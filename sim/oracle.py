@@ -26,7 +26,6 @@ from itertools import combinations
 import numpy as np
 
 from sa_rules.common import Action
-from sa_rules.geometry import inside
 from sa_rules.motion import STOP, Pose
 from sa_rules.planning import blocking
 from sa_rules.safety import filter_command
@@ -70,6 +69,8 @@ def solve(scenario: Scenario) -> OracleVerdict:
         spec.model_copy(update={"perturbation": Perturbation(position_m=0.0, heading_rad=0.0)}),
         scenario.source,
         scenario.sha256,
+        scenario.map,
+        scenario.waiting,
     )
     best: dict[frozenset[int], tuple[float, tuple[int, ...]]] = {frozenset(): (0.0, ())}
     first_failure: str | None = None
@@ -113,7 +114,11 @@ def drive(scenario: Scenario, k: int, done: frozenset[int]) -> Turn:
     me = world.bodies[k]
     others = [b for b in world.bodies if b is not me]
     parked = [(b.id, b.pose, STOP) for b in others]
-    in_zone = [b.id for b in others if inside(b.pose.x, b.pose.y, site.zone)]
+    standing: dict[int, str] = {}  # per zone: the first robot standing in it
+    for b in others:
+        z = site.zone_at(b.pose.x, b.pose.y)
+        if z >= 0:
+            standing.setdefault(z, b.id)
     blocked = blocking(site, [(me.pose.x, me.pose.y), *me.path[me.wp :]])
     action = Action.RECOVER if blocked and me.has_recovery() else Action.PROCEED
     actions = {b.id: Action.YIELD for b in others}
@@ -121,10 +126,13 @@ def drive(scenario: Scenario, k: int, done: frozenset[int]) -> Turn:
     commands = {b.id: STOP for b in others}
     n_ticks = round(spec.timeout_s / spec.dt_s)
     for tick in range(n_ticks):
-        if in_zone and inside(me.pose.x, me.pose.y, site.zone):
-            return Turn(
-                False, tick * spec.dt_s, f"inside the zone with {in_zone[0]} standing in it"
-            )
+        if standing:
+            z = site.zone_at(me.pose.x, me.pose.y)
+            if z in standing:
+                what = f"zone '{site.shared_zones[z].id}'" if site.multi_zone else "the zone"
+                return Turn(
+                    False, tick * spec.dt_s, f"inside {what} with {standing[z]} standing in it"
+                )
         requested = me.command_for(action)
         verdict = filter_command(me.pose, requested, parked, site)
         if verdict.intervened:

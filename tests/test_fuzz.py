@@ -556,3 +556,20 @@ def test_two_views_that_disagree_are_flagged(monkeypatch):
     rec, chk, _ = fz.run_method(fz.make_layout(seed, TIMEOUT_S), "situation_aware", seed)
     assert chk.violations["pair"] > 0 and chk.violations["domain"] == 0
     assert any(m.startswith("pair: tick 0: r1, r2: view self.index > 2") for m in chk.messages)
+
+
+def test_site_layouts_have_several_zones_some_chained_and_grids_and_trials_are_clean():
+    """``--sites``: every layout has 2–3 zones; among a few, one touches the first (a chain)
+    and one has an occupancy grid, whose cells are obstacles; the trials keep every invariant."""
+    scenarios = [fz.make_layout(s, TIMEOUT_S, sites=True) for s in range(12)]
+    assert all(2 <= len(s.site.shared_zones) <= 3 for s in scenarios)
+    assert any(s.map is not None and len(s.site.obstacles) > len(s.spec.obstacles) for s in scenarios)
+
+    def touching(s):
+        a, *rest = (z.rect for z in s.site.shared_zones)
+        return any(abs(b.xmin - a.xmax) < 1e-9 or abs(a.xmin - b.xmax) < 1e-9 for b in rest)
+
+    assert any(touching(s) for s in scenarios)
+    for seed in (0, 1, 2):
+        for policy in ("situation_aware", "fixed_priority"):
+            assert_clean(fz.check_trial(seed, policy, TIMEOUT_S, sites=True))

@@ -4,7 +4,7 @@ title: A warehouse grid of aisles and cross-aisles, each crossing a shared zone
 description: >
   Two to four north-south aisles cross two to four east-west cross-aisles on a 2.6 m pitch;
   every crossing is a shared zone (1.4 m square, one robot at a time) and the blocks between
-  them are shelves. Around the grid runs an open perimeter road. Three to eight robots (at most
+  them are shelves. Around the grid runs an open perimeter road. Three to six robots (at most
   two per cross-aisle and per aisle) enter at the west or east end of a cross-aisle, each at its
   own, drive along it to an aisle, turn and leave the grid at that aisle's north or south end,
   each at its own. Traffic keeps right: each direction has its own
@@ -46,7 +46,7 @@ scenario:
       length_m: pitch - aisle
       width_m: pitch - aisle
 robots:
-  count: randint(3, min(8, 2 * rows, 2 * cols))
+  count: randint(3, min(6, 2 * rows, 2 * cols))
   let:
     entry: (first_start + i) % (2 * rows)
     exit: (first_goal + i) % (2 * cols)
