@@ -246,3 +246,22 @@ def test_a_route_plan_goes_around_the_obstacles():
     route = [(r1.start.x_m, r1.start.y_m), *r1.default_path]
     assert not any(polyline_hits_rect(route, b) for b in scenario.site.inflated_obstacles)
     assert r1.default_path[-1] == (7.5, 3.0)
+
+
+RMF = sorted((ROOT / "scenarios" / "examples").glob("rmf_*.yaml"))
+
+
+def test_the_open_rmf_reports_are_scenarios():
+    assert [p.stem for p in RMF] == [
+        "rmf_five_robots", "rmf_intersection_standoff", "rmf_place_swap", "rmf_zone_released",
+    ]  # fmt: skip
+
+
+@pytest.mark.parametrize("path", RMF, ids=[p.stem for p in RMF])
+def test_situation_aware_passes_each_open_rmf_report(path):
+    scenario = load_scenario(path)
+    rules = load_rules(ROOT / "rules" / "situation_aware.yaml")
+    for trial in range(2):
+        rec = run_trial(scenario, rules, 0, trial)
+        assert rec["success"] and rec["conflict"] == 0 and rec["stops"] == 0, rec["robots"]
+        assert all(d["resolved_s"] is not None for d in rec["deadlocks"])
