@@ -465,7 +465,7 @@ def site_queue(
         inside_any.extend(ins)
     inside_any.sort(key=rank.__getitem__)
     committed = [(rid, chains[rid]) for rid in inside_any if chains[rid]]
-    approaching = []
+    approaching: list[tuple[int, int, str, tuple[str, ...]]] = []
     for zid, z in zones.items():
         waiting = [
             r for r in z.approaching if robots[r].action is not _BACK_OFF and r not in defers
@@ -483,11 +483,11 @@ def site_queue(
         needs[rid] = need
         for zid in need:
             queues[zid].append(rid)
-        if all(room[z] > 0 for z in (need if rid in granted else need[1:])):
+        if all(room[k] > 0 for k in (need if rid in granted else need[1:])):
             exit_clear.add(rid)  # (a robot inside needs only its chain)
-        if all(room[z] > 0 for z in need):
-            for z in need:
-                room[z] -= 1
+        if all(room[k] > 0 for k in need):
+            for k in need:
+                room[k] -= 1
             granted.add(rid)
     queue_at: dict[str, int] = {}
     claims: dict[str, list[str]] = {}

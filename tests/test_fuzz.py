@@ -563,7 +563,9 @@ def test_site_layouts_have_several_zones_some_chained_and_grids_and_trials_are_c
     and one has an occupancy grid, whose cells are obstacles; the trials keep every invariant."""
     scenarios = [fz.make_layout(s, TIMEOUT_S, sites=True) for s in range(12)]
     assert all(2 <= len(s.site.shared_zones) <= 3 for s in scenarios)
-    assert any(s.map is not None and len(s.site.obstacles) > len(s.spec.obstacles) for s in scenarios)
+    assert any(
+        s.map is not None and len(s.site.obstacles) > len(s.spec.obstacles) for s in scenarios
+    )
 
     def touching(s):
         a, *rest = (z.rect for z in s.site.shared_zones)
