@@ -139,6 +139,71 @@ def polyline_hits_rect(xs, ys, n, r):
 
 
 @njit(cache=True)
+def _clip_segment(x0, y0, x1, y1, r):
+    """geometry._clip_segment: (touches, t0, t1)."""
+    dx, dy = x1 - x0, y1 - y0
+    t0, t1 = 0.0, 1.0
+    for side in range(4):
+        if side == 0:
+            p, q = -dx, x0 - r[0]
+        elif side == 1:
+            p, q = dx, r[2] - x0
+        elif side == 2:
+            p, q = -dy, y0 - r[1]
+        else:
+            p, q = dy, r[3] - y0
+        if p == 0.0:
+            if q < 0.0:
+                return False, 0.0, 0.0
+            continue
+        t = q / p
+        if p < 0.0:
+            if t > t1:
+                return False, 0.0, 0.0
+            t0 = t if t > t0 else t0  # max(t0, t)
+        else:
+            if t < t0:
+                return False, 0.0, 0.0
+            t1 = t if t < t1 else t1  # min(t1, t)
+    return True, t0, t1
+
+
+@njit(cache=True)
+def span_along(xs, ys, n, r):
+    """geometry.span_along: (touches, where it enters, where it leaves that stretch)."""
+    if n == 0:
+        return False, 0.0, 0.0
+    if n == 1:
+        return inside(xs[0], ys[0], r), 0.0, 0.0
+    s, found, start, end = 0.0, False, 0.0, 0.0
+    for k in range(1, n):
+        ax, ay, bx, by = xs[k - 1], ys[k - 1], xs[k], ys[k]
+        length = hypot(bx - ax, by - ay)
+        got, t0, t1 = _clip_segment(ax, ay, bx, by, r)
+        if got:
+            if not found:
+                found, start = True, s + t0 * length
+            elif t0 > 1e-12:  # left the rectangle and came back: the first stretch ended
+                break
+            end = s + t1 * length
+            if t1 < 1.0 - 1e-12:
+                break
+        elif found:
+            break
+        s += length
+    return found, start, end
+
+
+@njit(cache=True)
+def zone_at(x, y, zones):
+    """Site.zone_at: the index of the zone (a row of ``zones``) the point is in, or -1."""
+    for k in range(zones.shape[0]):
+        if inside(x, y, zones[k]):
+            return k
+    return -1
+
+
+@njit(cache=True)
 def distance_to_polyline(x, y, xs, ys, n):
     """geometry.distance_to_polyline."""
     best = hypot(x - xs[0], y - ys[0])

@@ -85,7 +85,7 @@ def _run(
         )
         status = run(
             decide, x, y, th, wp, paths, plen, cell.spec, cell.gains, cell.site, cell.zone,
-            cell.boxes, cell.table, cell.slots, cell.n_ticks, *arrays.values(), *plans.arrays(),
+            cell.boxes, cell.zones, cell.zmeta, cell.waits, cell.table, cell.slots, cell.n_ticks, *arrays.values(), *plans.arrays(),
             request,
         )  # fmt: skip
         if status != NEED_PLAN:

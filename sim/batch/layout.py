@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from sa_rules.common import Action, ArmState
-from sa_rules.facts import DEADLOCK_FACTS, FIELDS, HELD_FACTS, ROBOT_FACTS
+from sa_rules.facts import DEADLOCK_FACTS, FIELDS, HELD_FACTS, LIVENESS_FACTS, ROBOT_FACTS
 from sa_rules.liveness import MAX_LOGGED
 from sa_rules.perception import PARKING_MARGIN_M
 from sa_rules.planning import plan_detour
@@ -165,9 +165,6 @@ def supports(scenario: Scenario, rules: RuleSet) -> str | None:
     """None if the compiled loop computes every trial of the cell the scalar engine's way (a
     trial it cannot finish falls back by itself); else why not, in one line."""
     n = len(scenario.spec.robots)
-    zones = len(scenario.site.shared_zones)
-    if zones > 1:
-        return "the batch engine runs one shared zone, not a site of several"
     if n > 63:
         return f"the batch engine tells at most 63 robots apart (this cell has {n})"
     boxes = len(scenario.site.obstacles)
@@ -223,13 +220,26 @@ class Cell:
             row = self.spec[i]
             row[SP.LOAD], row[SP.URGENCY], row[SP.ARM] = r.load, r.urgency, ARMS.index(r.arm)
             row[SP.GOAL_X], row[SP.GOAL_Y] = r.goal
-            if r.waiting_point is not None:
+            # Body.waits[Body.zone_id]: one zone's is "zone"'s (of several: the loop's, tick by
+            # tick, from self.waits)
+            wait = scenario.waiting[r.id].get("zone")
+            if wait is not None and not site.multi_zone:
                 row[SP.HAS_WAITING] = 1.0
-                row[SP.WAITING_X], row[SP.WAITING_Y] = r.waiting_point
+                row[SP.WAITING_X], row[SP.WAITING_Y] = wait
             row[SP.DRAWN_RECOVERY] = r.recovery is not None
             row[SP.MAY_PLAN] = bool(site.obstacles) and r.recovery is None
             row[SP.PARKS_IN_WAY] = sum(1 << index[o] for o in site.parks_in_way.get(r.id, ()))
         self.zone = np.array(site.zone, float)
+        zones = site.shared_zones
+        self.zones = np.array([z.rect for z in zones], float).reshape(-1, 4)
+        self.zmeta = np.array([[z.approach_m, z.capacity] for z in zones], float)
+        self.waits = np.zeros((n, len(zones), 3))  # per robot and zone: has one, x, y
+        for i, r in enumerate(spec.robots):
+            for k, z in enumerate(zones):
+                point = scenario.waiting[r.id].get(z.id)
+                if point is not None:
+                    self.waits[i, k] = 1.0, point[0], point[1]
+        self.zone_ids = [z.id for z in zones]
         self.boxes = np.array(site.inflated_obstacles, float).reshape(-1, 4)
         free = site.free_space
         s = rules.deadlock_s or spec.deadlock_s
@@ -244,6 +254,7 @@ class Cell:
                 w.alpha, w.beta, w.gamma, w.delta, rules.tie_margin,
                 ACTIONS.index(rules.default_action),
                 bool(rules.reads & HELD_FACTS), bool(rules.reads & DEADLOCK_FACTS),
+                site.link_m, bool(rules.reads & LIVENESS_FACTS),
             ],
             float,
         )  # fmt: skip
@@ -275,8 +286,9 @@ class Cell:
         robot = np.zeros((n, 6), np.int64)
         robot[:, 3] = -1
         # ticks, both-inside tick and mask, admitted tick and mask, deadlocks detected and
-        # resolved, the first deadlock's tick (a tick -1: none)
-        trial = np.array([-1, -1, 0, -1, 0, -1, -1, -1], np.int64)
+        # resolved, the first deadlock's tick (a tick -1: none), the zones of both-inside and
+        # of admitted (of several zones)
+        trial = np.array([-1, -1, 0, -1, 0, -1, -1, -1, 0, 0], np.int64)
         return {
             "o_robot": robot,
             "o_pose": np.zeros((n, 3)),
@@ -342,10 +354,16 @@ class Cell:
             }  # fmt: skip
         both, admitted = _t(tr[1], dt), _t(tr[3], dt)
         conflict: str | None = None
-        if both is not None and (admitted is None or tr[1] <= tr[3]):
-            conflict = f"both inside the zone: {', '.join(_names(tr[2], ids))}"
+        multi = self.scenario.site.multi_zone  # (Metrics._zone: of several, zone by zone)
+        name_b, name_a = (
+            (f"zone '{self.zone_ids[tr[8]]}'", f"zone '{self.zone_ids[tr[9]]}'")
+            if multi
+            else ("the zone", "the zone")
+        )
+        if both is not None and (admitted is None or (tr[1], tr[8]) <= (tr[3], tr[9])):
+            conflict = f"both inside {name_b}: {', '.join(_names(tr[2], ids))}"
         elif admitted is not None:
-            conflict = f"admitted to the zone without a yield: {', '.join(_names(tr[4], ids))}"
+            conflict = f"admitted to {name_a} without a yield: {', '.join(_names(tr[4], ids))}"
         conflict_at = min(t for t in (both, admitted) if t is not None) if conflict else None
         return {
             "scenario": self.scenario.name,

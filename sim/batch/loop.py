@@ -46,6 +46,7 @@ from sim.batch.core import (
     rollout,
     track,
     wrap_angle,
+    zone_at,
 )
 from sim.batch.layout import (
     A_BACK_OFF,
@@ -78,11 +79,15 @@ from sim.batch.layout import (
 from sim.batch.stages import (
     clear_first,
     cycles,
+    in_zone,
     others,
+    others_site,
+    perceive_site,
     progress,
     project,
     ranks,
     settle_cycles,
+    site_queue,
     snapshot,
     toward_waiting,
     track_outside_zone,
@@ -191,29 +196,33 @@ def _nearest_on_polyline(x, y, xs, ys, n):
 
 
 @njit(cache=True)
-def _toward_waiting(i, x, y, th, spec, gains, zone, dt, has_hold, hold):
+def _toward_waiting(i, x, y, th, spec, gains, zone, zones, dt, has_hold, hold):
     """Body._toward_waiting (with a back-off's hold) and Body._outside_zone."""
     if not has_hold[i]:
-        return toward_waiting(i, x, y, th, spec, gains, zone, dt)
+        return toward_waiting(i, x, y, th, spec, gains, zone, zones, dt)
     hx, hy = hold[i, 0], hold[i, 1]
     ahead = (hx - x[i]) * math.cos(th[i]) + (hy - y[i]) * math.sin(th[i])
     if ahead <= 0.0 or hypot(x[i] - hx, y[i] - hy) <= gains[6]:
         return 0.0, 0.0
-    return track_outside_zone(i, x, y, th, hx, hy, gains, zone, dt)
+    return track_outside_zone(i, x, y, th, hx, hy, gains, zone, zones, dt)
 
 
 @njit(cache=True)
-def _stays_out(px, py, pth, v, site, zone):
+def _stays_out(px, py, pth, v, site, zone, zones):
     """Body._stays_out: the next step of (v, any omega) from (px, py, pth)."""
     nx = px + v * math.cos(pth) * site[0]
     ny = py + v * math.sin(pth) * site[0]
     if site[7] != 0.0 and not inside(nx, ny, site[3:7]):
         return False
+    if zones.shape[0] > 1:  # of several zones: not into one other than the one it is in
+        k = zone_at(nx, ny, zones)
+        return k < 0 or k == zone_at(px, py, zones)
     return not inside(nx, ny, zone) or inside(px, py, zone)
 
 
 @njit(cache=True)
-def _back_along(i, way, x, y, th, gains, site, zone, check, iv, iw, itx, ity, boxes, scratch):
+def _back_along(i, way, x, y, th, gains, site, zone, zones, check, iv, iw, itx, ity, boxes,
+                scratch):  # fmt: skip
     """Body._back_along: (found, v, omega); ``check``: with control's ``free``."""
     xi, yi, ti = x[i], y[i], th[i]
     err = wrap_angle(way - ti)
@@ -221,7 +230,7 @@ def _back_along(i, way, x, y, th, gains, site, zone, check, iv, iw, itx, ity, bo
     if abs(err) > math.pi / 2:
         err, v = wrap_angle(err + math.pi), -v
     pth = ti + err
-    if not _stays_out(xi, yi, pth, v, site, zone):
+    if not _stays_out(xi, yi, pth, v, site, zone, zones):
         return False, 0.0, 0.0
     if check and _blocked_from(
         i, xi, yi, pth, v, 0.0, x, y, iv, iw, itx, ity, site, boxes, scratch
@@ -231,7 +240,7 @@ def _back_along(i, way, x, y, th, gains, site, zone, check, iv, iw, itx, ity, bo
     turn = clip(gains[1] * err, -w_max, w_max)
     if abs(err) > _BACK_OFF_ALIGNED:
         return True, 0.0, turn
-    if _stays_out(xi, yi, ti, v, site, zone):
+    if _stays_out(xi, yi, ti, v, site, zone, zones):
         return True, v, turn
     return True, 0.0, turn
 
@@ -241,8 +250,8 @@ _BACK_OFF_ALIGNED = math.pi / 6
 
 
 @njit(cache=True)
-def _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zone, check, iv,
-                 iw, itx, ity, boxes, scratch):  # fmt: skip
+def _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zone, zones, check,
+                 iv, iw, itx, ity, boxes, scratch):  # fmt: skip
     """Body._backing_off (``check``: with control's ``free``, which sets the turn taken;
     without, the others' projection of the robot: the turn it took last)."""
     xi, yi, ti = x[i], y[i], th[i]
@@ -257,18 +266,42 @@ def _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zon
     if not check:
         if no_turn[i]:
             return 0.0, 0.0
-        ok, v, w = _back_along(i, way + back_turn[i], x, y, th, gains, site, zone, False, iv,
-                               iw, itx, ity, boxes, scratch)  # fmt: skip
+        ok, v, w = _back_along(i, way + back_turn[i], x, y, th, gains, site, zone, zones, False,
+                               iv, iw, itx, ity, boxes, scratch)  # fmt: skip
         return (v, w) if ok else (0.0, 0.0)
     no_turn[i] = True
     for t in range(5 if n_away[i] > 0 else 1):
         turn = _BACK_OFF_TURNS[t]
-        ok, v, w = _back_along(i, way + turn, x, y, th, gains, site, zone, True, iv, iw, itx,
-                               ity, boxes, scratch)  # fmt: skip
+        ok, v, w = _back_along(i, way + turn, x, y, th, gains, site, zone, zones, True, iv, iw,
+                               itx, ity, boxes, scratch)  # fmt: skip
         if ok:
             back_turn[i], no_turn[i] = turn, False
             return v, w
     return 0.0, 0.0
+
+
+_Z_FIRST, _Z_LAST = int(R.ZONE_INSIDE), int(R.ZONE_ADMITTED)
+_Z_IN, _Z_APPROACHING, _Z_ON_ROUTE, _Z_DISTANCE = (
+    int(R.ZONE_INSIDE),
+    int(R.ZONE_APPROACHING),
+    int(R.ZONE_ON_ROUTE),
+    int(R.ZONE_DISTANCE_M),
+)
+
+
+@njit(cache=True)
+def _other_zone(col, o, z, k_in, z_dist, z_route, z_appr, own, admitted):
+    """facts.ROBOT_FACTS' ``other.zone.*`` of several zones: robot o and the deciding robot's
+    zone z (admitted and approaching: and z is o's zone too)."""
+    if col == _Z_IN:
+        return 1.0 if k_in[o] == z else 0.0
+    if col == _Z_APPROACHING:
+        return 1.0 if z_appr[o] and own[o] == z else 0.0
+    if col == _Z_ON_ROUTE:
+        return 1.0 if z_route[o, z] else 0.0
+    if col == _Z_DISTANCE:
+        return z_dist[o, z]
+    return 1.0 if admitted[o] and own[o] == z else 0.0
 
 
 KERNEL = types.FunctionType(types.int64(types.float64[::1], types.int64))
@@ -277,13 +310,14 @@ _F1, _I1 = types.float64[::1], types.int64[::1]
 _F2, _I2 = types.float64[:, ::1], types.int64[:, ::1]
 SIGNATURE = types.int64(
     KERNEL, _F1, _F1, _F1, _I1, types.float64[:, :, :, ::1], _I2, _F2, _F1, _F1, _F1, _F2,
-    _I2, _I2, types.int64, _I2, _F2, _I2, _I2, types.int64[:, :, ::1], _F2, _I1, _F1, _I2,
+    _F2, _F2, types.float64[:, :, ::1], _I2, _I2, types.int64, _I2, _F2, _I2, _I2, types.int64[:, :, ::1], _F2, _I1, _F1, _I2,
     types.float64[:, :, ::1], _F2, types.float64[:, :, ::1], _I1, _F1,
 )  # fmt: skip
 
 
 @njit(SIGNATURE, cache=True)
-def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules, slots, n_ticks,
+def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, zones, zmeta, waits,
+        rules, slots, n_ticks,
         o_robot, o_pose, o_actions, o_rules, o_events, o_predicted, o_trial, o_min,
         o_episodes, o_trace, plan_key, plan_path, plan_len, o_request):  # fmt: skip
     """One trial of the rule set ``decide`` from its initial poses (``x``, ``y``, ``th``,
@@ -347,6 +381,24 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
     n_before = np.int64(-1)  # the dynamic state after the last tick, when no robot moved in it
     tracing = o_trace.shape[0] > 0
     no_progress, by_progress = np.int64(EP_NO_PROGRESS), np.int64(HOW_PROGRESS)
+    # of several zones (the rows of ``zones``; ``zmeta`` rows: approach, capacity; ``waits``:
+    # per robot and zone, whether it has a waiting point there and where): perception, the
+    # queue and the metrics work per zone, and a robot waits where it waits for its own
+    nz = zones.shape[0]
+    multi = nz > 1
+    link, reads_liveness = site[22], site[23] != 0.0
+    k_in, own = np.full(n, -1), np.zeros(n, np.int64)
+    z_dist, z_route = np.zeros((n, nz)), np.zeros((n, nz), np.bool_)
+    chain, n_chain = np.zeros((n, nz), np.int64), np.zeros(n, np.int64)
+    z_appr, exit_clear = np.zeros(n, np.bool_), np.ones(n, np.bool_)
+    spans, zone_d = np.zeros((nz, 3)), np.zeros(n)
+    claims, n_claims = np.zeros((n, n), np.int64), np.zeros(n, np.int64)
+    queues, n_queue = np.zeros((nz, n), np.int64), np.zeros(nz, np.int64)
+    z_inside, z_approaching = np.zeros(nz, np.int64), np.zeros(nz, np.int64)
+    if multi:  # spec's waiting point is Body.waits[Body.zone_id]: none before the first
+        spec = spec.copy()  # decision (none is read: every robot starts proceeding)
+        for i in range(n):
+            spec[i, SP.HAS_WAITING] = 0.0
 
     # run_trial before the first tick: Metrics.distance, Coordinator.progress(0, ...)
     for i in range(n):
@@ -392,11 +444,13 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             elif at_goal[i] or a == A_YIELD:
                 iv[i], iw[i] = 0.0, 0.0
             elif a == A_WAIT:
-                iv[i], iw[i] = _toward_waiting(i, x, y, th, spec, gains, zone, dt, has_hold, hold)
+                iv[i], iw[i] = _toward_waiting(
+                    i, x, y, th, spec, gains, zone, zones, dt, has_hold, hold
+                )
             elif a == A_BACK_OFF:
                 iv[i], iw[i] = _backing_off(
-                    i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zone, False, iv,
-                    iw, tx[n : 2 * n], ty[n : 2 * n], boxes, scratch,
+                    i, x, y, th, away, n_away, back_turn, no_turn, gains, site, zone, zones,
+                    False, iv, iw, tx[n : 2 * n], ty[n : 2 * n], boxes, scratch,
                 )  # fmt: skip
             else:
                 iv[i], iw[i] = nv[i], nw[i]
@@ -404,17 +458,32 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         tracks(n, x, y, th, iv, iw, dt, n_h, tx, ty, n, nv, nw, np.int64(0))
         # -- perceive: perception.perceive
         n_inside = n_approaching = 0
+        if multi:  # perception._perceive_site: each robot's zone facts are of its own zone
+            perceive_site(n, x, y, rx, ry, rn, at_goal, zones, zmeta, link, k_in, z_dist,
+                          z_route, own, chain, n_chain, z_appr, spans)  # fmt: skip
+            z_inside[:] = 0
+            z_approaching[:] = 0
+            for i in range(n):
+                o = own[i]
+                t_rob[i, R.ZONE_DISTANCE_M] = z_dist[i, o]
+                t_rob[i, R.ZONE_INSIDE] = k_in[i] >= 0
+                t_rob[i, R.ZONE_ON_ROUTE] = z_route[i, o]
+                t_rob[i, R.ZONE_APPROACHING] = z_appr[i]
+                if k_in[i] >= 0:
+                    z_inside[k_in[i]] += 1
+                z_approaching[o] += z_appr[i]
         for i in range(n):
-            d = distance_to_rect(x[i], y[i], zone)
-            is_in = inside(x[i], y[i], zone)
-            enters = not at_goal[i] and polyline_hits_rect(rx[i], ry[i], rn[i], zone)
-            approaching = enters and not is_in and d <= approach
-            t_rob[i, R.ZONE_DISTANCE_M] = d
-            t_rob[i, R.ZONE_INSIDE] = is_in
-            t_rob[i, R.ZONE_ON_ROUTE] = enters
-            t_rob[i, R.ZONE_APPROACHING] = approaching
-            n_inside += is_in
-            n_approaching += approaching
+            if not multi:
+                d = distance_to_rect(x[i], y[i], zone)
+                is_in = inside(x[i], y[i], zone)
+                enters = not at_goal[i] and polyline_hits_rect(rx[i], ry[i], rn[i], zone)
+                approaching = enters and not is_in and d <= approach
+                t_rob[i, R.ZONE_DISTANCE_M] = d
+                t_rob[i, R.ZONE_INSIDE] = is_in
+                t_rob[i, R.ZONE_ON_ROUTE] = enters
+                t_rob[i, R.ZONE_APPROACHING] = approaching
+                n_inside += is_in
+                n_approaching += approaching
             blocked = 0
             if not at_goal[i]:
                 for b in range(n_boxes):
@@ -422,7 +491,20 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             t_rob[i, R.ROUTE_OBSTACLES] = blocked
             t_rob[i, R.ROUTE_BLOCKED] = blocked > 0
         parked[:] = 0  # obstacles.parked_in_way, as masks
-        if queueing and n_approaching > 0 and n > 1:
+        if multi and queueing and n > 1:  # of each robot approaching its zone
+            for i in range(n):
+                if not z_appr[i]:
+                    continue
+                gx, gy = spec[i, SP.GOAL_X], spec[i, SP.GOAL_Y]
+                goal_in_zone = inside(gx, gy, zones[own[i]])
+                for j in range(n):
+                    if j == i or at_goal[j]:
+                        continue
+                    if (goal_in_zone and z_route[j, own[i]]) or (
+                        distance_to_polyline(gx, gy, rx[j], ry[j], rn[j]) < reach_parked
+                    ):
+                        parked[i] |= 1 << j
+        elif not multi and queueing and n_approaching > 0 and n > 1:
             for i in range(n):
                 if at_goal[i] or t_rob[i, R.ZONE_APPROACHING] == 0.0:
                     continue
@@ -442,8 +524,13 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         p_zone[:] = False
         p_obst[:] = False
         if projecting:
-            project(n, x, y, nv, nw, iv, iw, t_rob[:, R.ZONE_DISTANCE_M], site, zone, boxes,
-                    tx, ty, p_conf, p_way, p_min, p_zone, p_obst, reach, flags)  # fmt: skip
+            for i in range(n):  # of several zones: the nearest
+                zone_d[i] = t_rob[i, R.ZONE_DISTANCE_M]
+                for k in range(nz if multi else 0):
+                    if k == 0 or z_dist[i, k] < zone_d[i]:
+                        zone_d[i] = z_dist[i, k]
+            project(n, x, y, nv, nw, iv, iw, zone_d, site, zone, zones, boxes, tx, ty, p_conf,
+                    p_way, p_min, p_zone, p_obst, reach, flags)  # fmt: skip
         # -- score and rank: comprehension.evaluate, facts.score, facts.ranks
         for i in range(n):
             cost = float((p_conf[i] != 0) + p_zone[i] + p_obst[i]) if projecting else 0.0
@@ -459,7 +546,22 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
         admitted[:] = False
         queue_at[:] = 0
         n_claim = np.int64(0)
-        if queueing:
+        if multi:  # facts.context's site_queue, unless it returns early (two robots, no
+            # queue read, no liveness state)
+            exit_clear[:] = True
+            n_claims[:] = 0
+            live = n_edges > 0 or mem[M_STALLED] >= 0 or mem[M_OPEN] > 0
+            for i in range(n):
+                live = live or (reads_time and held[i] > 0)
+            if n > 2 or queueing or (reads_liveness and live):
+                for i in range(n):
+                    for j in range(n):
+                        if parked[i] >> j & 1 and not (parked[j] >> i & 1 and rank[i] < rank[j]):
+                            defers[i] |= 1 << j
+                site_queue(n, order, rank, k_in, own, chain, n_chain, z_appr, action, defers,
+                           zmeta, x, y, rx, ry, rn, d_min, spec, admitted, queue_at, exit_clear,
+                           claims, n_claims, queues, n_queue)  # fmt: skip
+        elif queueing:
             for i in range(n):
                 for j in range(n):
                     if parked[i] >> j & 1 and not (parked[j] >> i & 1 and rank[i] < rank[j]):
@@ -488,7 +590,10 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                     queue_at[claim[k]] = k - places + 1
         for i in range(n):
             work[i] = p_conf[i] | p_way[i]
-        others(n, x, y, rank, claim, n_claim, work, projecting, other)
+        if multi:
+            others_site(n, x, y, rank, claims, n_claims, work, projecting, other)
+        else:
+            others(n, x, y, rank, claim, n_claim, work, projecting, other)
         # -- the liveness facts: Coordinator.liveness_state, facts.context
         for i in range(n):
             blocking, holder = 0, -1
@@ -536,7 +641,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             t_rob[i, R.RANK] = rank[i]
             t_rob[i, R.QUEUE_POSITION] = queue_at[i]
             t_rob[i, R.ZONE_ADMITTED] = admitted[i]
-            t_rob[i, R.ZONE_EXIT_CLEAR] = 1.0  # (one zone: nothing chained after it)
+            # (one zone: nothing chained after it)
+            t_rob[i, R.ZONE_EXIT_CLEAR] = 1.0 if not multi or exit_clear[i] else 0.0
             t_rob[i, R.ROUTE_HAS_RECOVERY] = (
                 spec[i, SP.DRAWN_RECOVERY] != 0.0
                 or on_rec[i]
@@ -558,13 +664,16 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                     d = hypot(x[j] - x[i], y[j] - y[i])
                     if d < nearest:
                         nearest = d
+            c_in, c_ap, cap = n_inside, n_approaching, capacity
+            if multi:  # the robot's own zone
+                c_in, c_ap, cap = z_inside[own[i]], z_approaching[own[i]], int(zmeta[own[i], 1])
             t_sh[i, S.OTHERS_COUNT] = n - 1
-            t_sh[i, S.OTHERS_ANY_INSIDE] = n_inside > t_rob[i, R.ZONE_INSIDE]
-            t_sh[i, S.OTHERS_APPROACHING] = n_approaching - t_rob[i, R.ZONE_APPROACHING]
+            t_sh[i, S.OTHERS_ANY_INSIDE] = c_in > t_rob[i, R.ZONE_INSIDE]
+            t_sh[i, S.OTHERS_APPROACHING] = c_ap - t_rob[i, R.ZONE_APPROACHING]
             t_sh[i, S.OTHERS_NEAREST_M] = nearest
-            t_sh[i, S.ZONE_OCCUPIED] = n_inside > 0
-            t_sh[i, S.ZONE_OCCUPANTS] = n_inside
-            t_sh[i, S.ZONE_CAPACITY] = capacity
+            t_sh[i, S.ZONE_OCCUPIED] = c_in > 0
+            t_sh[i, S.ZONE_OCCUPANTS] = c_in
+            t_sh[i, S.ZONE_CAPACITY] = cap
             t_sh[i, S.PROJECTION_ROBOT_CONFLICT] = p_conf[i] != 0
             t_sh[i, S.PROJECTION_CONFLICTS] = _count(p_conf[i] | p_way[i], n)
             t_sh[i, S.PROJECTION_STANDING_CONFLICT] = p_way[i] != 0
@@ -582,8 +691,15 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                     facts[s] = t_rob[i, col]
                 elif role == 1:
                     facts[s] = t_rob[o, col]
+                    if multi and _Z_FIRST <= col <= _Z_LAST:  # other.zone.*: of self's zone
+                        facts[s] = _other_zone(col, o, own[i], k_in, z_dist, z_route, z_appr,
+                                               own, admitted)  # fmt: skip
                 else:
                     facts[s] = t_sh[i, col]
+            if multi:  # its own zone's queue (facts.Context.claims)
+                n_claim = n_claims[i]
+                for k in range(n_claim):
+                    claim[k] = claims[i, k]
             rule = decide(facts, latch[i])
             decision[i] = rule
             act[i] = rules[rule, 0] if rule >= 0 else default_action
@@ -605,13 +721,18 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                         if not _contains(held_by[i], n_held_by[i], j):
                             held_by[i, n_held_by[i]] = j
                             n_held_by[i] += 1
+        if multi:  # sim.trial.control: each robot waits for its zone (Body.zone_id)
+            for i in range(n):
+                o = own[i]
+                spec[i, SP.HAS_WAITING] = waits[i, o, 0]
+                spec[i, SP.WAITING_X], spec[i, SP.WAITING_Y] = waits[i, o, 1], waits[i, o, 2]
         # -- the requested commands: sim.trial.control, Body.command_for, Body._waiting
         for i in range(n):
             a = act[i]
             if at_goal[i] or a == A_YIELD:
                 v, w = 0.0, 0.0
             elif a == A_WAIT:
-                v, w = _toward_waiting(i, x, y, th, spec, gains, zone, dt, has_hold, hold)
+                v, w = _toward_waiting(i, x, y, th, spec, gains, zone, zones, dt, has_hold, hold)
                 if n_held_by[i] and v > 0.0 and (has_hold[i] or spec[i, SP.HAS_WAITING] != 0.0):
                     if has_hold[i]:
                         wx, wy = hold[i, 0], hold[i, 1]
@@ -664,8 +785,8 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
                     c += 1
                 n_away[i] = c
                 v, w = _backing_off(i, x, y, th, away, n_away, back_turn, no_turn, gains, site,
-                                    zone, True, iv, iw, tx[n : 2 * n], ty[n : 2 * n], boxes,
-                                    scratch)  # fmt: skip
+                                    zone, zones, True, iv, iw, tx[n : 2 * n], ty[n : 2 * n],
+                                    boxes, scratch)  # fmt: skip
                 if not (v == 0.0 and w == 0.0) and _blocked_move(
                     i, x, y, th, v, w, iv, iw, tx[n : 2 * n], ty[n : 2 * n], site, boxes, scratch
                 ):
@@ -770,12 +891,29 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             elif stopping[i]:
                 o_events[i, o_robot[i, 5] - 1, 1] = tick
             stopping[i] = v_int[i]
-        if o_trial[1] < 0 and n_inside > capacity:
+        for z in range(nz if multi else 0):  # Metrics._zone, zone by zone
+            cap = int(zmeta[z, 1])
+            if o_trial[1] < 0 and z_inside[z] > cap:
+                o_trial[1], o_trial[8] = tick, z
+                for i in range(n):
+                    if k_in[i] == z:
+                        o_trial[2] |= 1 << i
+            if o_trial[3] < 0 and z_inside[z] + z_approaching[z] > cap:
+                mask, count = 0, 0
+                for i in range(n):
+                    if (k_in[i] == z or (z_appr[i] and own[i] == z)) and (
+                        act[i] == A_PROCEED or act[i] == A_RECOVER
+                    ):
+                        mask |= 1 << i
+                        count += 1
+                if count > cap:
+                    o_trial[3], o_trial[4], o_trial[9] = tick, mask, z
+        if not multi and o_trial[1] < 0 and n_inside > capacity:
             o_trial[1] = tick
             for i in range(n):
                 if t_rob[i, R.ZONE_INSIDE] != 0.0:
                     o_trial[2] |= 1 << i
-        if o_trial[3] < 0:
+        if not multi and o_trial[3] < 0:
             mask, count = 0, 0
             for i in range(n):
                 if (t_rob[i, R.ZONE_INSIDE] != 0.0 or t_rob[i, R.ZONE_APPROACHING] != 0.0) and (
@@ -798,7 +936,7 @@ def run(decide, x, y, th, wp, paths, plen, spec, gains, site, zone, boxes, rules
             action[i] = act[i]
             if action[i] == A_BACK_OFF:  # Body.note_position
                 has_hold[i], hold[i, 0], hold[i, 1] = True, nx, ny
-            elif has_hold[i] and inside(nx, ny, zone):
+            elif has_hold[i] and in_zone(nx, ny, zone, zones):
                 has_hold[i] = False
             k = 1 if on_rec[i] else 0
             last = plen[i, k]

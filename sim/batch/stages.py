@@ -13,14 +13,18 @@ from numba import njit
 from sa_rules.liveness import PROGRESS_M
 from sim.batch.core import (
     distance_to_polyline,
+    distance_to_rect,
     enters_box,
     hypot,
     inside,
     rollout,
     signed_distance,
+    span_along,
     track,
+    zone_at,
 )
 from sim.batch.layout import (
+    A_BACK_OFF,
     EP_CYCLE,
     HOW_GRAPH_CHANGED,
     HOW_MEMBERS,
@@ -37,26 +41,34 @@ from sim.batch.layout import (
 
 
 @njit(cache=True)
-def toward_waiting(i, x, y, th, spec, gains, zone, dt):
+def in_zone(x, y, zone, zones):
+    """Body._in_zone: inside the shared zone (of several, the rows of ``zones``: any)."""
+    if zones.shape[0] > 1:
+        return zone_at(x, y, zones) >= 0
+    return inside(x, y, zone)
+
+
+@njit(cache=True)
+def toward_waiting(i, x, y, th, spec, gains, zone, zones, dt):
     """Body._toward_waiting (without a back-off's hold) and Body._outside_zone."""
     if spec[i, SP.HAS_WAITING] == 0.0:
         return 0.0, 0.0
     tx, ty = spec[i, SP.WAITING_X], spec[i, SP.WAITING_Y]
     if hypot(x[i] - tx, y[i] - ty) <= gains[6]:
         return 0.0, 0.0
-    return track_outside_zone(i, x, y, th, tx, ty, gains, zone, dt)
+    return track_outside_zone(i, x, y, th, tx, ty, gains, zone, zones, dt)
 
 
 @njit(cache=True)
-def track_outside_zone(i, x, y, th, tx, ty, gains, zone, dt):
+def track_outside_zone(i, x, y, th, tx, ty, gains, zone, zones, dt):
     """Body._outside_zone(track(pose, target)): toward (tx, ty), or a stop if the next step
     would take robot i from outside into the zone."""
     v, w = track(x[i], y[i], th[i], tx, ty, gains)
-    if v <= 0.0 or inside(x[i], y[i], zone):
+    if v <= 0.0 or in_zone(x[i], y[i], zone, zones):
         return v, w
     nx = x[i] + v * math.cos(th[i]) * dt
     ny = y[i] + v * math.sin(th[i]) * dt
-    return (0.0, 0.0) if inside(nx, ny, zone) else (v, w)
+    return (0.0, 0.0) if in_zone(nx, ny, zone, zones) else (v, w)
 
 
 @njit(cache=True)
@@ -84,11 +96,14 @@ def tracks(n, x, y, th, cmd_v, cmd_w, dt, n_h, tx, ty, row, base_v, base_w, base
 
 
 @njit(cache=True)
-def project(n, x, y, nv, nw, iv, iw, zone_d, site, zone, boxes, tx, ty, conf, way, min_d,
+def project(n, x, y, nv, nw, iv, iw, zone_d, site, zone, zones, boxes, tx, ty, conf, way, min_d,
             zone_conflict, obstacle_conflict, reach, flags):  # fmt: skip
     """projection.project with requested = the nominal commands (nv, nw) and the others as
     intended (iv, iw), over the tracks of :func:`tracks` (row i: robot i's nominal rollout,
-    n + i its intended one); ``reach`` (n floats) and ``flags`` (4 × n booleans) are scratch."""
+    n + i its intended one); ``reach`` (n floats) and ``flags`` (4 × n booleans) are scratch.
+    Of several zones (the rows of ``zones``), ``zone_d`` is each robot's distance to the
+    nearest and a zone clash is two tracks in the same zone at once."""
+    multi = zones.shape[0] > 1
     dt, n_h, d_min = site[0], int(site[1]), site[2]
     near, inear, same, standing = flags[0], flags[1], flags[2], flags[3]
     for i in range(n):
@@ -123,6 +138,14 @@ def project(n, x, y, nv, nw, iv, iw, zone_d, site, zone, boxes, tx, ty, conf, wa
                 min_d[i] = d_i
             if d_j < min_d[j]:
                 min_d[j] = d_j
+            if multi:
+                if near[i] and inear[j] and _site_clash(tx[i], ty[i], tx[n + j], ty[n + j], n_h,
+                                                        zones):  # fmt: skip
+                    zone_conflict[i] = True
+                if near[j] and inear[i] and _site_clash(tx[j], ty[j], tx[n + i], ty[n + i], n_h,
+                                                        zones):  # fmt: skip
+                    zone_conflict[j] = True
+                continue
             if near[i] and inear[j] and _zone_clash(tx[i], ty[i], tx[n + j], ty[n + j], n_h, zone):
                 zone_conflict[i] = True
             if near[j] and inear[i] and _zone_clash(tx[j], ty[j], tx[n + i], ty[n + i], n_h, zone):
@@ -169,6 +192,17 @@ def _zone_clash(ax, ay, bx, by, n, zone):
 
 
 @njit(cache=True)
+def _site_clash(ax, ay, bx, by, n, zones):
+    """projection.project's zone_clash of several zones: both tracks in the same zone at the
+    same sample."""
+    for k in range(n):
+        a = zone_at(ax[k], ay[k], zones)
+        if a >= 0 and a == zone_at(bx[k], by[k], zones):
+            return True
+    return False
+
+
+@njit(cache=True)
 def ranks(n, score, tie_margin, rank, order, wins):
     """facts.ranks (by wins over facts.beats, then index; with two robots, the pair's winner
     first): ``rank`` 1-based, ``order`` the robots by rank; ``wins`` is scratch."""
@@ -193,10 +227,11 @@ def ranks(n, score, tie_margin, rank, order, wins):
 
 
 @njit(cache=True)
-def clear_first(start, stop, claim, x, y, rx, ry, rn, d_min, spec):
+def clear_first(start, stop, claim, x, y, rx, ry, rn, d_min, spec, parks=True):
     """facts.context: of the waiting robots ``claim[start:stop]``, first those no other one
     stands in the way of (facts._stands_in_way); when each is in another's way, first one
-    whose goal is not beside the others' routes (Site.parks_in_way)."""
+    whose goal is not beside the others' routes (Site.parks_in_way; not with ``parks``
+    False: facts.site_queue's order)."""
     waiting = claim[start:stop].copy()
     mask = 0
     for r in waiting:
@@ -212,7 +247,7 @@ def clear_first(start, stop, claim, x, y, rx, ry, rn, d_min, spec):
             if d < d_min and d < hypot(x[o] - x[r], y[o] - y[r]) - 1e-9:
                 clear[a] = False
                 break
-    if not clear.any():
+    if parks and not clear.any():
         for a in range(len(waiting)):
             if int(spec[waiting[a], SP.PARKS_IN_WAY]) & mask == 0:
                 clear[a] = True
@@ -429,3 +464,209 @@ def snapshot(buf, x, y, th, cv, cw, action, wp, on_rec, arrived, latch, stopping
         buf[k], buf[k + 1], buf[k + 2] = edges[e, 0], edges[e, 1], edges[e, 2]
         k += 3
     return k
+
+
+@njit(cache=True)
+def perceive_site(n, x, y, rx, ry, rn, at_goal, zones, zmeta, link, k_in, dist, on_route, own,
+                  chain, n_chain, approaching, spans):  # fmt: skip
+    """perception._perceive_site's zones, per robot: the zone it is in (``k_in``, -1: none),
+    its distance to each zone, whether its remaining route enters each, its zone (``own``:
+    the one it is in, else the first its route enters by arc length, else the nearest), its
+    chain (the zones after that one its route enters, each less than ``link`` after leaving
+    the one before) and whether it approaches its zone. ``zmeta`` rows: approach, capacity;
+    ``spans`` (zones × 3) is scratch."""
+    nz = zones.shape[0]
+    for i in range(n):
+        k_in[i] = zone_at(x[i], y[i], zones)
+        m = 0
+        for k in range(nz):
+            dist[i, k] = distance_to_rect(x[i], y[i], zones[k])
+            on_route[i, k] = False
+            if at_goal[i]:
+                continue
+            got, enter, leave = span_along(rx[i], ry[i], rn[i], zones[k])
+            if got:
+                on_route[i, k] = True
+                spans[m, 0], spans[m, 1], spans[m, 2] = enter, k, leave
+                m += 1
+        for a in range(1, m):  # spans.sort(): by entry, then zone (a stable insertion sort)
+            c = a
+            while c > 0 and spans[c - 1, 0] > spans[c, 0]:
+                for f in range(3):
+                    spans[c - 1, f], spans[c, f] = spans[c, f], spans[c - 1, f]
+                c -= 1
+        first, skip, last = 0, -1, 0.0
+        if k_in[i] >= 0:
+            o, skip = k_in[i], k_in[i]
+            for c in range(m):
+                if int(spans[c, 1]) == o:
+                    last = spans[c, 2]
+                    break
+        elif m > 0:
+            o, first, last = int(spans[0, 1]), 1, spans[0, 2]
+        else:
+            o, first = 0, m
+            for k in range(1, nz):
+                if dist[i, k] < dist[i, o]:
+                    o = k
+        n_chain[i] = 0
+        for c in range(first, m):
+            k = int(spans[c, 1])
+            if k == skip:
+                continue
+            if spans[c, 0] - last >= link:
+                break
+            chain[i, n_chain[i]] = k
+            n_chain[i] += 1
+            last = spans[c, 2]
+        own[i] = o
+        approaching[i] = k_in[i] < 0 and m > 0 and dist[i, o] <= zmeta[o, 0]
+
+
+@njit(cache=True)
+def _index(items, n_items, j):
+    for k in range(n_items):
+        if items[k] == j:
+            return k
+    return -1
+
+
+@njit(cache=True)
+def site_queue(n, order, rank, k_in, own, chain, n_chain, approaching, action, defers, zmeta, x,
+               y, rx, ry, rn, d_min, spec, granted, queue_at, exit_clear, claims, n_claims,
+               queues, n_queue):  # fmt: skip
+    """facts.site_queue: the claims granted in one order (the robots inside a zone with a
+    chain, by rank; then the robots approaching their zone, by their place in that zone's
+    waiting list, then rank), each when every zone it names has room; into ``granted``,
+    ``queue_at`` (0: none), ``exit_clear`` and each robot's queue (``claims``, ``n_claims``).
+    ``queues`` (zones × n) and ``n_queue`` are scratch: each zone's queue."""
+    nz = zmeta.shape[0]
+    room = np.zeros(nz, np.int64)
+    for z in range(nz):
+        room[z], n_queue[z] = int(zmeta[z, 1]), 0
+    for i in range(n):
+        granted[i], queue_at[i], exit_clear[i] = False, 0, n_chain[i] == 0
+    for k in range(n):  # each zone's robots inside, by rank
+        i = order[k]
+        z = k_in[i]
+        if z >= 0:
+            queues[z, n_queue[z]] = i
+            n_queue[z] += 1
+            room[z] -= 1
+            granted[i] = True
+    # the claims, in the order granted: committed robots (inside, with a chain) by rank, then
+    # the approaching ones by (place in their zone's waiting list, rank)
+    turn, n_turn = np.zeros(n, np.int64), 0
+    for k in range(n):
+        i = order[k]
+        if k_in[i] >= 0 and n_chain[i] > 0:
+            turn[n_turn] = i
+            n_turn += 1
+    place = np.zeros(n, np.int64)
+    waiting, n_wait = np.zeros(n, np.int64), 0
+    n_first = n_turn
+    for z in range(nz):
+        n_wait = 0
+        for k in range(n):
+            i = order[k]
+            if approaching[i] and own[i] == z and action[i] != A_BACK_OFF and defers[i] == 0:
+                waiting[n_wait] = i
+                n_wait += 1
+        if n_wait > 1:
+            clear_first(0, n_wait, waiting, x, y, rx, ry, rn, d_min, spec, False)
+        for k in range(n_wait):
+            place[waiting[k]] = k
+            turn[n_turn] = waiting[k]
+            n_turn += 1
+    for a in range(n_first + 1, n_turn):  # approaching.sort(): by (place, rank)
+        c = a
+        while c > n_first and (
+            place[turn[c - 1]] > place[turn[c]]
+            or (place[turn[c - 1]] == place[turn[c]] and rank[turn[c - 1]] > rank[turn[c]])
+        ):
+            turn[c - 1], turn[c] = turn[c], turn[c - 1]
+            c -= 1
+    in_needs = np.zeros(n, np.bool_)
+    for t in range(n_turn):
+        i = turn[t]
+        in_needs[i] = True
+        committed = t < n_first  # needs its chain; an approaching robot its zone too
+        if not committed:
+            z = own[i]
+            queues[z, n_queue[z]] = i
+            n_queue[z] += 1
+        for c in range(n_chain[i]):
+            z = chain[i, c]
+            queues[z, n_queue[z]] = i
+            n_queue[z] += 1
+        free = True
+        for c in range(n_chain[i]):
+            free = free and room[chain[i, c]] > 0
+        if free:
+            exit_clear[i] = True
+        if free and (committed or room[own[i]] > 0):
+            if not committed:
+                room[own[i]] -= 1
+            for c in range(n_chain[i]):
+                room[chain[i, c]] -= 1
+            granted[i] = True
+    for i in range(n):
+        o = own[i]
+        q = queues[o]
+        if not in_needs[i]:
+            for k in range(n_queue[o]):
+                claims[i, k] = q[k]
+            n_claims[i] = n_queue[o]
+            continue
+        c = 0
+        for h in range(-1, n_chain[i]):  # the robots ahead of it in each zone it needs
+            z = o if h < 0 else chain[i, h]
+            at = _index(queues[z], n_queue[z], i)
+            for k in range(max(at, 0)):
+                j = queues[z, k]
+                if _index(claims[i], c, j) < 0:
+                    claims[i, c] = j
+                    c += 1
+        n_ahead = c
+        claims[i, c] = i
+        c += 1
+        at = _index(q, n_queue[o], i)
+        if at >= 0:
+            for k in range(at + 1, n_queue[o]):
+                if _index(claims[i], n_ahead, q[k]) < 0:
+                    claims[i, c] = q[k]
+                    c += 1
+        n_claims[i] = c
+        if not granted[i]:
+            waits = 1
+            for k in range(n_ahead):
+                waits += not granted[claims[i, k]]
+            queue_at[i] = waits
+
+
+@njit(cache=True)
+def others_site(n, x, y, rank, claims, n_claims, with_mask, projecting, out):
+    """:func:`others` of several zones: each robot's own queue (facts.important_others with
+    claims)."""
+    if n == 2:
+        out[0], out[1] = 1, 0
+        return
+    for i in range(n):
+        if projecting and with_mask[i]:
+            best = -1
+            for j in range(n):
+                if with_mask[i] >> j & 1 and (best < 0 or rank[j] < rank[best]):
+                    best = j
+            out[i] = best
+            continue
+        m = n_claims[i]
+        if _index(claims[i], m, i) >= 0 and m > 1:
+            out[i] = claims[i, 1] if claims[i, 0] == i else claims[i, 0]
+            continue
+        best, best_d = -1, np.inf
+        for j in range(n):
+            if j != i:
+                d = hypot(x[j] - x[i], y[j] - y[i])
+                if d < best_d:
+                    best, best_d = j, d
+        out[i] = best
