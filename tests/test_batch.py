@@ -293,6 +293,95 @@ def test_sampled_layouts_give_the_scalar_records(family: str) -> None:
             assert sim.batch.run_trials(s, r, 0, [0]) == [run_trial(s, r, 0, 0)]
 
 
+_SITE_WIDE = """
+name: site_reader
+rules:
+  - id: exit-blocked
+    description: its chain has no room
+    when: self.zone.approaching and not self.zone.exit_clear and self.held_s < 6.0
+    action: wait
+  - id: queue
+    description: queue
+    when: self.queue_position > 1 or (self.zone.approaching and not self.zone.admitted and other.zone.admitted)
+    action: wait
+    hold_until: self.zone.admitted
+  - id: busy
+    description: the robot's own zone, from its point of view
+    when: self.zone.approaching and others.any_inside and zone.occupants >= zone.capacity and others.approaching >= 0
+    action: yield
+    hold_until: not zone.occupied
+  - id: other-in-my-zone
+    description: other.zone.* are of self's zone
+    when: other.zone.inside and other.zone.distance_m < 0.1 and not other.zone.exit_clear and self.zone.on_route and self.zone.distance_m < 1.2 and not self.zone.inside
+    action: wait
+  - id: stuck
+    description: deadlock
+    when: self.in_deadlock and self.rank == deadlock.lowest_rank and other.zone.on_route
+    action: back_off
+    hold_until: self.blocking == 0
+  - id: go
+    description: otherwise
+    when: not self.at_goal
+    action: proceed
+"""
+
+_SITE_NO_QUEUE = """
+name: site_no_queue
+rules:
+  - id: exit-blocked
+    description: exit_clear without the queue read (two robots, no liveness state yet)
+    when: self.zone.approaching and not self.zone.exit_clear and self.held_s < 3.0
+    action: wait
+  - id: head-on
+    description: other's view of self's zone
+    when: self.zone.approaching and (other.zone.inside or other.zone.approaching) and self.index == 2
+    action: wait
+    hold_until: not other.zone.inside and not other.zone.approaching
+  - id: go
+    description: otherwise
+    when: not self.at_goal
+    action: proceed
+"""
+
+
+def _sites():
+    """Sites of several zones: two warehouse layouts (6 and 12 crossings), two doors layouts
+    of three rooms (two doorways), one of two rooms (one zone, given as zones:), and the
+    corridor of two touching zones."""
+    families = Path(__file__).parents[1] / "scenarios" / "families"
+    warehouse, doors = (load_family(families / f"{f}.yaml") for f in ("warehouse", "doors"))
+    cells = [(warehouse.sample(0, i).scenario, [0]) for i in (0, 1)]
+    cells += [(doors.sample(0, i).scenario, [0]) for i in (0, 3, 2)]
+    return [*cells, (load_scenario(EXAMPLES / "corridor_two_zones.yaml"), [0, 1])]
+
+
+@pytest.mark.parametrize("method", [*PAPER_METHODS, "site_reader"])
+def test_sites_of_several_zones_give_the_scalar_records(method: str) -> None:
+    """Each robot's zone and chain, the chained claims granted atomically, other.zone.* of the
+    deciding robot's zone, exit_clear, per-zone waiting points, projection's per-zone clash and
+    the per-zone conflict metrics: the shipped rule sets and one that reads the site's facts."""
+    r = (
+        parse_rules(_SITE_WIDE, "site.yaml")
+        if method == "site_reader"
+        else load_rules(resolve("rules", method))
+    )
+    sites = _sites()
+    assert sum(s.site.multi_zone for s, _ in sites) == 5
+    for s, trials in sites:
+        assert sim.batch.supports(s, r) is None
+        assert sim.batch.run_trials(s, r, 0, trials) == [run_trial(s, r, 0, t) for t in trials]
+
+
+def test_exit_clear_without_the_queue_gives_the_scalar_records() -> None:
+    """Two robots and a rule set reading no queue: self.zone.exit_clear is every robot's until
+    the liveness state appears (facts.context's early return), then the site queue's."""
+    r = parse_rules(_SITE_NO_QUEUE, "no_queue.yaml")
+    assert not r.reads_queue
+    s = load_scenario(EXAMPLES / "corridor_two_zones.yaml")
+    trials = range(3)
+    assert sim.batch.run_trials(s, r, 0, trials) == [run_trial(s, r, 0, t) for t in trials]
+
+
 # --- the engine option of trials and stress ----------------------------------------------------
 
 
