@@ -36,7 +36,7 @@ def _replay_header(bag: Path, sc: Any, rs: Any, start_ns: int, n: int) -> dict[s
 def _site_and_rules(command):
     """--site and --rules: what the robots' world is, and which rules decide in it."""
     for decorate in reversed([
-        click.option("--site", required=True, metavar="SCENARIO", help="The site: a scenario (name or path) giving zone, obstacles, routes and robots."),
+        click.option("--site", required=True, metavar="SCENARIO", help="The site: a scenario (name or path) giving its zones, obstacles and map, routes and robots."),
         click.option("--rules", "-r", "rules", required=True, metavar="METHOD", help="Rule set: shipped name or path."),
     ]):  # fmt: skip
         command = decorate(command)
