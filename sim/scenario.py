@@ -234,21 +234,7 @@ class Scenario:
         self.source = source
         self.sha256 = sha256
         self.map = occupancy
-        zones = tuple(SiteZone(zid, z.rect, z.approach_m, z.capacity) for zid, z in spec.zone_list)
-        first = zones[0]
-        self.site = Site(
-            zone=first.rect,
-            approach_m=first.approach_m,
-            obstacles=obstacle_rects(spec, occupancy),
-            footprint_radius_m=spec.footprint_radius_m,
-            d_min_m=spec.d_min_m,
-            horizon_s=spec.horizon_s,
-            dt_s=spec.dt_s,
-            workspace=spec.workspace.rect,
-            zone_capacity=first.capacity,
-            parks_in_way=_parks_in_way(spec),
-            zones=zones if spec.zones is not None else (),
-        )
+        self.site = site_of(spec, occupancy)
         self.waiting = waiting if waiting is not None else _one_zone_waiting(spec)
 
     @property
@@ -352,7 +338,7 @@ def _planned_routes(
 
     if not any(r.route == "plan" for r in spec.robots):
         return spec
-    site = _site_of(spec, occupancy)
+    site = site_of(spec, occupancy)
     robots = list(spec.robots)
     for i, r in enumerate(robots):
         if r.route != "plan":
@@ -369,17 +355,23 @@ def _planned_routes(
     return spec.model_copy(update={"robots": robots})
 
 
-def _site_of(spec: ScenarioFile, occupancy: OccupancyMap | None) -> Site:
-    z = spec.zone_list[0][1]
+def site_of(spec: ScenarioFile, occupancy: OccupancyMap | None) -> Site:
+    """The map the engine reasons over: the zones, the boxes and the map's rectangles, the
+    walls and the robots' sizes."""
+    zones = tuple(SiteZone(zid, z.rect, z.approach_m, z.capacity) for zid, z in spec.zone_list)
+    first = zones[0]
     return Site(
-        zone=z.rect,
-        approach_m=z.approach_m,
+        zone=first.rect,
+        approach_m=first.approach_m,
         obstacles=obstacle_rects(spec, occupancy),
         footprint_radius_m=spec.footprint_radius_m,
         d_min_m=spec.d_min_m,
         horizon_s=spec.horizon_s,
         dt_s=spec.dt_s,
         workspace=spec.workspace.rect,
+        zone_capacity=first.capacity,
+        parks_in_way=_parks_in_way(spec),
+        zones=zones if spec.zones is not None else (),
     )
 
 
