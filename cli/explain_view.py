@@ -151,6 +151,11 @@ def header(console: Console, h: dict[str, Any]) -> None:
         f"[bold]{h['scenario']}[/bold] under [bold]{h['rules']}[/bold] ({h['rules_file']}, "
         f"sha256 {h['rules_sha256'][:12]}), seed {h['seed']} trial {h['trial']}, Δt {h['dt_s']} s"
     )
+    if "zones" in h:  # a site: its zones, and where each robot waits for each
+        console.print(f"zones {', '.join(h['zones'])}; waiting points:")
+        for rid, points in h["waiting_points"].items():
+            where = ", ".join(f"{z} ({p[0]:.2f}, {p[1]:.2f})" for z, p in points.items())
+            console.print(f"  {rid}: {where or 'none (it waits where it decides to)'}")
 
 
 def outcome(rec: dict[str, Any]) -> str:

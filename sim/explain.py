@@ -204,6 +204,20 @@ def header(scenario: Scenario, rules: RuleSet, seed: int, trial: int) -> dict[st
         "trial": trial,
         "dt_s": scenario.spec.dt_s,
         "robots": [r.id for r in scenario.spec.robots],
+        **_site_header(scenario),
+    }
+
+
+def _site_header(scenario: Any) -> dict[str, Any]:
+    """Of a site (``zones:``): its zones and where each robot waits for each (computed once)."""
+    if scenario.spec.zones is None:
+        return {}
+    return {
+        "zones": [z.id for z in scenario.site.shared_zones],
+        "waiting_points": {
+            rid: {z: [_r(p[0]), _r(p[1])] for z, p in points.items()}
+            for rid, points in scenario.waiting.items()
+        },
     }
 
 

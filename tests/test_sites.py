@@ -265,3 +265,19 @@ def test_situation_aware_passes_each_open_rmf_report(path):
         rec = run_trial(scenario, rules, 0, trial)
         assert rec["success"] and rec["conflict"] == 0 and rec["stops"] == 0, rec["robots"]
         assert all(d["resolved_s"] is not None for d in rec["deadlocks"])
+
+
+def test_explain_shows_where_each_robot_waits_for_each_zone():
+    import json
+
+    res = CliRunner().invoke(
+        main,
+        ["explain", str(CORRIDOR), "-r", "situation_aware", "--format", "jsonl", "--ticks", "0:0"],
+    )
+    head = json.loads(res.output.splitlines()[0])
+    w = load_scenario(CORRIDOR).waiting
+    assert head["zones"] == ["west", "east"]
+    assert head["waiting_points"] == {
+        rid: {z: [round(p[0], 4), round(p[1], 4)] for z, p in points.items()}
+        for rid, points in w.items()
+    }
