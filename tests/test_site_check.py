@@ -138,3 +138,24 @@ def test_check_a_start_in_an_occupied_cell_is_one_problem(here):
     start_in_shelf(here)
     res = CliRunner().invoke(main, ["check", "site.yaml"])
     assert (res.exit_code, res.stdout.splitlines()) == (1, [START_LINE])
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "field"),
+    [
+        ("goal: [5.5, 2.0]\n    waypoints: [[5.5, 2.0]]", "goal: [1.0, 3.0]\n    waypoints: [[1.0, 3.0]]", "robots[0].goal"),
+        ("waypoints: [[5.5, 2.0]]", "waypoints: [[1.0, 3.0], [5.5, 2.0]]", "robots[0].waypoints[0]"),
+    ],
+    ids=["goal", "waypoint"],
+)  # fmt: skip
+def test_a_goal_or_waypoint_in_an_occupied_cell_is_one_line_and_exit_2(here, old, new, field):
+    text = SCENARIO.format(map="site_map.yaml")
+    assert old in text
+    write_site(here, scenario=text.replace(old, new, 1))
+    res = CliRunner().invoke(main, COMMANDS["run"])
+    assert res.exit_code == 2
+    lines = res.output.strip().splitlines()
+    assert (
+        len(lines) == 1
+        and f": {field}: lies in an occupied (or unknown) cell of the map" in lines[0]
+    )
