@@ -281,3 +281,19 @@ def test_explain_shows_where_each_robot_waits_for_each_zone():
         rid: {z: [round(p[0], 4), round(p[1], 4)] for z, p in points.items()}
         for rid, points in w.items()
     }
+
+
+def test_the_wait_for_graph_spans_zones():
+    """a waits for west because east, chained after it, is held by b (inside east, west next):
+    the queue holds a back for b, a robot in another zone."""
+    from sa_rules.comprehension import evaluate
+    from sa_rules.projection import project
+
+    a = obs("a", 1, 1.8, 2.0, EASTBOUND)
+    b = obs("b", 2, 4.5, 2.0, WESTBOUND[1:], theta=math.pi)
+    state = project(perceive(0.0, [a, b], SITE), {"a": STOP, "b": STOP}, SITE)
+    rules = load_rules(ROOT / "rules" / "situation_aware.yaml")
+    ev = evaluate(rules, state, {}, site=SITE, explain=True)
+    assert ev["a"].decision.rule == "wait-for-priority-robot"
+    assert ev["a"].held_by == ("b",)
+    assert ev["a"].facts["self.zone.exit_clear"] is False
