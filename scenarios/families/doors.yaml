@@ -4,9 +4,11 @@ title: Two or three rooms in a row, joined by doorways that are shared zones
 description: >
   Two or three 4 m × 4 m rooms side by side, each wall between two rooms with one 1 m doorway
   at a random height. Each doorway is a shared zone (one robot at a time): two robots cannot
-  pass in it. Three to six robots start in one room and go to another, straight through the
-  doorways in between (1 m before and after each). Random loads and urgencies; each robot waits
-  for a doorway on its route before it.
+  pass in it. Each room has three stations 1.2 m apart in a column away from its doorways;
+  three to six robots start at distinct stations and go to the same station of another room
+  (every robot the same number of rooms on, around the row), straight through the doorways in
+  between (1 m before and after each). Random loads and urgencies; each robot waits for a
+  doorway on its route before it.
 let:
   rooms: randint(2, 3)
   room: 4.0
