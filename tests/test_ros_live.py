@@ -95,5 +95,6 @@ def test_shipped_foxglove_layout_names_only_topics_we_publish():
         "/sa_rules/decisions",
         "/sa_rules/decision_text",
         "/sa_rules/scene",
+        "/map",  # a site's Nav2 map
     }
     assert layout["version"] == 1 and named and named <= ours
