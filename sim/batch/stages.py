@@ -268,26 +268,29 @@ def others(n, x, y, rank, claim, n_claim, with_mask, projecting, out):
         out[0], out[1] = 1, 0
         return
     for i in range(n):
-        if projecting and with_mask[i]:
-            best = -1
-            for j in range(n):
-                if with_mask[i] >> j & 1 and (best < 0 or rank[j] < rank[best]):
-                    best = j
-            out[i] = best
-            continue
-        in_claim = False
-        for k in range(n_claim):
-            in_claim = in_claim or claim[k] == i
-        if in_claim and n_claim > 1:
-            out[i] = claim[1] if claim[0] == i else claim[0]
-            continue
-        best, best_d = -1, np.inf
+        out[i] = _other_of(i, n, x, y, rank, claim, n_claim, with_mask, projecting)
+
+
+@njit(cache=True)
+def _other_of(i, n, x, y, rank, queue, m, with_mask, projecting):
+    """facts.important_others for robot ``i`` whose queue is ``queue[:m]``: the highest-ranked
+    robot it is predicted to conflict with; else, in the queue, its head (at the head: the next
+    in line); else the nearest."""
+    if projecting and with_mask[i]:
+        best = -1
         for j in range(n):
-            if j != i:
-                d = hypot(x[j] - x[i], y[j] - y[i])
-                if d < best_d:
-                    best, best_d = j, d
-        out[i] = best
+            if with_mask[i] >> j & 1 and (best < 0 or rank[j] < rank[best]):
+                best = j
+        return best
+    if _index(queue, m, i) >= 0 and m > 1:
+        return queue[1] if queue[0] == i else queue[0]
+    best, best_d = -1, np.inf
+    for j in range(n):
+        if j != i:
+            d = hypot(x[j] - x[i], y[j] - y[i])
+            if d < best_d:
+                best, best_d = j, d
+    return best
 
 
 @njit(cache=True)
@@ -652,21 +655,4 @@ def others_site(n, x, y, rank, claims, n_claims, with_mask, projecting, out):
         out[0], out[1] = 1, 0
         return
     for i in range(n):
-        if projecting and with_mask[i]:
-            best = -1
-            for j in range(n):
-                if with_mask[i] >> j & 1 and (best < 0 or rank[j] < rank[best]):
-                    best = j
-            out[i] = best
-            continue
-        m = n_claims[i]
-        if _index(claims[i], m, i) >= 0 and m > 1:
-            out[i] = claims[i, 1] if claims[i, 0] == i else claims[i, 0]
-            continue
-        best, best_d = -1, np.inf
-        for j in range(n):
-            if j != i:
-                d = hypot(x[j] - x[i], y[j] - y[i])
-                if d < best_d:
-                    best, best_d = j, d
-        out[i] = best
+        out[i] = _other_of(i, n, x, y, rank, claims[i], n_claims[i], with_mask, projecting)
