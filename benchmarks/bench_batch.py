@@ -4,8 +4,8 @@
     python benchmarks/bench_batch.py --sizes 1 10 100 1000   # cost against batch size
 
 The campaign is what `sa-rules trials` runs (3 scenarios × 3 methods × 100 trials over 5
-base seeds = 900 trials, planned with sim.campaign.plan). The scalar engine runs it with
-sim.campaign.run_jobs, serially and on W worker processes. The batch engine runs it in a fresh
+base seeds = 900 trials, planned with sim.studies.campaign.plan). The scalar engine runs it with
+sim.studies.campaign.run_jobs, serially and on W worker processes. The batch engine runs it in a fresh
 process per measurement, one task per (cell, seed), with sim.parallel.imap: its wall time runs
 from importing the engine (numba, the compiled loop, the rule kernels) to the last record, the worker pool's
 start included. It is measured with a warm compile cache (numba's and the rule kernels', as
@@ -34,9 +34,9 @@ from pathlib import Path
 from _common import header
 
 from sa_rules.rules import load_rules
-from sim.campaign import Job, load_once, plan, run_jobs
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
 from sim.scenario import load_scenario
+from sim.studies.campaign import Job, load_once, plan, run_jobs
 
 
 def campaign(trials: int, seeds: int) -> list[Job]:

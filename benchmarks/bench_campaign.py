@@ -3,8 +3,8 @@
     python benchmarks/bench_campaign.py [--trials N] [--seeds K] [--workers 2 4 ...]
 
 The default is what `sa-rules trials` runs: the paper's 3 scenarios × 3 methods × 100 trials
-per cell over 5 base seeds (900 trials), planned with sim.campaign.plan and run with
-sim.campaign.run_jobs. The parallel runs include starting the process pool. Each parallel run
+per cell over 5 base seeds (900 trials), planned with sim.studies.campaign.plan and run with
+sim.studies.campaign.run_jobs. The parallel runs include starting the process pool. Each parallel run
 must give exactly the serial records: compared with == and as json.dumps text.
 """
 
@@ -17,9 +17,9 @@ import time
 from _common import header
 
 from sa_rules.rules import load_rules
-from sim.campaign import plan, run_jobs
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
 from sim.scenario import load_scenario
+from sim.studies.campaign import plan, run_jobs
 
 
 def main() -> None:

@@ -3,7 +3,7 @@
     python benchmarks/bench_dask.py [--trials N] [--workers W] [--repeat R]
 
 N trials (default 10,000) of the paper's campaign cells: 3 scenarios × 3 methods × N/9 trials
-per cell over 5 base seeds, planned with sim.campaign.plan and run with sim.campaign.run_jobs,
+per cell over 5 base seeds, planned with sim.studies.campaign.plan and run with sim.studies.campaign.run_jobs,
 once on a process pool of W workers (default 2) and once with dask="local" (what
 `sa-rules trials --dask local --workers W` does: a LocalCluster of W one-thread workers). Both
 include starting the workers. CPU s is the CPU time of this process (with Dask: the scheduler
@@ -22,10 +22,10 @@ import time
 from _common import header
 
 from sa_rules.rules import load_rules
-from sim.campaign import plan, run_jobs
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
 from sim.parallel import DASK_CHUNK, DASK_WINDOW
 from sim.scenario import load_scenario
+from sim.studies.campaign import plan, run_jobs
 
 
 def run(jobs: list, workers: int, dask: str | None) -> tuple[list, float, float]:

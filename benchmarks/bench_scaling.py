@@ -6,7 +6,7 @@
     python benchmarks/bench_scaling.py --robots 2 3 4 8 [--ticks 200] [--repeats 5]
 
 Each run is the paper's 3 scenarios × 3 methods with N trials per cell over 5 base seeds
-(sim.campaign.plan / run_jobs, as `sa-rules trials --trials N`). A straight-line fit
+(sim.studies.campaign.plan / run_jobs, as `sa-rules trials --trials N`). A straight-line fit
 wall = fixed + per_trial × trials separates the fixed cost (for workers: starting the pool)
 from the cost of a trial; constant trials/s means linear growth.
 
@@ -32,9 +32,9 @@ import time
 from _common import header, median
 
 from sa_rules.rules import load_rules
-from sim.campaign import plan, run_jobs
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
 from sim.scenario import load_scenario, scenario_from_mapping
+from sim.studies.campaign import plan, run_jobs
 from sim.trial import run_trial
 
 

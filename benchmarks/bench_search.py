@@ -17,8 +17,8 @@ import time
 from _common import header
 
 from sim.catalog import resolve
-from sim.families import load_family
-from sim.stress import StressTally, stream
+from sim.studies.families import load_family
+from sim.studies.stress import StressTally, stream
 
 
 def main() -> None:

@@ -29,8 +29,8 @@ from sa_rules.rules import load_rules
 from sim.batch import load
 from sim.batch.engine import run_cell
 from sim.catalog import resolve
-from sim.families import load_family
 from sim.scenario import load_scenario
+from sim.studies.families import load_family
 from sim.trial import run_trial
 
 ROOT = Path(__file__).resolve().parents[1]

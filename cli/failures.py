@@ -9,9 +9,9 @@ from typing import Any
 import yaml
 
 from sa_rules.rules import RuleSet
-from sim.families import dump_scenario
 from sim.parallel import imap
-from sim.results import write_atomic
+from sim.studies.families import dump_scenario
+from sim.studies.results import write_atomic
 
 
 def write_failures(
@@ -62,8 +62,8 @@ def write_failures(
 
 def _shrink_one(job: tuple[str, str, str, int, int, str]) -> None:
     from sa_rules.rules import load_rules
-    from sim.campaign import load_once
-    from sim.shrink import shrink
+    from sim.studies.campaign import load_once
+    from sim.studies.shrink import shrink
 
     text, rules_path, kind, seed, trial, target = job
     data = yaml.safe_load(text)

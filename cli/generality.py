@@ -15,7 +15,7 @@ from sa_rules.errors import SaRulesError
 
 def _family(name: str):
     from sim.catalog import resolve
-    from sim.families import load_family
+    from sim.studies.families import load_family
 
     return load_family(resolve("families", name))
 
@@ -44,7 +44,7 @@ def generate(family: str, n: int, seed: int, start: int, out_dir: Path) -> None:
     """Sample N layouts of FAMILY (a shipped family such as crossing, or a family file) as
     ordinary scenario files FAMILY_SEED_INDEX.yaml: they pass `check` and run with every
     command. The same family, seed and index give the same file, byte for byte."""
-    from sim.results import write_atomic
+    from sim.studies.results import write_atomic
 
     fam = _family(family)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -136,14 +136,14 @@ def stress(methods, family, n, seed, trials, workers, dask, engine, search, out,
     every deadlock detected was resolved, of the share in which one was detected. Efficiency
     is a passing trial's time over the oracle's best one-at-a-time time.
     """
-    from sim.stress import StressTally
+    from sim.studies.stress import StressTally
 
     output_path(out, (".json", ".jsonl"), "--out")
     if resume and (out is None or out.suffix != ".jsonl"):
         raise SaRulesError("needs --out FILE.jsonl (the log to continue)", field="--resume")
     fam = _family(family)
     rss = distinct([open_rules(m) for m in methods], "rule set")
-    from sim.campaign import resolve_engine
+    from sim.studies.campaign import resolve_engine
 
     engine = resolve_engine(engine, rss)
     protocol = {
@@ -156,8 +156,8 @@ def stress(methods, family, n, seed, trials, workers, dask, engine, search, out,
     }
     log = None
     if out is not None and out.suffix == ".jsonl":
-        from sim.results import TrialLog
-        from sim.stress import layout_key
+        from sim.studies.results import TrialLog
+        from sim.studies.stress import layout_key
 
         log = TrialLog(out, protocol, resume, key=layout_key)
     tally = StressTally()
@@ -183,7 +183,7 @@ def stress(methods, family, n, seed, trials, workers, dask, engine, search, out,
     summary = {"protocol": protocol, **tally.summary()}
     _print_stress(summary, fmt)
     if out is not None and log is None:
-        from sim.results import write_atomic
+        from sim.studies.results import write_atomic
 
         write_atomic(out, json.dumps({**summary, "results": results}, indent=1) + "\n")
         click.echo(f"wrote {len(results)} layouts to {out}", err=True)
@@ -205,10 +205,10 @@ def _progress_console():
 
 
 def _results(fam, rss, n, seed, trials, search, workers, dask, engine, log, console):
-    """Every layout's result in index order (see sim.stress.stream), with a progress bar."""
+    """Every layout's result in index order (see sim.studies.stress.stream), with a progress bar."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from sim.stress import stream
+    from sim.studies.stress import stream
 
     bar = Progress(
         TextColumn("[bold]layouts"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
@@ -371,8 +371,8 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
     paper's three scenarios, and written as a rule file whose header says how it was tuned."""
     import yaml
 
-    from sim import tune as t
     from sim.parallel import Workers
+    from sim.studies import tune as t
 
     if (family is None) == (not scenarios):
         raise SaRulesError("give either --family F or --scenario S (repeatable)", field="tune")
@@ -381,7 +381,7 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
     doc = yaml.safe_load(Path(rules.source).read_text(encoding="utf-8"))
     ps = t.parse_params(params, doc)
     t.require_optuna()  # before any layout is run
-    from sim.campaign import resolve_engine
+    from sim.studies.campaign import resolve_engine
 
     engine = resolve_engine(engine, [rules])
     with Workers(workers or os.cpu_count() or 1, dask) as pool:  # one pool for every batch
@@ -389,7 +389,7 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
             rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed, pool.imap,
             engine,
         )  # fmt: skip
-    from sim.results import write_atomic
+    from sim.studies.results import write_atomic
 
     header = (
         f"# tuned by sa-rules tune from {Path(rules.source).name} (sha256 {rules.sha256[:12]}): "
@@ -404,8 +404,8 @@ def tune(method, family, scenarios, params, budget, n, n_validate, trials, seed,
 
 def _tune(rules, doc, ps, family, scenarios, n, n_validate, trials, budget, seed, run, engine):
     """Train, validate and check on the paper's scenarios: the report lines and the tuned file."""
-    from sim import tune as t
     from sim.catalog import PAPER_SCENARIOS, resolve
+    from sim.studies import tune as t
 
     if family is not None:
         fam = _family(family)
@@ -508,7 +508,7 @@ def fuzz(trials, seed, workers, timeout_s, rerun_every, engine, layout, policy, 
     closer than the filter allows, no obstacle or wall entered, the executed command the
     requested one or zero, every number finite, every record reproducible. Exit 1 on any
     violation (each printed with the command that replays it)."""
-    from sim import fuzz as fz
+    from sim.studies import fuzz as fz
 
     if policy is not None and layout is None:
         raise SaRulesError("needs --layout SEED (the layout to replay)", field="--policy")

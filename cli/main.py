@@ -207,9 +207,9 @@ def trials(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from cli.render import markdown_table, print_table
-    from sim.campaign import aggregate, plan, run_jobs
     from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS
-    from sim.results import TrialLog, write_results
+    from sim.studies.campaign import aggregate, plan, run_jobs
+    from sim.studies.results import TrialLog, write_results
 
     output_path(out, (".json", ".csv", ".jsonl"), "--out")
     if resume and (out is None or out.suffix != ".jsonl"):
@@ -278,7 +278,7 @@ def trials(
         print_table(out_console, cells, overall, paper)
     if show_coverage:
         from cli.render import print_coverage
-        from sim.campaign import rule_coverage
+        from sim.studies.campaign import rule_coverage
 
         print_coverage(out_console, rule_coverage(records, rss))
     if out is not None and log is None:
@@ -347,15 +347,15 @@ def schema(kind: str) -> None:
     to check YAML), or of the result files that trials and stress write with --out (results:
     a .json file, or any line of a .jsonl log)."""
     if kind == "results":
-        from sim.result_files import results_schema
+        from sim.studies.result_files import results_schema
 
         click.echo(json.dumps(results_schema(), indent=2))
         return
     from pydantic import BaseModel
 
     from sa_rules.rules import RuleSetFile
-    from sim.families import FamilyFile
     from sim.scenario import ScenarioFile
+    from sim.studies.families import FamilyFile
 
     models: dict[str, type[BaseModel]] = {
         "rules": RuleSetFile,

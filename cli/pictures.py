@@ -61,7 +61,16 @@ DECISION_COLORS = {
     AT_GOAL: "#b0b0b0",
 }
 assert set(DECISION_COLORS) == {*Action, AT_GOAL}, "every action needs a colour"
-ROBOT_COLORS = ("#222222", "#9467bd", "#8c564b", "#e377c2", "#393b79", "#637939", "#8c6d31", "#843c39")
+ROBOT_COLORS = (
+    "#222222",
+    "#9467bd",
+    "#8c564b",
+    "#e377c2",
+    "#393b79",
+    "#637939",
+    "#8c6d31",
+    "#843c39",
+)
 ROBOT_LINESTYLES = ("-", "--", "-.", ":")
 METHOD_COLORS = ("#8c8c8c", "#e6a23c", "#2a9d8f", "#6a4c93", "#c44e52")
 STOP_MARKER: dict[str, Any] = {

@@ -7,7 +7,7 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from sim.paper import OVERALL, TABLE_I
+from sim.studies.paper import OVERALL, TABLE_I
 
 # metric → (key, better): how "best in the scenario" is decided for bold
 _BEST = {"success": max, "time": min, "stops": min, "conflicts": min, "min_distance": max}

@@ -8,8 +8,8 @@ from sa_rules.errors import SaRulesError, UnreadableFile
 from sa_rules.loading import kind_of, read_yaml, validate_all
 from sa_rules.rules import compile_all, lint_rules
 from sa_rules.ruletests import RuleTestFile
-from sim.families import CHECK_SAMPLES, Family, FamilyFile
 from sim.scenario import ScenarioFile, assemble, geometry_problems, prepare
+from sim.studies.families import CHECK_SAMPLES, Family, FamilyFile
 
 
 def check_file(path: str | Path) -> list[SaRulesError]:

@@ -1,6 +1,6 @@
-"""Hypothesis strategies over the random layouts of the safety fuzzer (:mod:`sim.fuzz`).
+"""Hypothesis strategies over the random layouts of the safety fuzzer (:mod:`sim.studies.fuzz`).
 
-A layout is named by its seed: ``sim.fuzz.make_layout(seed)`` draws it with
+A layout is named by its seed: ``sim.studies.fuzz.make_layout(seed)`` draws it with
 ``numpy.random.default_rng(seed)``, so hypothesis only has to choose (and shrink) integers and a
 failing example prints the seed to replay with ``sa-rules fuzz --layout SEED``.
 """
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from hypothesis import strategies as st
 
-from sim import fuzz
+from sim.studies import fuzz
 
 MAX_SEED = 2**32 - 1
 

@@ -18,8 +18,8 @@ from sa_rules.common import Action, ArmState
 from sa_rules.facts import FIELDS, default_facts
 from sa_rules.rules import load_rules, parse_rules
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
-from sim.families import load_family
 from sim.scenario import load_scenario, parse_scenario, scenario_from_mapping
+from sim.studies.families import load_family
 from sim.trial import run_trial
 
 numba = pytest.importorskip("numba")
@@ -186,7 +186,7 @@ def test_supports_refuses_more_robots_than_its_masks_hold_in_one_line() -> None:
 
 def test_a_cell_the_batch_engine_cannot_run_falls_back_and_says_why_once(capsys) -> None:
     """cell_engine: the scalar engine for a cell the loop refuses, the reason on stderr once."""
-    from sim.campaign import _FELL_BACK, cell_engine
+    from sim.studies.campaign import _FELL_BACK, cell_engine
 
     s = _many_robots()
     r = load_rules(resolve("rules", "independent"))
@@ -418,7 +418,7 @@ def test_engine_batch_without_numba_is_one_line(monkeypatch: pytest.MonkeyPatch)
     res = _cli("trials", "--trials", "1", "--workers", "1", "--engine", "batch")
     assert res.exit_code == 2
     assert res.stderr.splitlines() == [f"error: --engine: {sim.batch.NEEDS_NUMBA}"]
-    from sim.campaign import resolve_engine
+    from sim.studies.campaign import resolve_engine
 
     assert resolve_engine("auto") == "scalar"
 
@@ -445,7 +445,7 @@ def test_tuning_scores_the_same_on_either_engine_and_shares_kernels() -> None:
     engines, and share one compiled kernel: their conditions are the same."""
     import yaml
 
-    from sim import tune as t
+    from sim.studies import tune as t
 
     doc = yaml.safe_load(resolve("rules", "situation_aware").read_text())
     params = t.parse_params(["priority.weights.alpha=0:20"], doc)

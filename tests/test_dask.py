@@ -16,10 +16,10 @@ from test_resume import ARGS, records
 import sim.parallel
 from cli.main import main
 from sa_rules.rules import load_rules
-from sim.campaign import plan, run_jobs
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
 from sim.parallel import imap
 from sim.scenario import load_scenario
+from sim.studies.campaign import plan, run_jobs
 
 
 @pytest.fixture(scope="module")
@@ -113,8 +113,8 @@ def test_bad_address_is_one_line(monkeypatch, address, message):
 
 def test_stress_on_dask_gives_the_local_pool_results(cluster):
     """Layouts, oracle verdicts and every trial equal the pool's; a search reuses one client."""
-    from sim.families import load_family
-    from sim.stress import stream
+    from sim.studies.families import load_family
+    from sim.studies.stress import stream
 
     family = load_family(resolve("families", "crossing"))  # two robots: the cheapest family
     rules = tuple(str(resolve("rules", m)) for m in ("fixed_priority", "situation_aware"))

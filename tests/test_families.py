@@ -15,8 +15,8 @@ from hypothesis import strategies as st
 from cli.main import main
 from sa_rules.geometry import Rect, distance_to_rect, inside
 from sim.catalog import shipped
-from sim.families import RandomSource, _before_zone, _Rand, load_family
 from sim.scenario import parse_scenario
+from sim.studies.families import RandomSource, _before_zone, _Rand, load_family
 
 FAMILIES = sorted(shipped("families"))
 

@@ -28,7 +28,7 @@ from cli.main import main
 from sa_rules.geometry import inside, signed_distance, wrap_angle
 from sa_rules.motion import STOP, Command, Pose
 from sa_rules.safety import Verdict, filter_command
-from sim import fuzz as fz
+from sim.studies import fuzz as fz
 
 TIMEOUT_S = 6.0
 """Short trials for the suite; the tool's campaign uses fz.TIMEOUT_S (20 s)."""

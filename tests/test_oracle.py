@@ -7,8 +7,8 @@ import math
 import pytest
 
 from sim.catalog import resolve
-from sim.oracle import Turn, drive, solve
 from sim.scenario import load_scenario, parse_scenario
+from sim.studies.oracle import Turn, drive, solve
 
 S2 = """\
 name: s2_variant

@@ -6,8 +6,8 @@ import pytest
 
 from sa_rules.rules import load_rules
 from sim.catalog import PAPER_METHODS, PAPER_SCENARIOS, resolve
-from sim.paper import TABLE_I
 from sim.scenario import load_scenario
+from sim.studies.paper import TABLE_I
 from sim.trial import run_trial
 
 SEEDS = [(0, 0), (3, 1), (4, 7)]

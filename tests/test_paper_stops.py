@@ -20,11 +20,11 @@ from sa_rules.motion import STOP, Command
 from sa_rules.perception import perceive
 from sa_rules.rules import load_rules
 from sa_rules.safety import Verdict
-from sim.campaign import aggregate
 from sim.metrics import Metrics
-from sim.paper import TABLE_I
-from sim.results import csv_text
 from sim.scenario import Scenario, load_scenario
+from sim.studies.campaign import aggregate
+from sim.studies.paper import TABLE_I
+from sim.studies.results import csv_text
 from sim.trial import run_trial
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -14,7 +14,7 @@ from PIL import Image, ImageSequence
 
 from cli import pictures
 from cli.main import main
-from sim.campaign import aggregate, plan, run_jobs
+from sim.studies.campaign import aggregate, plan, run_jobs
 from sim.trial import run_trial
 
 ROOT = Path(__file__).parents[1]

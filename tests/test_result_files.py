@@ -14,8 +14,8 @@ from click.testing import CliRunner
 
 from cli.main import main
 from sa_rules.liveness import MAX_LOGGED
-from sim.result_files import Category
-from sim.stress import CATEGORIES
+from sim.studies.result_files import Category
+from sim.studies.stress import CATEGORIES
 
 EXAMPLES = Path(__file__).parents[1] / "scenarios" / "examples"
 ENGINE = ["--engine", "scalar", "--workers", "1"]

@@ -1,4 +1,4 @@
-"""Shrinking a failing layout (sim.shrink): which simpler candidates it tries, which it keeps,
+"""Shrinking a failing layout (sim.studies.shrink): which simpler candidates it tries, which it keeps,
 and where it stops. Real shrinks of small S3 variants under fixed priority (r2 stopped at the
 pallet), and a stand-in for the trial where only the search itself is under test."""
 
@@ -10,9 +10,9 @@ import pytest
 import yaml
 
 from sa_rules.rules import load_rules
-from sim import shrink as shrinking
 from sim.catalog import resolve
-from sim.shrink import failure_of, shrink
+from sim.studies import shrink as shrinking
+from sim.studies.shrink import failure_of, shrink
 
 FIXED = load_rules(resolve("rules", "fixed_priority"))
 S3 = yaml.safe_load(resolve("scenarios", "s3").read_text())

@@ -13,9 +13,9 @@ from cli.main import main
 from sa_rules.rules import load_rules
 from sim.catalog import resolve
 from sim.scenario import load_scenario
-from sim.search import BINS, CrossEntropy, SteeredSource
-from sim.shrink import failure_of, shrink
-from sim.stress import LayoutTask, StressTally, category, run_layout
+from sim.studies.search import BINS, CrossEntropy, SteeredSource
+from sim.studies.shrink import failure_of, shrink
+from sim.studies.stress import LayoutTask, StressTally, category, run_layout
 from sim.trial import run_trial
 
 BASE = {

@@ -9,9 +9,9 @@ from click.testing import CliRunner
 
 from cli.main import main
 from sa_rules.rules import load_rules
-from sim import tune as t
 from sim.catalog import resolve
 from sim.parallel import imap
+from sim.studies import tune as t
 
 PARAMS = ["priority.weights.alpha=0:20", "priority.tie_margin=0:1"]
 

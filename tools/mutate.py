@@ -1,8 +1,8 @@
 """A small deterministic mutation sampler: which small changes to a module do its tests miss?
 
-    python tools/mutate.py sim/shrink.py --tests tests/test_stress.py tests/test_shrink.py \
+    python tools/mutate.py sim/studies/shrink.py --tests tests/test_stress.py tests/test_shrink.py \
         --n 15 --seed 0 [--timeout 300] [--json]
-    python tools/mutate.py sim/shrink.py --list          # every candidate site, no test runs
+    python tools/mutate.py sim/studies/shrink.py --list          # every candidate site, no test runs
 
 The module is parsed with ``ast`` and every candidate site listed, in source order: a
 comparison flipped (``<``/``<=``, ``>``/``>=``, ``==``/``!=``, ``is``/``is not``, ``in``/

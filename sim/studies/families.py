@@ -11,7 +11,7 @@ whitelist of node kinds and functions here: text from a file is never executed.
 Sampling is a pure function of (family, seed, index): every random draw reads one number in
 [0, 1) from a *source*; :class:`RandomSource` takes them from ``numpy.random.default_rng([seed,
 index, attempt])``, so the same sample comes out on any worker, and a search can steer the
-draws by name (:class:`sim.search.CrossEntropy`). A sample that breaks a scenario's geometry
+draws by name (:class:`sim.studies.search.CrossEntropy`). A sample that breaks a scenario's geometry
 rules (a start inside an obstacle, a goal outside the walls, …) or a family ``require`` is
 rejected and drawn again, and the reason is counted, as Scenic's ``require`` does.
 """

@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from sa_rules.rules import RuleSet, load_rules
-from sim.campaign import cell_engine, load_once
-from sim.families import Family, Sample, load_family
-from sim.oracle import solve
 from sim.scenario import Scenario
+from sim.studies.campaign import cell_engine, load_once
+from sim.studies.families import Family, Sample, load_family
+from sim.studies.oracle import solve
 from sim.trial import run_trial
 
 CATEGORIES = ("conflict", "stopped", "deadlock", "too_slow")
@@ -62,14 +62,14 @@ class LayoutTask:
     """A search's bucket probabilities per named draw (None: plain random sampling)."""
     engine: str = "scalar"
     """Or "batch": each trial on the batch engine where it supports the layout (the records
-    are the same; see sim.campaign.resolve_engine)."""
+    are the same; see sim.studies.campaign.resolve_engine)."""
 
 
 def sample_layout(task: LayoutTask) -> Sample:
     family = load_once(task.family, load_family)
     if task.steer is None:
         return family.sample(task.seed, task.index)
-    from sim.search import SteeredSource
+    from sim.studies.search import SteeredSource
 
     return family.sample(
         task.seed, task.index, lambda a: SteeredSource(task.seed, task.index, a, task.steer)
@@ -270,10 +270,10 @@ def stream(
 ) -> Iterator[dict[str, Any]]:
     """The results of layouts 0 … n-1 in index order: from ``done`` (a resumed log) when it
     has them, else run (``on_fresh`` sees each new one first). With ``search`` the layouts are
-    drawn in rounds, each steered by the rounds before it (:mod:`sim.search`). ``engine``:
-    "batch" or "scalar", as sim.campaign.resolve_engine gives it (the results are the same)."""
+    drawn in rounds, each steered by the rounds before it (:mod:`sim.studies.search`). ``engine``:
+    "batch" or "scalar", as sim.studies.campaign.resolve_engine gives it (the results are the same)."""
     from sim.parallel import Workers
-    from sim.search import CrossEntropy
+    from sim.studies.search import CrossEntropy
 
     done = done or {}
     if engine == "batch":

@@ -120,7 +120,9 @@ rules:
     action: proceed
 default_action: yield
 """
-"""The back-off fuzz policy's rule set (not shipped: it lives here, not in rules/)."""
+"""The back-off fuzz policy's rule set (not shipped: it lives here, not in rules/). Its text is
+kept as it was written, the old path of this module included: its sha256 is in every fuzz record,
+so the records digests of earlier runs stay comparable."""
 INVARIANTS = (
     "distance", "obstacle", "wall", "command", "idempotent", "finite", "domain", "pair",
     "determinism",
@@ -366,7 +368,7 @@ def make_layout(layout_seed: int, timeout_s: float = TIMEOUT_S, sites: bool = Fa
 def policy_rules(method: str) -> RuleSet:
     """The rule set of a rule-set policy: a shipped one, or the back-off fuzz rule set."""
     if method == BACK_OFF_FUZZ:
-        return parse_rules(BACK_OFF_FUZZ_RULES, "<sim.fuzz.BACK_OFF_FUZZ_RULES>")
+        return parse_rules(BACK_OFF_FUZZ_RULES, "<sim.studies.fuzz.BACK_OFF_FUZZ_RULES>")
     return load_rules(resolve("rules", method))
 
 

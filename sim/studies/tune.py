@@ -24,10 +24,10 @@ import yaml
 
 from sa_rules.errors import SaRulesError
 from sa_rules.rules import RuleSet, parse_rules
-from sim.campaign import cell_engine
-from sim.oracle import solve
 from sim.scenario import Scenario
-from sim.stress import category
+from sim.studies.campaign import cell_engine
+from sim.studies.oracle import solve
+from sim.studies.stress import category
 from sim.trial import run_trial
 
 BATCH = 8
@@ -120,9 +120,9 @@ class Layout:
 
 @cache
 def _scenario(layout: Layout) -> Scenario:
-    from sim.campaign import load_once
-    from sim.families import load_family
     from sim.scenario import load_scenario
+    from sim.studies.campaign import load_once
+    from sim.studies.families import load_family
 
     if layout.scenario is not None:
         return load_scenario(layout.scenario)
@@ -148,7 +148,7 @@ def _oracle(layout: Layout) -> tuple[bool, float | None]:
 
 def _evaluate(job: tuple[str, Layout, int, str]) -> tuple[bool, float | None]:
     """(passed, efficiency) of one rule text on one layout and trial, on the engine given
-    (batch or scalar, as sim.campaign.resolve_engine gives it: the same record either way)."""
+    (batch or scalar, as sim.studies.campaign.resolve_engine gives it: the same record either way)."""
     text, layout, trial, engine = job
     scenario, rules = _scenario(layout), _ruleset(text)
     run: Callable[[Scenario, RuleSet, int, int], dict[str, Any]] = run_trial

@@ -16,10 +16,10 @@ from typing import Any
 
 from sa_rules.errors import SaRulesError
 from sa_rules.rules import RuleSet
-from sim.families import rounded
-from sim.oracle import solve
 from sim.scenario import scenario_from_mapping
-from sim.stress import category
+from sim.studies.families import rounded
+from sim.studies.oracle import solve
+from sim.studies.stress import category
 from sim.trial import run_trial
 
 MAX_CANDIDATES = 120

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from sa_rules.errors import SaRulesError
-from sim.campaign import aggregate
+from sim.studies.campaign import aggregate
 
 CSV_COLUMNS = [
     "scenario",

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from sim.families import Source
+from sim.studies.families import Source
 
 BINS = 5
 SMOOTHING = 0.5

@@ -1,8 +1,8 @@
 """Typed models of the result files that ``sa-rules trials --out`` and ``sa-rules stress --out``
 write, and the JSON Schema ``sa-rules schema results`` prints from them.
 
-The commands build their documents as plain dicts (:func:`sim.results.document`,
-:func:`sim.trial.run_trial`, :func:`sim.stress.run_layout`, :class:`sim.stress.StressTally`);
+The commands build their documents as plain dicts (:func:`sim.studies.results.document`,
+:func:`sim.trial.run_trial`, :func:`sim.studies.stress.run_layout`, :class:`sim.studies.stress.StressTally`);
 these models describe those dicts, key for key, and forbid any other key, so a file that
 validates has exactly the fields documented here. The metric definitions are those of
 :mod:`sim.metrics`.
@@ -19,7 +19,7 @@ from sa_rules.common import Action
 DRAFT = "https://json-schema.org/draft/2020-12/schema"
 
 Category = Literal["pass", "conflict", "stopped", "deadlock", "too_slow"]
-"""A stress trial's outcome (:func:`sim.stress.category`)."""
+"""A stress trial's outcome (:func:`sim.studies.stress.category`)."""
 
 
 class _Strict(BaseModel):
