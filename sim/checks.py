@@ -71,7 +71,9 @@ def site_problems(spec: ScenarioFile, doc) -> list[SaRulesError]:
     try:
         spec, occupancy = prepare(spec, doc)
     except SaRulesError as exc:
-        if exc.file != doc.file:  # the map cannot be read: as a file that cannot be
+        if (
+            exc.file != doc.file or exc.field == "map"
+        ):  # the map cannot be read: as a file that cannot be
             raise UnreadableFile(
                 exc.message, file=exc.file, line=exc.line, field=exc.field
             ) from None

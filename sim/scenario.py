@@ -9,7 +9,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
 
 from sa_rules.common import ArmState
-from sa_rules.errors import SaRulesError, did_you_mean
+from sa_rules.errors import SaRulesError, UnreadableFile, did_you_mean
 from sa_rules.geometry import (
     Rect,
     distance_to_polyline,
@@ -304,7 +304,13 @@ def prepare(spec: ScenarioFile, doc: Located) -> tuple[ScenarioFile, OccupancyMa
             if spec.zones is not None else "missing: give zone (one shared zone) or zones (a list)")  # fmt: skip
     occupancy = None
     if spec.map is not None:
-        occupancy = load_map(_relative(doc.file, spec.map))
+        path = _relative(doc.file, spec.map)
+        try:
+            occupancy = load_map(path)
+        except UnreadableFile as exc:
+            if exc.file != str(path):  # the map's image: its YAML's field names it
+                raise
+            raise doc.error(("map",), f"cannot read the map {spec.map}: {exc.message}") from None
         if "workspace" not in spec.model_fields_set:
             b = occupancy.bounds
             spec = spec.model_copy(

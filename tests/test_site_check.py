@@ -159,3 +159,16 @@ def test_a_goal_or_waypoint_in_an_occupied_cell_is_one_line_and_exit_2(here, old
         len(lines) == 1
         and f": {field}: lies in an occupied (or unknown) cell of the map" in lines[0]
     )
+
+
+def test_a_map_file_that_is_not_there_names_the_scenario_s_map_field(here):
+    text = SCENARIO.format(map="elsewhere.yaml")
+    write_site(here, scenario=text)
+    res = CliRunner().invoke(main, COMMANDS["run"])
+    assert res.exit_code == 2
+    (line,) = res.output.strip().splitlines()
+    assert line.startswith("error: site.yaml:") and line.endswith(
+        ": map: cannot read the map elsewhere.yaml: file not found"
+    )
+    res = CliRunner().invoke(main, ["check", "site.yaml"])
+    assert res.exit_code == 2 and res.stdout == ""
