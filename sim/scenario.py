@@ -391,10 +391,10 @@ def _site_waiting(
     """Per robot, per zone its default route enters: where it waits for that zone. Given
     (``waiting_points``, or ``waiting_point`` with one zone), or else the point of its route
     before the zone within its approach distance, nearest the zone, that is outside every
-    zone, clear of the obstacles by
-    the footprint, and d_min from every other robot's route through that zone from where that
-    route enters it on (a robot coming up behind queues behind it; none such: the robot stands
-    where it decides to wait)."""
+    zone, clear of the obstacles by the footprint, d_min from every other robot's route through
+    that zone from where that route enters it on (a robot coming up behind queues behind it),
+    and d_min from the waiting points of that zone chosen before it, robot by robot in order
+    (none such: the robot stands where it decides to wait)."""
     zones = spec.zone_list
     routes = {r.id: [(r.start.x_m, r.start.y_m), *r.default_path] for r in spec.robots}
     through = {
@@ -403,6 +403,7 @@ def _site_waiting(
     }
     boxes = [o.inflated(spec.footprint_radius_m) for o in obstacle_rects(spec, occupancy)]
     rects = [z.rect for _, z in zones]
+    taken: dict[str, list[Point]] = {zid: [] for zid, _ in zones}  # the points chosen so far
     out: dict[str, dict[str, Point]] = {}
     for r in spec.robots:
         mine: dict[str, Point] = {}
@@ -414,13 +415,16 @@ def _site_waiting(
                 given = r.waiting_point
             if given is not None:
                 mine[zid] = (float(given[0]), float(given[1]))
+                taken[zid].append(mine[zid])
                 continue
             others = [_from_entry(routes[o], z.rect) for o in through[zid] if o != r.id]
             point = _hold_before(
-                routes[r.id], z.rect, others, rects, boxes, spec.d_min_m, z.approach_m
-            )
+                routes[r.id], z.rect, others, rects, boxes, spec.d_min_m, z.approach_m,
+                taken[zid],
+            )  # fmt: skip
             if point is not None:
                 mine[zid] = point
+                taken[zid].append(point)
         out[r.id] = mine
     return out
 
@@ -437,7 +441,7 @@ def _from_entry(route: list[Point], zone: Rect) -> list[Point]:
     return out
 
 
-def _hold_before(route, zone, others, rects, boxes, d_min, approach_m) -> Point | None:
+def _hold_before(route, zone, others, rects, boxes, d_min, approach_m, taken=()) -> Point | None:
     """Walking back along ``route`` from where it first enters ``zone``, within its approach
     distance (a robot farther away is not approaching it, and would never be admitted): the
     first point outside every zone and obstacle, d_min from each route of ``others``."""
@@ -453,6 +457,7 @@ def _hold_before(route, zone, others, rects, boxes, d_min, approach_m) -> Point 
             not any(inside(x, y, z) for z in rects)
             and not any(inside(x, y, b) for b in boxes)
             and all(distance_to_polyline(x, y, o) >= d_min for o in others)
+            and all(math.hypot(x - tx, y - ty) >= d_min for tx, ty in taken)
         ):
             return (round(x, 6), round(y, 6))
         s -= HOLD_STEP_M

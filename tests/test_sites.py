@@ -297,3 +297,31 @@ def test_the_wait_for_graph_spans_zones():
     assert ev["a"].decision.rule == "wait-for-priority-robot"
     assert ev["a"].held_by == ("b",)
     assert ev["a"].facts["self.zone.exit_clear"] is False
+
+
+def test_two_robots_are_not_given_one_waiting_point():
+    """Both from the west, both for `door`: the first gets the point before the zone, the
+    second none within d_min of it."""
+    text = """
+name: two_from_one_side
+title: two robots for one door from one side
+timeout_s: 60
+d_min_m: 0.5
+horizon_s: 1.5
+workspace: {x_m: [0.0, 8.0], y_m: [0.0, 4.0]}
+zones:
+  - {id: door, center: [4.0, 2.0], length_m: 0.8, width_m: 1.0, approach_m: 1.0}
+robots:
+  - id: a
+    start: {x_m: 1.5, y_m: 0.7, heading_deg: 45}
+    goal: [6.0, 1.0]
+    waypoints: [[3.0, 2.0], [5.0, 2.0], [6.0, 1.0]]
+  - id: b
+    start: {x_m: 1.4, y_m: 1.9, heading_deg: 0}
+    goal: [6.0, 3.0]
+    waypoints: [[3.0, 2.0], [5.0, 2.0], [6.0, 3.0]]
+"""
+    w = parse_scenario(text, "two.yaml").waiting
+    points = [p["door"] for p in w.values() if "door" in p]
+    assert points
+    assert all(math.dist(p, q) >= 0.5 for p in points for q in points if p is not q)
