@@ -370,14 +370,7 @@ def context(
     elif queue or not two:
         # (loops, not comprehensions: a comprehension is a call, and these are of a robot or two)
         by_rank = rank.__getitem__
-        parked = state.obstacles.parked_in_way
-        for r, way in parked.items():
-            lets_pass = []
-            for o in way:
-                if not (r in parked.get(o, ()) and rank[r] < rank[o]):
-                    lets_pass.append(o)
-            if lets_pass:
-                defers[r] = lets_pass
+        defers = _defers(state, rank)
         inside = z.inside
         inside = sorted(inside, key=by_rank) if len(inside) > 1 else list(inside)
         waiting = []
@@ -428,8 +421,11 @@ def _defers(state: SituationState, rank: dict[str, int]) -> dict[str, list[str]]
     """Per robot: the robots it lets pass first (see RouteFacts.goal_in_way)."""
     parked = state.obstacles.parked_in_way
     defers = {}
-    for r, way in parked.items():
-        lets_pass = [o for o in way if not (r in parked.get(o, ()) and rank[r] < rank[o])]
+    for r, way in parked.items():  # (loops, not comprehensions: each is a call)
+        lets_pass = []
+        for o in way:
+            if not (r in parked.get(o, ()) and rank[r] < rank[o]):
+                lets_pass.append(o)
         if lets_pass:
             defers[r] = lets_pass
     return defers

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from sa_rules.geometry import (
+    Rect,
     distance_to_polyline,
     distance_to_rect,
     inside,
@@ -75,17 +76,7 @@ def perceive(
         # the zone, the ones the queue can hold back for it
         reach = site.d_min_m + PARKING_MARGIN_M
         for rid in approaching:  # (each one driving, in the robots' order)
-            gx, gy = by_id[rid].goal
-            goal_in_zone = inside(gx, gy, zone)
-            way = [
-                o
-                for o in driving
-                if o != rid
-                and (
-                    (goal_in_zone and o in on_route)
-                    or distance_to_polyline(gx, gy, routes[o]) < reach
-                )
-            ]
+            way = _in_way(rid, by_id[rid].goal, zone, on_route, driving, routes, reach)
             if way:
                 parked[rid] = way
     return SituationState.build(
@@ -111,6 +102,27 @@ def perceive(
             "chains": None,
         }
     )
+
+
+def _in_way(
+    rid: str,
+    goal: tuple[float, float],
+    zone: Rect,
+    on_route: list[str],
+    driving: list[str],
+    routes: dict[str, list[tuple[float, float]]],
+    reach: float,
+) -> list[str]:
+    """The robots still driving that ``rid``, parked at ``goal``, would be in the way of: its
+    goal inside the zone their route enters, or within ``reach`` of their route."""
+    gx, gy = goal
+    goal_in_zone = inside(gx, gy, zone)
+    return [
+        o
+        for o in driving
+        if o != rid
+        and ((goal_in_zone and o in on_route) or distance_to_polyline(gx, gy, routes[o]) < reach)
+    ]
 
 
 def _perceive_site(
@@ -187,17 +199,8 @@ def _perceive_site(
         rects = {z.id: z.rect for z in zones}
         for zid, queue in approaching.items():
             for rid in queue:
-                gx, gy = by_id[rid].goal
-                goal_in_zone = inside(gx, gy, rects[zid])
-                way = [
-                    o
-                    for o in driving
-                    if o != rid
-                    and (
-                        (goal_in_zone and o in on_route[zid])
-                        or distance_to_polyline(gx, gy, routes[o]) < reach
-                    )
-                ]
+                goal = by_id[rid].goal
+                way = _in_way(rid, goal, rects[zid], on_route[zid], driving, routes, reach)
                 if way:
                     parked[rid] = way
         parked = {rid: parked[rid] for rid in by_id if rid in parked}  # in the robots' order

@@ -235,11 +235,8 @@ class Body:
 
     def _in_zone(self, pose: Pose) -> bool:
         """Inside the shared zone (of several: any)."""
-        site = self.site
-        assert site is not None
-        if site.multi_zone:
-            return site.zone_at(pose.x, pose.y) >= 0
-        return inside(pose.x, pose.y, site.zone)
+        assert self.site is not None
+        return self.site.zone_at(pose.x, pose.y) >= 0
 
     def _backing_off(self, free: Callable[[Pose, Command], bool] | None = None) -> Command:
         """Back or ahead at full speed, whichever leads away from ``self.away`` (the points of
@@ -296,10 +293,8 @@ class Body:
         nx, ny, _ = step(pose, cmd, site.dt_s)
         if site.free_space is not None and not inside(nx, ny, site.free_space):
             return False
-        if site.multi_zone:
-            k = site.zone_at(nx, ny)
-            return k < 0 or k == site.zone_at(pose.x, pose.y)
-        return not inside(nx, ny, site.zone) or inside(pose.x, pose.y, site.zone)
+        k = site.zone_at(nx, ny)  # (of several zones: no step into another than its own)
+        return k < 0 or k == site.zone_at(pose.x, pose.y)
 
     def _planned_path(self) -> list[tuple[float, float]] | None:
         """The planned detour's waypoints, planned again from here if the robot has moved

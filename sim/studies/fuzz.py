@@ -263,7 +263,7 @@ def _draw_layout(
     }
 
 
-def _site_of(rng: np.random.Generator, doc: dict[str, Any]) -> dict[str, Any]:
+def _as_site(rng: np.random.Generator, doc: dict[str, Any]) -> dict[str, Any]:
     """A site from a drawn layout (``--sites``): its zone and one or two more (one of them, now
     and then, touching it: a chain), some routes through the extra zones too, waiting points
     per zone or none (computed), and now and then a Nav2-like occupancy grid (``_grid``: blocks
@@ -349,7 +349,7 @@ def layout_doc(
     for attempt in range(1, LAYOUT_ATTEMPTS + 1):
         doc = _draw_layout(rng, name, timeout_s, n)
         if sites:
-            doc = _site_of(rng, doc)
+            doc = _as_site(rng, doc)
         if not layout_problems(doc):
             return json.dumps(doc), attempt
     raise RuntimeError(f"no valid layout for seed {layout_seed} in {LAYOUT_ATTEMPTS} attempts")
