@@ -20,6 +20,7 @@ from cli.options import (
     output_path,
     pool_options,
 )
+from cli.shift import shift
 from sa_rules.errors import SaRulesError
 
 
@@ -609,5 +610,6 @@ for command in (
     ros.replay,
     ros.bridge,
     verify.verify,
+    shift,
 ):
     main.add_command(command)

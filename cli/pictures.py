@@ -710,3 +710,66 @@ def save_png(fig: Figure, path: Path) -> None:
         Path(tmp).write_bytes(buf.getvalue())
 
     _atomic(path, write)
+
+
+def shift_curve(entries: list[dict[str, Any]], path: Path) -> None:
+    """Tasks per hour against fleet size, one line per rule set; hollow markers: entries with
+    zone conflicts or collisions."""
+    fig = Figure(figsize=(6.4, 4.2), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    names = list(dict.fromkeys(e["rules"] for e in entries))
+    for name in names:
+        mine = sorted((e for e in entries if e["rules"] == name), key=lambda e: e["robots"])
+        xs = [e["robots"] for e in mine]
+        (line,) = ax.plot(xs, [e["tasks_per_hour"] for e in mine], marker="o", label=name)
+        bad = [e for e in mine if e["conflicts"] or e["collisions"]]
+        if bad:
+            ax.plot(
+                [e["robots"] for e in bad], [e["tasks_per_hour"] for e in bad], ls="none",
+                marker="o", mfc="white", mec=line.get_color(), ms=9,
+            )  # fmt: skip
+    first = entries[0]
+    ax.set_xlabel("robots")
+    ax.set_ylabel("tasks per hour")
+    ax.set_xticks(sorted({e["robots"] for e in entries}))
+    ax.set_ylim(bottom=0)
+    ax.set_title(f"{first['site']}: {first['hours']:g} h shifts, {len(first['seeds'])} seed(s)")
+    ax.grid(alpha=0.3)
+    ax.legend(title="hollow: conflicts or collisions", fontsize=8, title_fontsize=8)
+    fig.tight_layout()
+    save_png(fig, path)
+
+
+def shift_heatmap(entries: list[dict[str, Any]], scenario: Scenario, path: Path) -> None:
+    """Where the robots of the largest fleet waited (a wait, or a yield on the way), summed over
+    the seeds, one panel per rule set, over the site's layout."""
+    n = max(e["robots"] for e in entries)
+    mine = [e for e in entries if e["robots"] == n]
+    ws = scenario.spec.workspace.rect
+    aspect = (ws.ymax - ws.ymin) / (ws.xmax - ws.xmin)
+    fig = Figure(figsize=(4.2 * len(mine), 4.2 * aspect + 0.8), dpi=100)
+    FigureCanvasAgg(fig)
+    for k, e in enumerate(mine):
+        ax = fig.add_subplot(1, len(mine), k + 1)
+        draw_layout(ax, scenario, labels=False)
+        first = e["shifts"][0]
+        cell, (x0, y0) = first["heat_cell_m"], first["heat_origin"]
+        shape = (math.ceil((ws.ymax - ws.ymin) / cell), math.ceil((ws.xmax - ws.xmin) / cell))
+        grid = np.zeros(shape)
+        for rec in e["shifts"]:
+            for j, i, ticks in rec["heat"]:
+                grid[j, i] += ticks * scenario.spec.dt_s
+        masked = np.ma.masked_where(grid <= 0, grid)
+        im = ax.imshow(
+            masked, origin="lower", extent=(x0, x0 + shape[1] * cell, y0, y0 + shape[0] * cell),
+            cmap="magma_r", alpha=0.85, zorder=3, interpolation="nearest",
+        )  # fmt: skip
+        fig.colorbar(im, ax=ax, shrink=0.7, label="robot-seconds waiting")
+        ax.set_xlim(ws.xmin, ws.xmax)
+        ax.set_ylim(ws.ymin, ws.ymax)
+        ax.set_aspect("equal")
+        ax.set_title(f"{e['rules']}: {e['tasks_per_hour']:.0f} tasks/h", fontsize=9)
+    fig.suptitle(f"{scenario.name}: where {n} robots waited ({mine[0]['hours']:g} h)", fontsize=10)
+    fig.tight_layout()
+    save_png(fig, path)

@@ -170,6 +170,13 @@ class Coordinator:
             members = tuple(r for r in self.ids if any(k[0] == r for k in remaining))
             self.stalled = self._open("no progress", members, (self.progress_tick + n) * self.dt)
 
+    def restart(self, rid: str, tick: int) -> None:
+        """Robot ``rid`` starts a new route after ``tick`` ticks (a shift's next leg): its
+        progress is measured on the new one, and the new start counts as progress."""
+        for key in [k for k in self.best if k[0] == rid]:
+            del self.best[key]
+        self.progress_tick = max(self.progress_tick, tick)
+
     def decide(
         self,
         t_s: float,

@@ -15,7 +15,11 @@ def shipped(kind: str) -> dict[str, Path]:
     """``{'s1_loaded_priority': path, ...}`` for kind ``'scenarios'``, ``'rules'``,
     ``'families'`` (scenario families, in ``scenarios/families/``) or ``'properties'``
     (properties files for ``verify``, in ``rules/properties/``)."""
-    sub = {"families": ("scenarios", "families"), "properties": ("rules", "properties")}
+    sub = {
+        "families": ("scenarios", "families"),
+        "sites": ("scenarios", "sites"),
+        "properties": ("rules", "properties"),
+    }
     root = files(sub[kind][0]).joinpath(sub[kind][1]) if kind in sub else files(kind)
     return {
         p.name[: -len(".yaml")]: Path(str(p))
@@ -42,6 +46,7 @@ def resolve(kind: str, name: str, field: str | None = None) -> Path:
         "scenarios": "scenario",
         "rules": "rule set",
         "families": "family",
+        "sites": "site",
         "properties": "properties file",
     }[kind]
     if len(matches) > 1:

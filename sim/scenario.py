@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import Literal
 
@@ -24,6 +25,7 @@ from sa_rules.perception import PARKING_MARGIN_M
 from sa_rules.site_map import OccupancyMap, load_map
 from sa_rules.state import Site, SiteZone
 from sa_rules.text import Description, RobotId, ScenarioName, Title, ZoneId
+from sim.stations import Depot, Lanes, Station, Tasks, depot_id, robot_id
 
 Point = tuple[float, float]
 
@@ -203,7 +205,25 @@ class ScenarioFile(_Strict):
         "workspace is given.",
     )
     obstacles: list[Box] = []
-    robots: list[RobotSpec] = Field(min_length=2)
+    robots: list[RobotSpec] = Field(
+        [],
+        description="The robots of a trial, at least two. A shift site gives depots instead "
+        "(its fleet is drawn from them).",
+    )
+    stations: list[Station] = Field(
+        [], description="A shift site's stations: where the arms sense, pick and place."
+    )
+    depots: list[Depot] = Field(
+        [],
+        description="A shift site's depots: robot rK starts at the K-th and rests there "
+        "while it has no task (as many as the largest fleet).",
+    )
+    lanes: Lanes | None = Field(
+        None,
+        description="The routes' graph of a shift site (none: each leg is planned around the "
+        "obstacles, or straight).",
+    )
+    tasks: Tasks | None = Field(None, description="A shift site's task stream.")
 
     @property
     def zone_list(self) -> list[tuple[str, Zone]]:
@@ -286,13 +306,45 @@ def scenario_from_mapping(data: dict, file: str) -> Scenario:
     return _build(Located(data, {}, file, ""))
 
 
-def _build(doc: Located) -> Scenario:
+def load_site(path: str | Path, fleet: int) -> Scenario:
+    """Load a shift site with a fleet of ``fleet`` robots at its first depots."""
+    return _build(read_yaml(path), fleet)
+
+
+def _build(doc: Located, fleet: int | None = None) -> Scenario:
     expect_kind(doc, "scenario")
     spec, occupancy = prepare(validate(ScenarioFile, doc), doc)
+    if fleet is not None:
+        spec = with_fleet(spec, doc, fleet)
+    elif len(spec.robots) < 2:
+        shift = " (a shift site: run it with sa-rules shift)" if spec.depots else ""
+        raise doc.error(("robots",), f"give at least 2 robots{shift} (got {len(spec.robots)})")
     problems = geometry_problems(spec, doc, occupancy)
     if problems:
         raise problems[0]
     return assemble(spec, doc, occupancy, doc.file, doc.sha256)
+
+
+def with_fleet(spec: ScenarioFile, doc: Located, n: int) -> ScenarioFile:
+    """The site's spec with a fleet of ``n`` robots, ``rK`` standing at the K-th depot (its
+    start and, until it has a task, its goal)."""
+    if not spec.depots:
+        raise doc.error(("depots",), "a shift needs depots: where each robot starts and rests")
+    if not 1 <= n <= len(spec.depots):
+        raise doc.error(
+            ("depots",),
+            f"a fleet of {n} robots needs {n} depots (the site has {len(spec.depots)})",
+        )
+    robots = [
+        RobotSpec(
+            id=robot_id(k),
+            start=StartPose(x_m=d.at[0], y_m=d.at[1], heading_deg=d.heading_deg),
+            goal=d.at,
+            waypoints=[d.at],
+        )
+        for k, d in enumerate(spec.depots[:n])
+    ]
+    return spec.model_copy(update={"robots": robots})
 
 
 def prepare(spec: ScenarioFile, doc: Located) -> tuple[ScenarioFile, OccupancyMap | None]:
@@ -584,6 +636,7 @@ def geometry_problems(
                         f"lies inside obstacles[{k}] inflated by the footprint (got {list(r.goal)})",
                     )
                 )
+    problems.extend(_station_problems(spec, doc, in_ws, boxes, occupancy))
     for i, a in enumerate(spec.robots):
         for j in range(i):
             b = spec.robots[j]
@@ -663,3 +716,104 @@ def _map_problems(
                 )
             )
     return problems
+
+
+def _station_problems(
+    spec: ScenarioFile,
+    doc: Located,
+    in_ws: Callable[[tuple, Point], None],
+    boxes: list[Rect],
+    occupancy: OccupancyMap | None,
+) -> list[SaRulesError]:
+    """A station or depot off the free floor, an id used twice, a lane or task naming no
+    station (or the wrong kind of one). A station inside a shared zone is allowed: a robot
+    working there holds the zone."""
+    problems: list[SaRulesError] = []
+    places: list[tuple[Path_, Point]] = [
+        *((("stations", k, "at"), s.at) for k, s in enumerate(spec.stations)),
+        *((("depots", k, "at"), d.at) for k, d in enumerate(spec.depots)),
+    ]
+    for where, p in places:
+        in_ws(where, p)
+        for k, box in enumerate(boxes):
+            if inside(*p, box):
+                problems.append(
+                    doc.error(
+                        where,
+                        f"lies inside obstacles[{k}] inflated by the footprint (got {list(p)})",
+                    )
+                )
+        if occupancy is not None and occupancy.clearance_m(*p) < spec.footprint_radius_m:
+            what = "in" if occupancy.occupied_at(*p) else "within the footprint of"
+            problems.append(
+                doc.error(
+                    where, f"lies {what} an occupied (or unknown) cell of the map (got {list(p)})"
+                )
+            )
+    phase: dict[str, str] = {}
+    for k, s in enumerate(spec.stations):
+        if s.id in phase:
+            problems.append(doc.error(("stations", k, "id"), f"duplicate station id '{s.id}'"))
+        phase.setdefault(s.id, s.phase)
+    nodes = set(phase) | {depot_id(k) for k in range(len(spec.depots))}
+    if spec.lanes is not None:
+        for nid in spec.lanes.nodes:
+            if nid in nodes:
+                problems.append(
+                    doc.error(("lanes", "nodes", nid), f"'{nid}' is a station or depot already")
+                )
+        nodes |= set(spec.lanes.nodes)
+        for key in ("edges", "two_way"):
+            for k, edge in enumerate(getattr(spec.lanes, key)):
+                for end in edge:
+                    if end not in nodes:
+                        problems.append(
+                            doc.error(
+                                ("lanes", key, k),
+                                f"no node, station or depot has id '{end}'"
+                                f"{did_you_mean(end, sorted(nodes))}",
+                            )
+                        )
+
+    def station(where: Path_, sid: str, want: str | None = None) -> None:
+        if sid not in phase:
+            problems.append(
+                doc.error(where, f"no station has id '{sid}'{did_you_mean(sid, sorted(phase))}")
+            )
+        elif want is not None and phase[sid] != want:
+            problems.append(
+                doc.error(where, f"station '{sid}' is a {phase[sid]} station, not a {want} one")
+            )
+
+    tasks = spec.tasks
+    if tasks is not None and not spec.stations:
+        problems.append(doc.error(("tasks",), "tasks need stations: give stations"))
+    elif tasks is not None and tasks.generator is not None:
+        g = tasks.generator
+        for key, want in (("picks", "pick"), ("places", "place"), ("via", "sensing")):
+            for k, sid in enumerate(getattr(g, key)):
+                station(("tasks", "generator", key, k), sid, want)
+        for key, want in (("picks", "pick"), ("places", "place")):
+            if not getattr(g, key) and want not in phase.values():
+                problems.append(
+                    doc.error(("tasks", "generator"), f"the generator needs a {want} station")
+                )
+    elif tasks is not None and tasks.fixed is not None:
+        for rid, visits in tasks.fixed.items():
+            number = _robot_number(rid)
+            if number is None or number > len(spec.depots):
+                problems.append(
+                    doc.error(
+                        ("tasks", "fixed", rid),
+                        f"no robot '{rid}': the fleet's robots are r1 to r{len(spec.depots)}",
+                    )
+                )
+            for t, visit in enumerate(visits):
+                for v, sid in enumerate(visit):
+                    station(("tasks", "fixed", rid, t, v), sid)
+    return problems
+
+
+def _robot_number(rid: str) -> int | None:
+    """K of a fleet robot's id rK, or None."""
+    return int(rid[1:]) if rid[:1] == "r" and rid[1:].isdigit() and rid[1] != "0" else None

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -53,7 +53,7 @@ class Tick:
 
 def control(
     coordinator: Coordinator,
-    bodies: list[Body],
+    bodies: Sequence[Body],
     t_s: float,
     observations: list[RobotObservation] | None = None,
     *,

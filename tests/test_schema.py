@@ -29,7 +29,7 @@ def test_committed_schema_is_current(kind, file):
     assert json.loads(res.output) == json.loads((ROOT / "schemas" / file).read_text())
 
 
-@pytest.mark.parametrize("folder", ["rules", "scenarios", "scenarios/families"])
+@pytest.mark.parametrize("folder", ["rules", "scenarios", "scenarios/families", "scenarios/sites"])
 def test_shipped_files_point_editors_at_the_schema(folder):
     """Every shipped YAML file starts with the yaml-language-server schema line."""
     up = "../" * len(Path(folder).parts)

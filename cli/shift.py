@@ -1,0 +1,254 @@
+"""``sa-rules shift``: a site's fleet working task after task for simulated hours."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from cli.options import distinct, open_rules, output_path
+from sa_rules.errors import SaRulesError
+
+DEFAULT_RULES = ("independent", "fixed_priority", "situation_aware")
+
+
+def _fleets(ctx, param, value: str) -> list[int]:
+    try:
+        sizes = [int(v) for v in value.split(",") if v.strip()]
+    except ValueError:
+        raise click.BadParameter(
+            f"expected fleet sizes such as 2 or 2,4,8 (got '{value}')"
+        ) from None
+    if not sizes or any(n < 1 for n in sizes):
+        raise click.BadParameter(f"expected fleet sizes of at least 1 robot (got '{value}')")
+    return sorted(set(sizes))
+
+
+@click.command("shift")
+@click.argument("site")
+@click.option(
+    "--rules",
+    "-r",
+    "rules",
+    multiple=True,
+    metavar="METHOD",
+    help="Rule set (repeatable): shipped name or path. Default: the paper's three.",
+)
+@click.option(
+    "--hours",
+    default=8.0,
+    show_default=True,
+    type=click.FloatRange(min=0.0, min_open=True),
+    help="Simulated hours per shift.",
+)
+@click.option(
+    "--robots",
+    "fleets",
+    default="2",
+    show_default=True,
+    callback=_fleets,
+    metavar="N[,N...]",
+    help="Fleet size, or sizes to sweep (robot rK starts at the site's K-th depot).",
+)
+@click.option(
+    "--seed", default=0, show_default=True, type=click.IntRange(min=0), help="First seed."
+)
+@click.option(
+    "--seeds",
+    default=1,
+    show_default=True,
+    type=click.IntRange(min=1),
+    help="How many seeds (seed, seed+1, ...) each cell runs.",
+)
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="Write the entries to FILE.json; the shifts' log (FILE.jsonl) beside it makes a killed run resumable.",
+)
+@click.option(
+    "--curve",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="Plot tasks per hour against fleet size, per rule set (PNG).",
+)
+@click.option(
+    "--heatmap",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="Plot where robots waited, per rule set, for the largest fleet (PNG).",
+)
+@click.option(
+    "--engine",
+    type=click.Choice(["auto", "batch", "scalar"]),
+    default="auto",
+    show_default=True,
+    help="Shifts run on the scalar engine (the batch engine does not run them yet): auto says so once; batch refuses.",
+)
+def shift(site, rules, hours, fleets, seed, seeds, out, curve, heatmap, engine) -> None:
+    """Run SITE's fleet through a shift of tasks, per rule set, and summarise it.
+
+    SITE is a shift site (shipped: lab, warehouse; or a path): a scenario with stations,
+    depots and tasks. Each robot drives to its task's stations; at each its arm works
+    (arm state sensing: whether the base holds is the rule set's call) for the station's
+    dwell; it carries its load (loaded_transport) from pick to place. Reported per rule set
+    and fleet size, over the seeds: tasks completed and per hour, utilisation, per-zone
+    waiting (mean, p95, max), zone conflicts, collisions, d_min breaches, safety stops and
+    deadlocks per hour, and arm violations (ticks the base moved while its arm worked).
+    """
+    from rich.console import Console
+
+    from sim.catalog import resolve
+    from sim.scenario import load_site
+    from sim.studies.shifts import ShiftLog
+
+    out = output_path(out, (".json",), "--out")
+    curve = output_path(curve, (".png",), "--curve")
+    heatmap = output_path(heatmap, (".png",), "--heatmap")
+    if curve is not None and len(fleets) < 2:
+        raise SaRulesError("needs at least two fleet sizes (--robots 2,4,8)", field="--curve")
+    if engine == "batch":
+        raise SaRulesError(
+            "the batch engine does not run shifts yet (task legs, arm work); use --engine scalar",
+            field="--engine",
+        )
+    path = resolve("sites", site)
+    scenario = load_site(path, max(fleets))  # every problem of the file, at the largest fleet
+    rss = distinct([open_rules(r) for r in rules or DEFAULT_RULES], "rule set")
+    if engine == "auto":
+        click.echo(
+            "shifts run on the scalar engine (the batch engine does not run task legs yet)",
+            err=True,
+        )
+    sites = {max(fleets): scenario}
+
+    def site_of(n: int):
+        if n not in sites:
+            sites[n] = load_site(path, n)
+        return sites[n]
+
+    log = None
+    if out is not None:
+        header = {
+            "site": scenario.name,
+            "site_sha256": scenario.sha256,
+            "rules": {r.name: r.sha256 for r in rss},
+            "hours": hours,
+        }
+        log = ShiftLog(out.with_suffix(".jsonl"), header)
+    n_ticks = round(hours * 3600.0 / scenario.spec.dt_s)
+    total = n_ticks * len(fleets) * len(rss) * seeds
+    entries = _run(
+        site_of, rss, fleets, list(range(seed, seed + seeds)), hours, log, total, n_ticks
+    )
+    console = Console()
+    _print(console, entries, fleets, [r.name for r in rss])
+    if out is not None:
+        tmp = out.with_name(out.name + ".tmp")
+        tmp.write_text(
+            json.dumps({"site": scenario.name, "hours": hours, "entries": entries}, indent=1) + "\n"
+        )
+        tmp.replace(out)
+        click.echo(f"wrote {out} (log: {out.with_suffix('.jsonl')})", err=True)
+    if curve is not None or heatmap is not None:
+        from cli.pictures import shift_curve, shift_heatmap
+
+        if curve is not None:
+            shift_curve(entries, curve)
+            click.echo(f"wrote {curve}", err=True)
+        if heatmap is not None:
+            shift_heatmap(entries, site_of(max(fleets)), heatmap)
+            click.echo(f"wrote {heatmap}", err=True)
+
+
+def _run(site_of, rss, fleets, seeds, hours, log, total, n_ticks):
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from sim.studies.shifts import campaign
+
+    console = Console(stderr=True)
+    bar = Progress(
+        TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.fields[hours]} h simulated, {task.fields[tasks]} tasks"), TimeElapsedColumn(),
+        console=console, transient=True, disable=not console.is_terminal,
+    )  # fmt: skip
+    entries = []
+    done_ticks = [0]
+    with bar:
+        job = bar.add_task("shifts", total=total, hours="0.0", tasks=0)
+
+        def progress(ticks: int, tasks: int) -> None:
+            done_ticks[0] += ticks
+            bar.update(
+                job, advance=ticks, hours=f"{done_ticks[0] * hours / n_ticks:.1f}", tasks=tasks
+            )
+
+        for entry in campaign(site_of, rss, fleets, seeds, hours, log, progress):
+            entries.append(entry)
+    return entries
+
+
+def _print(console, entries, fleets, names) -> None:
+    from rich.table import Table
+
+    from sim.studies.shifts import saturation
+
+    by = {(e["robots"], e["rules"]): e for e in entries}
+    for n in fleets:
+        first = by[(n, names[0])]
+        t = Table(
+            title=f"{first['site']}: {n} robots, {first['hours']:g} h × {len(first['seeds'])} seed(s)"
+        )
+        t.add_column("")
+        for name in names:
+            t.add_column(name, justify="right")
+        rows = [
+            ("tasks completed", lambda e: str(e["tasks_completed"])),
+            ("tasks per hour", lambda e: f"{e['tasks_per_hour']:.1f}"),
+            ("utilisation", lambda e: f"{100 * e['utilisation']:.0f} %"),
+            ("zone conflicts", lambda e: str(e["conflicts"])),
+            ("collisions", lambda e: str(e["collisions"])),
+            ("d_min breaches", lambda e: str(e["d_min_breaches"])),
+            ("min distance (m)", lambda e: f"{e['min_distance_m']:.2f}"),
+            ("safety stops / h", lambda e: f"{e['safety_stops_per_hour']:.1f}"),
+            ("deadlocks / h", lambda e: f"{e['deadlocks_per_hour']:.1f}"),
+            ("unresolved deadlocks", lambda e: str(e["deadlocks_unresolved"])),
+            ("arm violations", lambda e: str(e["arm_violations"])),
+        ]
+        for label, cell in rows:
+            t.add_row(label, *(cell(by[(n, name)]) for name in names))
+        for z in first["zones"]:
+            t.add_row(
+                f"zone {z}: wait mean / p95 / max (s)",
+                *(
+                    "{wait_mean_s:.1f} / {wait_p95_s:.1f} / {wait_max_s:.1f}".format(
+                        **by[(n, name)]["zones"][z]
+                    )
+                    for name in names
+                ),
+            )
+            t.add_row(
+                f"zone {z}: utilisation",
+                *(f"{100 * by[(n, name)]['zones'][z]['utilisation']:.0f} %" for name in names),
+            )
+        console.print(t)
+    if len(fleets) > 1:
+        t = Table(title="tasks per hour against fleet size")
+        t.add_column("robots", justify="right")
+        for name in names:
+            t.add_column(name, justify="right")
+        for n in fleets:
+            t.add_row(str(n), *(_flagged(by[(n, name)]) for name in names))
+        sat = []
+        for name in names:
+            s = saturation([(n, by[(n, name)]["tasks_per_hour"]) for n in fleets])
+            sat.append(f"at {s}" if s is not None else f"not by {fleets[-1]}")
+        t.add_row("saturates", *sat)
+        console.print(t)
+        console.print(
+            "saturates at N: the next fleet size adds less than 5 % tasks per hour; "
+            "* marks an entry with zone conflicts or collisions"
+        )
+
+
+def _flagged(e) -> str:
+    flag = "*" if e["conflicts"] or e["collisions"] else ""
+    return f"{e['tasks_per_hour']:.1f}{flag}"

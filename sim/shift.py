@@ -1,0 +1,695 @@
+"""A shift: robots driving task after task between stations for hours, on the scalar engine.
+
+The tick is the trial's (:func:`sim.trial.control`, then the world's step); around it a task
+executive (:class:`Executive`) hands out tasks, turns each leg of a task into a route, and
+runs each robot's arm:
+
+* A robot with a task drives to its next station. There its arm works for the station's dwell:
+  the arm state is ``sensing`` while it works (whatever the station's phase: the arm is out),
+  and the robot already has its next leg — to the task's next station, or home — so whether
+  the base holds is the rule set's decision, not the engine's. Work goes on only while the
+  base stands still; a tick in which the base moves while the arm works is an *arm violation*
+  and spoils the work: the robot drives back to the station and starts it again.
+* After a ``pick`` the robot carries its load (load 1, arm ``loaded_transport``) until its
+  ``place``; otherwise its arm is stowed (``safe_locomotion``).
+* A task holds its stations from the moment it is handed out until its robot, done there, is
+  ``RELEASE_M`` away from each: a task is handed out only when none of its stations is held.
+* A robot with no task drives to its depot and rests there; it may be given a task on the way.
+
+Metrics are streamed (:class:`ShiftMetrics`): counters and one fixed-size heat map, nothing per
+tick, so a shift's memory is flat over hours.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sa_rules.common import Action, ArmState
+from sa_rules.geometry import inside, polyline_hits_rect
+from sa_rules.liveness import Coordinator
+from sa_rules.motion import STOP
+from sa_rules.planning import plan_detour
+from sa_rules.rules import RuleSet
+from sa_rules.safety import Verdict
+from sa_rules.state import SituationState
+from sim.controller import advance
+from sim.scenario import Scenario, _from_entry, _hold_before, obstacle_rects
+from sim.stations import Graph, Station, Uniform, depot_id
+from sim.trial import control
+from sim.world import Body, World, start_poses
+
+Point = tuple[float, float]
+_WAIT, _YIELD = Action.WAIT, Action.YIELD
+RELEASE_M = 1.0
+"""A station a robot is done with is free again once the robot is this far from it."""
+HEAT_CELL_M = 0.25
+"""The waiting heat map's cell size."""
+
+
+def shift_rng(seed: int) -> np.random.Generator:
+    """The shift's own generator (task arrivals, task draws, dwell times)."""
+    return np.random.default_rng([seed, 2022])
+
+
+# -- routes -------------------------------------------------------------------------------
+
+
+class Router:
+    """Routes between a site's stations and depots: on its lanes, or planned around its
+    obstacles (straight where nothing is in the way); each with the waiting point before every
+    zone it enters (as the scenario's, from the route alone)."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        spec = scenario.spec
+        self.site = scenario.site
+        self.spec = spec
+        self.points: dict[str, Point] = {s.id: s.at for s in spec.stations}
+        for k, d in enumerate(spec.depots):
+            self.points[depot_id(k)] = d.at
+        self.graph: Graph | None = None
+        if spec.lanes is not None:
+            pts = {**self.points, **spec.lanes.nodes}
+            edges = list(spec.lanes.edges)
+            edges += [(a, b) for a, b in spec.lanes.two_way] + [
+                (b, a) for a, b in spec.lanes.two_way
+            ]
+            self.graph = Graph(pts, edges)
+        self._boxes = [
+            o.inflated(spec.footprint_radius_m) for o in obstacle_rects(spec, scenario.map)
+        ]
+        self._rects = [z.rect for _, z in spec.zone_list]
+        self._routes: dict[tuple[str, str], tuple[list[Point], list[str]] | None] = {}
+        self._waits: dict[tuple[Point, ...], dict[str, Point]] = {}
+        self._through: dict[str, list[list[Point]]] | None = None
+
+    def route(self, a: str, b: str) -> tuple[list[Point], list[str]] | None:
+        """The waypoints from node ``a`` (excluded) to node ``b``, with the node each is (a
+        planned corner: ''), or None when there is no way."""
+        key = (a, b)
+        if key not in self._routes:
+            self._routes[key] = self._route(a, b)
+        return self._routes[key]
+
+    def _route(self, a: str, b: str) -> tuple[list[Point], list[str]] | None:
+        if self.graph is not None:
+            nodes = self.graph.nodes_between(a, b)
+            if nodes is None:
+                return None
+            return [self.graph.points[n] for n in nodes], nodes
+        start, goal = self.points[a], self.points[b]
+        plan = plan_detour(self.site, [start, goal], self.spec.controller.tracking_margin_m)
+        if plan.path is not None:
+            pts = [(float(p[0]), float(p[1])) for p in plan.path]
+            return pts, [""] * (len(pts) - 1) + [b]
+        if plan.obstacles:
+            return None
+        return [goal], [b]
+
+    def through(self, zid: str) -> list[list[Point]]:
+        """Every route between two stations or depots that crosses zone ``zid``, from where it
+        enters it on (what a robot waiting for it must keep d_min from)."""
+        if self._through is None:
+            self._through = {z: [] for z, _ in self.spec.zone_list}
+            seen: set[tuple[Point, ...]] = set()
+            for a in self.points:
+                for b in self.points:
+                    r = self.route(a, b) if a != b else None
+                    if r is None:
+                        continue
+                    route = [self.points[a], *r[0]]
+                    for z, zone in self.spec.zone_list:
+                        if polyline_hits_rect(route, zone.rect):
+                            part = _from_entry(route, zone.rect)
+                            if tuple(part) not in seen:
+                                seen.add(tuple(part))
+                                self._through[z].append(part)
+        return self._through[zid]
+
+    def waits(self, start: Point, path: list[Point]) -> dict[str, Point]:
+        """Per zone the route enters: where to wait for it (none found: where it decides)."""
+        key = (start, *path)
+        if key not in self._waits:
+            route = [start, *path]
+            out = {}
+            for zid, z in self.spec.zone_list:
+                if polyline_hits_rect(route, z.rect) and not inside(*start, z.rect):
+                    mine = _from_entry(route, z.rect)
+                    others = [o for o in self.through(zid) if o != mine]
+                    p = _hold_before(
+                        route, z.rect, others, self._rects, self._boxes, self.spec.d_min_m,
+                        z.approach_m,
+                    )  # fmt: skip
+                    if p is not None:
+                        out[zid] = p
+            self._waits[key] = out
+        return self._waits[key]
+
+
+# -- the robots ---------------------------------------------------------------------------
+
+
+@dataclass
+class Work:
+    """What a robot's task has it do: the stations still to visit (the first: where it is
+    going or working), whether it works now, and for how many more ticks."""
+
+    visits: list[str]
+    task: int
+    """The task's number (0-based, in order of arrival)."""
+    working: bool = False
+    left: int = 0
+    """Ticks of work left at ``visits[0]`` (while working)."""
+    going: bool = False
+    """It drives to ``visits[0]`` (False: it waits where it is for that station)."""
+    onward: bool = False
+    """While working: it has its leg to the next visit already."""
+
+
+class ShiftBody(Body):
+    """A robot on a shift: its goal, load and arm follow its task."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.work: Work | None = None
+        self.node: str = depot_id(self.index - 1)
+        """The node it last left or stands at."""
+        self.nodes: list[str] = [self.node]
+        """The node of each waypoint of ``path`` ('' for a planned corner)."""
+        self.phase_ticks = 0
+        """Ticks since its phase (driving, working, resting) last changed."""
+        self.tasks_done = 0
+        self.held: list[str] = []
+        """The stations its task holds (see :class:`Executive`)."""
+
+    @property
+    def arm(self) -> ArmState:
+        if self.work is not None and self.work.working:
+            return ArmState.SENSING
+        if self.action is _WAIT:
+            return ArmState.WAITING
+        return ArmState.LOADED_TRANSPORT if self._load else ArmState.SAFE_LOCOMOTION
+
+    @property
+    def working(self) -> bool:
+        return self.work is not None and self.work.working
+
+    def drive(self, path: list[Point], nodes: list[str], waits: dict[str, Point]) -> None:
+        """Start a leg along ``path`` (its waypoints' ``nodes``)."""
+        self.path, self.nodes = path, nodes
+        self.wp = advance(self.pose, path, 0, self.gains)
+        self._goal = path[-1]
+        self.arrived_s = None
+        self.on_recovery = False
+        self.detour = self._blockage = None
+        self.hold = None
+        self.waits = waits
+
+
+class ShiftWorld(World):
+    """A fleet at its depots, with the shift's bodies."""
+
+    def __init__(self, scenario: Scenario, rng: np.random.Generator) -> None:
+        spec = scenario.spec
+        self.scenario = scenario
+        self.dt = spec.dt_s
+        self.bodies = [
+            ShiftBody(
+                r, i + 1, pose, spec.controller, path=[r.goal], wp=0, site=scenario.site,
+                arrived_s=0.0,
+            )
+            for i, (r, pose) in enumerate(zip(spec.robots, start_poses(scenario, rng), strict=True))
+        ]  # fmt: skip
+
+
+# -- the task executive -------------------------------------------------------------------
+
+
+@dataclass
+class Executive:
+    """Hands out tasks and runs each robot's legs and arm work (see the module's doc)."""
+
+    scenario: Scenario
+    rng: np.random.Generator
+    router: Router
+    queue: list[tuple[int, list[str]]] = field(default_factory=list)
+    """Tasks waiting for a robot: (number, station visits)."""
+    arrived: int = 0
+    """Tasks arrived so far (the next one's number)."""
+    next_arrival: float = 0.0
+    held: dict[str, str] = field(default_factory=dict)
+    """Station id → the robot that holds it (see the module's doc)."""
+    fixed_next: dict[str, int] = field(default_factory=dict)
+    """Per robot with fixed tasks: the index of its next one."""
+    violations: int = 0
+    """Ticks in which a robot's base moved while its arm worked."""
+
+    def __post_init__(self) -> None:
+        spec = self.scenario.spec
+        self.stations: dict[str, Station] = {s.id: s for s in spec.stations}
+        self.dt = spec.dt_s
+        g = spec.tasks.generator if spec.tasks is not None else None
+        self.generator = g
+        if g is not None:
+            self.picks = g.picks or [s.id for s in spec.stations if s.phase == "pick"]
+            self.places = g.places or [s.id for s in spec.stations if s.phase == "place"]
+            for _ in range(g.backlog):
+                self._arrive()
+            self.next_arrival = self._gap()
+        self.fixed = spec.tasks.fixed if spec.tasks is not None and spec.tasks.fixed else {}
+
+    # -- the stream --
+
+    def _gap(self) -> float:
+        assert self.generator is not None
+        return float(self.rng.exponential(3600.0 / self.generator.rate_per_h))
+
+    def _arrive(self) -> None:
+        assert self.generator is not None
+        pick = self.picks[int(self.rng.integers(len(self.picks)))]
+        places = [p for p in self.places if p != pick] or self.places
+        place = places[int(self.rng.integers(len(places)))]
+        self.queue.append((self.arrived, [*self.generator.via, pick, place]))
+        self.arrived += 1
+
+    # -- each tick --
+
+    def before(self, t: float, bodies: list[ShiftBody], coordinator: Coordinator, tick: int) -> None:
+        """Arrivals up to ``t``; robots waiting for their next station sent on when it is free;
+        tasks handed to idle robots."""
+        if self.generator is not None:
+            while self.next_arrival <= t:
+                self._arrive()
+                self.next_arrival += self._gap()
+        for b in bodies:
+            w = b.work
+            if w is not None and not w.working and not w.going and self._take(b, w.visits[0]):
+                self._leg(b, w.visits[0], coordinator, tick)
+                w.going = True
+        idle = [b for b in bodies if b.work is None]
+        if not idle:
+            return
+        if self.fixed:
+            for b in idle:
+                tasks = self.fixed.get(b.id)
+                if tasks:
+                    k = self.fixed_next.get(b.id, 0)
+                    if self._free(tasks[k % len(tasks)][0]):
+                        self.fixed_next[b.id] = k + 1
+                        self._give(b, k, list(tasks[k % len(tasks)]), coordinator, tick)
+            return
+        assert self.generator is not None
+        if self.generator.assign == "round_robin":
+            n = len(bodies)
+            for entry in list(self.queue):
+                b = bodies[entry[0] % n]
+                if b.work is None and self._free(entry[1][0]):
+                    self.queue.remove(entry)
+                    self._give(b, entry[0], list(entry[1]), coordinator, tick)
+            return
+        for entry in list(self.queue):
+            if not idle:
+                return
+            if not self._free(entry[1][0]):
+                continue
+            x, y = self.stations[entry[1][0]].at
+            b = min(idle, key=lambda b: (math.hypot(b.pose.x - x, b.pose.y - y), b.index))
+            idle.remove(b)
+            self.queue.remove(entry)
+            self._give(b, entry[0], list(entry[1]), coordinator, tick)
+
+    def _free(self, station: str) -> bool:
+        return station not in self.held
+
+    def _take(self, b: ShiftBody, station: str) -> bool:
+        """Hold ``station`` for ``b`` if it is free (or ``b``'s already)."""
+        if self.held.get(station, b.id) != b.id:
+            return False
+        self.held[station] = b.id
+        if station not in b.held:
+            b.held.append(station)
+        return True
+
+    def _give(
+        self, b: ShiftBody, number: int, visits: list[str], coordinator: Coordinator, tick: int
+    ) -> None:
+        b.work = Work(visits, number)
+        self._take(b, visits[0])
+        b.work.going = True
+        self._leg(b, visits[0], coordinator, tick)
+
+    def _leg(self, b: ShiftBody, target: str, coordinator: Coordinator, tick: int) -> None:
+        """Send ``b`` to node ``target``: from the node it stands at, or on from the next node
+        of the leg it is driving."""
+        here = (b.pose.x, b.pose.y)
+        if b.arrived_s is not None or b.wp >= len(b.nodes) or not b.nodes[b.wp]:
+            start, head, prefix = b.node, [], []
+        else:  # on the way: on to the next node first
+            start, head, prefix = b.nodes[b.wp], [b.path[b.wp]], [b.nodes[b.wp]]
+        route = self.router.route(start, target)
+        if route is None:  # (every station is reached from every other: checked on loading)
+            raise RuntimeError(f"no route from {start} to {target}")
+        path, nodes = route
+        b.drive(head + path, prefix + nodes, self.router.waits(here, head + path))
+        b.phase_ticks = 0
+        coordinator.restart(b.id, tick)
+
+    def after(self, bodies: list[ShiftBody], coordinator: Coordinator, tick: int) -> None:
+        """After the world's step: arrivals at stations, work done, stations released."""
+        tol = self.scenario.spec.controller.goal_tolerance_m
+        for b in bodies:
+            b.phase_ticks += 1
+            if b.arrived_s is not None and b.nodes:
+                b.node = b.nodes[-1]
+            if b.held:
+                self._release(b)
+            w = b.work
+            if w is None:
+                continue
+            if w.working:
+                x, y = self.stations[w.visits[0]].at
+                if b.command != STOP or math.hypot(b.pose.x - x, b.pose.y - y) > tol:
+                    self.violations += 1  # the base moved: the work is spoiled, start again
+                    w.working, w.going = False, True
+                    self._leg(b, w.visits[0], coordinator, tick)
+                    continue
+                w.left -= 1
+                if w.left <= 0:
+                    self._done(b, w, coordinator, tick)
+            elif w.going and b.arrived_s is not None and b.node == w.visits[0]:
+                w.working, w.going = True, False
+                w.left = self._dwell(self.stations[w.visits[0]])
+                b.phase_ticks = 0
+                self._onward(b, w, 1, coordinator, tick)  # the rules must hold it meanwhile
+
+    def _onward(self, b: ShiftBody, w: Work, k: int, coordinator: Coordinator, tick: int) -> None:
+        """Send ``b`` on to visit ``k`` of its task (past the last: home), if that station is
+        free; else it stays where it is until it is."""
+        if k >= len(w.visits):
+            self._leg(b, depot_id(b.index - 1), coordinator, tick)
+        elif self._take(b, w.visits[k]):
+            self._leg(b, w.visits[k], coordinator, tick)
+            w.onward = True
+
+    def _dwell(self, s: Station) -> int:
+        d = s.dwell_s
+        secs = float(self.rng.uniform(*d.uniform)) if isinstance(d, Uniform) else float(d)
+        return max(1, round(secs / self.dt))
+
+    def _done(self, b: ShiftBody, w: Work, coordinator: Coordinator, tick: int) -> None:
+        phase = self.stations[w.visits.pop(0)].phase
+        if phase == "pick":
+            b._load = 1
+        elif phase == "place":
+            b._load = 0
+        w.working = False
+        w.going, w.onward = w.onward, False  # on its way to the next visit, if it had its leg
+        b.phase_ticks = 0
+        if not w.visits:
+            b.work = None
+            b.tasks_done += 1
+
+    def _release(self, b: ShiftBody) -> None:
+        keep = []
+        for s in b.held:
+            done = b.work is None or s not in b.work.visits
+            x, y = self.stations[s].at
+            if done and math.hypot(b.pose.x - x, b.pose.y - y) >= RELEASE_M:
+                del self.held[s]
+            else:
+                keep.append(s)
+        b.held = keep
+
+
+# -- metrics ------------------------------------------------------------------------------
+
+
+@dataclass
+class ShiftMetrics:
+    """A shift's counters, streamed tick by tick."""
+
+    ids: list[str]
+    zones: list[str]
+    dt: float
+    d_min: float
+    collide_m: float
+    heat_origin: Point
+    heat_shape: tuple[int, int]
+    ticks: int = 0
+    min_distance: float = math.inf
+    busy: Counter = field(default_factory=Counter)
+    driving: Counter = field(default_factory=Counter)
+    zone_busy: Counter = field(default_factory=Counter)
+    waits: dict[str, Counter] = field(default_factory=dict)
+    """Per zone: how many waiting spells lasted each number of ticks."""
+    waiting_since: dict[str, tuple[str, int]] = field(default_factory=dict)
+    conflicts: Counter = field(default_factory=Counter)
+    in_conflict: set = field(default_factory=set)
+    collisions: int = 0
+    breaches: int = 0
+    close: set = field(default_factory=set)
+    touching: set = field(default_factory=set)
+    stops: int = 0
+    stopping: set = field(default_factory=set)
+    rule_ticks: Counter = field(default_factory=Counter)
+    heat: np.ndarray = field(default_factory=lambda: np.zeros((1, 1)))
+
+    def __post_init__(self) -> None:
+        self.heat = np.zeros(self.heat_shape, dtype=np.int64)
+        self.waits = {z: Counter() for z in self.zones}
+
+    def update(
+        self,
+        state: SituationState,
+        evals: dict[str, Any],
+        verdicts: dict[str, Verdict],
+        bodies: list[ShiftBody],
+        tick: int,
+    ) -> None:
+        self.ticks += 1
+        for b in bodies:
+            rid = b.id
+            d = evals[rid].decision
+            self.rule_ticks[d.rule or "(default)"] += 1
+            if b.work is not None:
+                self.busy[rid] += 1
+            v = verdicts[rid]
+            if v.command != STOP:
+                self.driving[rid] += 1
+            if v.intervened and rid not in self.stopping:
+                self.stops += 1
+                self.stopping.add(rid)
+            elif not v.intervened:
+                self.stopping.discard(rid)
+            waiting = d.action is _WAIT
+            if waiting and rid not in self.waiting_since:
+                self.waiting_since[rid] = (b.zone_id, tick)
+            elif not waiting and rid in self.waiting_since:
+                zid, since = self.waiting_since.pop(rid)
+                self.waits.setdefault(zid, Counter())[tick - since] += 1
+            if waiting or (d.action is _YIELD and not b.working and b.work is not None):
+                i = int((b.pose.x - self.heat_origin[0]) / HEAT_CELL_M)
+                j = int((b.pose.y - self.heat_origin[1]) / HEAT_CELL_M)
+                if 0 <= j < self.heat.shape[0] and 0 <= i < self.heat.shape[1]:
+                    self.heat[j, i] += 1
+        zones = (state.zone,) if state.zones is None else tuple(state.zones.values())
+        for z in zones:
+            if z.inside:
+                self.zone_busy[z.id] += 1
+            over = len(z.inside) > z.capacity
+            if not over and len(z.inside) + len(z.approaching) > z.capacity:
+                admitted = [
+                    r for r in (*z.inside, *z.approaching)
+                    if evals[r].decision.action in (Action.PROCEED, Action.RECOVER)
+                ]  # fmt: skip
+                over = len(admitted) > z.capacity
+            if over and z.id not in self.in_conflict:
+                self.conflicts[z.id] += 1
+                self.in_conflict.add(z.id)
+            elif not over:
+                self.in_conflict.discard(z.id)
+
+    def distances(self, bodies: list[ShiftBody]) -> None:
+        for i in range(len(bodies)):
+            a = bodies[i].pose
+            for j in range(i):
+                b = bodies[j].pose
+                d = math.hypot(a.x - b.x, a.y - b.y)
+                if d < self.min_distance:
+                    self.min_distance = d
+                pair = (i, j)
+                if d < self.d_min:
+                    if pair not in self.close:
+                        self.breaches += 1
+                        self.close.add(pair)
+                    if d < self.collide_m and pair not in self.touching:
+                        self.collisions += 1
+                        self.touching.add(pair)
+                    elif d >= self.collide_m:
+                        self.touching.discard(pair)
+                elif pair in self.close:
+                    self.close.discard(pair)
+                    self.touching.discard(pair)
+
+    def close_spells(self) -> dict[str, Counter]:
+        """The waiting spells, those still going on counted as they stand."""
+        out = {z: Counter(c) for z, c in self.waits.items()}
+        for zid, since in self.waiting_since.values():
+            out.setdefault(zid, Counter())[self.ticks - since] += 1
+        return out
+
+
+def spell_stats(spells: Counter, dt: float) -> dict[str, float | int]:
+    """Mean, 95th percentile and longest of waiting spells (seconds), exact from counts."""
+    n = sum(spells.values())
+    if n == 0:
+        return {"spells": 0, "mean_s": 0.0, "p95_s": 0.0, "max_s": 0.0}
+    mean = sum(k * c for k, c in spells.items()) / n
+    rank, seen, p95 = math.ceil(0.95 * n), 0, 0
+    for k in sorted(spells):
+        seen += spells[k]
+        if seen >= rank:
+            p95 = k
+            break
+    return {
+        "spells": n,
+        "mean_s": round(mean * dt, 3),
+        "p95_s": round(p95 * dt, 3),
+        "max_s": round(max(spells) * dt, 3),
+    }
+
+
+# -- one shift ----------------------------------------------------------------------------
+
+
+class Shift:
+    """One shift of one fleet under one rule set, tick by tick (resumable: it pickles)."""
+
+    def __init__(self, scenario: Scenario, rules: RuleSet, hours: float, seed: int) -> None:
+        spec = scenario.spec
+        self.scenario, self.rules, self.hours, self.seed = scenario, rules, hours, seed
+        self.world = ShiftWorld(scenario, np.random.default_rng([seed, 0]))
+        self.bodies: list[ShiftBody] = self.world.bodies  # type: ignore[assignment]
+        ids = [b.id for b in self.bodies]
+        self.coordinator = Coordinator(rules, scenario.site, ids, spec.deadlock_s)
+        self.executive = Executive(scenario, shift_rng(seed), Router(scenario))
+        ws = spec.workspace.rect
+        shape = (
+            max(1, math.ceil((ws.ymax - ws.ymin) / HEAT_CELL_M)),
+            max(1, math.ceil((ws.xmax - ws.xmin) / HEAT_CELL_M)),
+        )
+        self.metrics = ShiftMetrics(
+            ids, [z for z, _ in spec.zone_list], spec.dt_s, spec.d_min_m,
+            2 * spec.footprint_radius_m, (ws.xmin, ws.ymin), shape,
+        )  # fmt: skip
+        self.metrics.distances(self.bodies)
+        self.tick = 0
+        self.n_ticks = round(hours * 3600.0 / spec.dt_s)
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The dynamic state only: the scenario and rule set are the files' (see
+        :meth:`attach`), and the routes are worked out again as needed."""
+        state = dict(self.__dict__)
+        state["scenario"] = state["rules"] = None
+        c = state["coordinator"] = copy.copy(self.coordinator)
+        c.rules = None
+        ex = state["executive"] = copy.copy(self.executive)
+        ex.scenario = ex.router = None
+        return state
+
+    def attach(self, scenario: Scenario, rules: RuleSet) -> None:
+        """Give an unpickled shift back its scenario and rule set."""
+        self.scenario, self.rules = scenario, rules
+        self.coordinator.rules = rules
+        self.executive.scenario, self.executive.router = scenario, Router(scenario)
+
+    @property
+    def done(self) -> bool:
+        return self.tick >= self.n_ticks
+
+    @property
+    def tasks_done(self) -> int:
+        return sum(b.tasks_done for b in self.bodies)
+
+    def run(self, ticks: int) -> None:
+        """Run up to ``ticks`` more ticks (not past the shift's end)."""
+        dt = self.scenario.spec.dt_s
+        bodies, coordinator, ex, m = self.bodies, self.coordinator, self.executive, self.metrics
+        end = min(self.n_ticks, self.tick + ticks)
+        while self.tick < end:
+            tick = self.tick
+            t = tick * dt
+            ex.before(t, bodies, coordinator, tick)
+            state, _nominal, evals, _requested, verdicts = control(coordinator, bodies, t)
+            m.update(state, evals, verdicts, bodies, tick)
+            commands, actions = {}, {}
+            for b in bodies:
+                commands[b.id], actions[b.id] = verdicts[b.id].command, evals[b.id].decision.action
+            self.world.step(commands, actions, (tick + 1) * dt)
+            ex.after(bodies, coordinator, tick + 1)
+            m.distances(bodies)
+            coordinator.progress(
+                tick + 1,
+                {
+                    (b.id, b.on_recovery): b.remaining_m()
+                    for b in bodies
+                    if b.arrived_s is None and not b.working
+                },
+            )
+            self.tick = tick + 1
+
+    def summary(self) -> dict[str, Any]:
+        """The shift's record."""
+        spec = self.scenario.spec
+        m, ex, c = self.metrics, self.executive, self.coordinator
+        hours = self.tick * spec.dt_s / 3600.0
+        ticks = max(1, m.ticks)
+        spells = m.close_spells()
+        unresolved = len(c.open) + (c.stalled is not None)
+        done = self.tasks_done
+        return {
+            "site": self.scenario.name,
+            "rules": self.rules.name,
+            "robots": len(self.bodies),
+            "seed": self.seed,
+            "hours": round(hours, 6),
+            "tasks_completed": done,
+            "tasks_per_hour": round(done / hours, 3) if hours else 0.0,
+            "tasks_arrived": ex.arrived if ex.generator is not None else None,
+            "tasks_waiting": len(ex.queue) if ex.generator is not None else None,
+            "utilisation": {b.id: round(m.busy[b.id] / ticks, 4) for b in self.bodies},
+            "driving": {b.id: round(m.driving[b.id] / ticks, 4) for b in self.bodies},
+            "tasks_by_robot": {b.id: b.tasks_done for b in self.bodies},
+            "zones": {
+                z: {
+                    "utilisation": round(m.zone_busy[z] / ticks, 4),
+                    **spell_stats(spells.get(z, Counter()), spec.dt_s),
+                }
+                for z in m.zones
+            },
+            "conflicts": sum(m.conflicts.values()),
+            "conflicts_by_zone": dict(sorted(m.conflicts.items())),
+            "collisions": m.collisions,
+            "d_min_breaches": m.breaches,
+            "min_distance_m": round(m.min_distance, 6),
+            "safety_stops": m.stops,
+            "safety_stops_per_hour": round(m.stops / hours, 3) if hours else 0.0,
+            "deadlocks_detected": c.detected,
+            "deadlocks_resolved": c.resolved,
+            "deadlocks_unresolved": unresolved,
+            "deadlocks_per_hour": round(c.detected / hours, 3) if hours else 0.0,
+            "arm_violations": ex.violations,
+            "rule_ticks": dict(sorted(m.rule_ticks.items())),
+            "ticks": self.tick,
+            "heat_cell_m": HEAT_CELL_M,
+            "heat_origin": list(m.heat_origin),
+            "heat": [
+                [int(j), int(i), int(m.heat[j, i])]
+                for j, i in zip(*np.nonzero(m.heat), strict=True)
+            ],
+        }
