@@ -77,13 +77,19 @@ def _fleets(ctx, param, value: str) -> list[int]:
     help="Plot where robots waited, per rule set, for the largest fleet (PNG).",
 )
 @click.option(
+    "--workers",
+    default=None,
+    type=click.IntRange(min=1),
+    help="Worker processes, one shift each. Default: the machine's cores.",
+)
+@click.option(
     "--engine",
     type=click.Choice(["auto", "batch", "scalar"]),
     default="auto",
     show_default=True,
     help="Shifts run on the scalar engine (the batch engine does not run them yet): auto says so once; batch refuses.",
 )
-def shift(site, rules, hours, fleets, seed, seeds, out, curve, heatmap, engine) -> None:
+def shift(site, rules, hours, fleets, seed, seeds, out, curve, heatmap, workers, engine) -> None:
     """Run SITE's fleet through a shift of tasks, per rule set, and summarise it.
 
     SITE is a shift site (shipped: lab, warehouse; or a path): a scenario with stations,
@@ -135,10 +141,7 @@ def shift(site, rules, hours, fleets, seed, seeds, out, curve, heatmap, engine) 
         }
         log = ShiftLog(out.with_suffix(".jsonl"), header)
     n_ticks = round(hours * 3600.0 / scenario.spec.dt_s)
-    total = n_ticks * len(fleets) * len(rss) * seeds
-    entries = _run(
-        site_of, rss, fleets, list(range(seed, seed + seeds)), hours, log, total, n_ticks
-    )
+    entries = _run(path, rss, fleets, list(range(seed, seed + seeds)), hours, log, n_ticks, workers)
     console = Console()
     _print(console, entries, fleets, [r.name for r in rss])
     if out is not None:
@@ -159,31 +162,49 @@ def shift(site, rules, hours, fleets, seed, seeds, out, curve, heatmap, engine) 
             click.echo(f"wrote {heatmap}", err=True)
 
 
-def _run(site_of, rss, fleets, seeds, hours, log, total, n_ticks):
+def _run(path, rss, fleets, seeds, hours, log, n_ticks, workers):
+    """Every entry, with a progress bar: simulated hours and tasks, live for the shift this
+    process runs, shift by shift for those run on workers."""
+    import os
+
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from sim.studies.shifts import campaign
+    from sim.studies import shifts
 
     console = Console(stderr=True)
     bar = Progress(
-        TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.fields[hours]} h simulated, {task.fields[tasks]} tasks"), TimeElapsedColumn(),
+        TextColumn("[bold]shifts"), BarColumn(), TextColumn("{task.fields[hours]} h simulated, {task.fields[tasks]} tasks"), TimeElapsedColumn(),
         console=console, transient=True, disable=not console.is_terminal,
     )  # fmt: skip
-    entries = []
-    done_ticks = [0]
+    n_shifts = len(fleets) * len(rss) * len(seeds)
+    workers = workers or os.cpu_count() or 1
     with bar:
-        job = bar.add_task("shifts", total=total, hours="0.0", tasks=0)
+        job = bar.add_task("shifts", total=n_ticks * n_shifts, hours="0.0", tasks=0)
+        ticks, tasks, live = [0], [0], [0, 0]
 
-        def progress(ticks: int, tasks: int) -> None:
-            done_ticks[0] += ticks
+        def show() -> None:
+            h = (ticks[0] + live[0]) * hours / n_ticks
             bar.update(
-                job, advance=ticks, hours=f"{done_ticks[0] * hours / n_ticks:.1f}", tasks=tasks
+                job, completed=ticks[0] + live[0], hours=f"{h:.1f}", tasks=tasks[0] + live[1]
             )
 
-        for entry in campaign(site_of, rss, fleets, seeds, hours, log, progress):
-            entries.append(entry)
-    return entries
+        def progress(step: int, done: int) -> None:  # the shift under way in this process
+            live[0] += step
+            live[1] = done
+            show()
+
+        def finished(rec) -> None:
+            ticks[0] += rec["ticks"]
+            tasks[0] += rec["tasks_completed"]
+            live[0] = live[1] = 0
+            show()
+
+        shifts.PROGRESS[0] = progress if workers == 1 or n_shifts == 1 else None
+        try:
+            return shifts.campaign(path, rss, fleets, seeds, hours, log, workers, finished)
+        finally:
+            shifts.PROGRESS[0] = None
 
 
 def _print(console, entries, fleets, names) -> None:

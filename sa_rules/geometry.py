@@ -243,3 +243,64 @@ def enters_box(track: Any, box: Rect, s0: float, margin: float = 0.0) -> int | N
         if s < 0.0 and s < s0 - margin:
             return k
     return None
+
+
+class TouchMemo:
+    """Which of a fixed tuple of rectangles each waypoint polyline's segments touch, remembered
+    (a route is its robot's position, then waypoints that stay the same for many ticks: only
+    the first segment is new each tick). ``test``: ``segment_hits_rect``, or a clip that is not
+    None (``_clip_segment``), so that a caller gets exactly the test it would make itself."""
+
+    LIMIT = 4096
+    """Polylines remembered before the memo starts afresh."""
+
+    def __init__(self, clip: bool = False) -> None:
+        self.clip = clip
+        self.rects: tuple[Rect, ...] | None = None
+        self.memo: dict[tuple[tuple[float, float], ...], tuple[int, ...]] = {}
+
+    def _touches(self, x0: float, y0: float, x1: float, y1: float, r: Rect) -> bool:
+        if self.clip:
+            return _clip_segment(x0, y0, x1, y1, r) is not None
+        return segment_hits_rect(x0, y0, x1, y1, r)
+
+    def route(
+        self,
+        rects: tuple[Rect, ...],
+        here: tuple[float, float],
+        waypoints: list[tuple[float, float]],
+    ) -> list[int]:
+        """The indices of ``rects`` that the route ``[here, *waypoints]`` touches, in order:
+        exactly ``polyline_hits_rect`` (or, with ``clip``, a clip of some segment) of each."""
+        if not waypoints:
+            return [i for i, r in enumerate(rects) if inside(here[0], here[1], r)]
+        if rects is not self.rects:
+            self.rects, self.memo = rects, {}
+        key = tuple(waypoints)
+        rest = self.memo.get(key)
+        if rest is None:
+            if len(self.memo) >= self.LIMIT:
+                self.memo = {}
+            rest = self.memo[key] = tuple(
+                i
+                for i, r in enumerate(rects)
+                if any(
+                    self._touches(a[0], a[1], b[0], b[1], r)
+                    for a, b in zip(key, key[1:], strict=False)
+                )
+            )
+        (x0, y0), (x1, y1) = here, waypoints[0]
+        if self.clip:
+            first = [i for i, r in enumerate(rects) if self._touches(x0, y0, x1, y1, r)]
+        else:  # segment_hits_rect, its first test (both ends beyond one side) inlined
+            lo_x, hi_x = (x0, x1) if x0 < x1 else (x1, x0)
+            lo_y, hi_y = (y0, y1) if y0 < y1 else (y1, y0)
+            first = [
+                i
+                for i, r in enumerate(rects)
+                if not (hi_x < r[0] or lo_x > r[2] or hi_y < r[1] or lo_y > r[3])
+                and segment_hits_rect(x0, y0, x1, y1, r)
+            ]
+        if not first:
+            return list(rest)
+        return sorted(set(first).union(rest))

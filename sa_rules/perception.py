@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from sa_rules.geometry import (
     Rect,
+    TouchMemo,
     distance_to_polyline,
     distance_to_rect,
     inside,
@@ -24,6 +25,11 @@ def route_of(obs: RobotObservation) -> list[tuple[float, float]]:
     """The remaining route: the robot's position, then its remaining waypoints."""
     return [obs.pose[:2], *obs.waypoints]
 
+
+BOXES = TouchMemo()
+"""Which obstacle boxes each route touches (``polyline_hits_rect``, remembered per waypoints)."""
+ZONES = TouchMemo(clip=True)
+"""Which zones each route touches (as ``span_along`` finds them, remembered per waypoints)."""
 
 PARKING_MARGIN_M = 0.1
 """Beyond d_min: how close to a route a parked robot is in the way (the tracker cuts corners)."""
@@ -65,11 +71,7 @@ def perceive(
             on_route.append(rid)
             if not is_in and d <= site.approach_m:
                 approaching.append(rid)
-        blocked[rid] = (
-            []
-            if at_goal or not boxes
-            else [i for i, box in enumerate(boxes) if polyline_hits_rect(route, box)]
-        )
+        blocked[rid] = [] if at_goal or not boxes else BOXES.route(boxes, route[0], r.waypoints)
     parked: dict[str, list[str]] = {}
     if relations and approaching and len(robots) > 1:
         # who would be in whose way parked at its goal: asked only of the robots approaching
@@ -157,12 +159,13 @@ def _perceive_site(
         route = routes[rid] = route_of(r)
         k_in = site.zone_at(x, y)
         spans = []
+        touched = () if at_goal else ZONES.route(site.zone_rects, route[0], r.waypoints)
         for k, z in enumerate(zones):
             d = distance_to_rect(x, y, z.rect)
             dist[z.id][rid] = d
             if k == k_in:
                 inside_of[z.id].append(rid)
-            span = None if at_goal else span_along(route, z.rect)
+            span = span_along(route, z.rect) if k in touched else None
             if span is not None:
                 on_route[z.id].append(rid)
                 spans.append((span[0], k, span[1]))
@@ -188,11 +191,7 @@ def _perceive_site(
         z = zones[own]
         if k_in < 0 and spans and dist[z.id][rid] <= z.approach_m:
             approaching[z.id].append(rid)
-        blocked[rid] = (
-            []
-            if at_goal or not boxes
-            else [i for i, box in enumerate(boxes) if polyline_hits_rect(route, box)]
-        )
+        blocked[rid] = [] if at_goal or not boxes else BOXES.route(boxes, route[0], r.waypoints)
     parked: dict[str, list[str]] = {}
     if relations and len(robots) > 1:
         reach = site.d_min_m + PARKING_MARGIN_M

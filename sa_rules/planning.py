@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 from sa_rules.geometry import (
     Rect,
+    TouchMemo,
     distance_to_rect,
     inside,
     polyline_hits_rect,
@@ -38,6 +39,8 @@ from sa_rules.state import Site
 
 Point = tuple[float, float]
 
+_BOXES = TouchMemo()
+"""Which boxes each route touches (``polyline_hits_rect``, remembered per waypoints)."""
 MAX_CORNERS = 400
 """A layout with more box corners than this (100 boxes) gets no plan rather than a slow one."""
 _SHORT_OF_M = 1e-3
@@ -74,9 +77,11 @@ def clearance_m(site: Site, margin_m: float) -> float:
 def blocking(site: Site, route: list[Point]) -> tuple[int, ...]:
     """The obstacle boxes (inflated by the footprint) that the polyline ``route`` touches:
     perception's ``route.blocked`` test."""
-    return tuple(
-        i for i, box in enumerate(site.inflated_obstacles) if polyline_hits_rect(route, box)
-    )
+    if len(route) < 2:
+        return tuple(
+            i for i, box in enumerate(site.inflated_obstacles) if polyline_hits_rect(route, box)
+        )
+    return tuple(_BOXES.route(site.inflated_obstacles, route[0], route[1:]))
 
 
 def plan_detour(site: Site, route: list[Point], margin_m: float) -> Plan:

@@ -222,6 +222,11 @@ class Site:
         return self.zones or (SiteZone("zone", self.zone, self.approach_m, self.zone_capacity),)
 
     @cached_property
+    def zone_rects(self) -> tuple[Rect, ...]:
+        """Each shared zone's rectangle, in order."""
+        return tuple(z.rect for z in self.shared_zones)
+
+    @cached_property
     def multi_zone(self) -> bool:
         """More than one shared zone: perception and the queue work per zone."""
         return len(self.shared_zones) > 1

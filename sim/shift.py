@@ -279,7 +279,9 @@ class Executive:
 
     # -- each tick --
 
-    def before(self, t: float, bodies: list[ShiftBody], coordinator: Coordinator, tick: int) -> None:
+    def before(
+        self, t: float, bodies: list[ShiftBody], coordinator: Coordinator, tick: int
+    ) -> None:
         """Arrivals up to ``t``; robots waiting for their next station sent on when it is free;
         tasks handed to idle robots."""
         if self.generator is not None:
@@ -597,9 +599,9 @@ class Shift:
         state = dict(self.__dict__)
         state["scenario"] = state["rules"] = None
         c = state["coordinator"] = copy.copy(self.coordinator)
-        c.rules = None
+        c.rules = None  # type: ignore[assignment]
         ex = state["executive"] = copy.copy(self.executive)
-        ex.scenario = ex.router = None
+        ex.scenario = ex.router = None  # type: ignore[assignment]
         return state
 
     def attach(self, scenario: Scenario, rules: RuleSet) -> None:

@@ -10,10 +10,9 @@ is done and goes on from the last checkpoint, to the same records as an uninterr
 from __future__ import annotations
 
 import json
-import math
 import os
 import pickle
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from statistics import mean
 from typing import Any
@@ -91,34 +90,26 @@ def run_shift(
     rules: RuleSet,
     hours: float,
     seed: int,
-    log: ShiftLog | None = None,
+    checkpoint: Path | None = None,
     progress: Callable[[int, int], None] | None = None,
 ) -> dict[str, Any]:
-    """One shift's record: from the log when it is done, from its checkpoint when one is
-    there, else from the start. ``progress(ticks, tasks)`` is told as it goes."""
-    key = (rules.name, len(scenario.spec.robots), seed)
-    if log is not None and key in log.done:
-        rec = log.done[key]
-        if progress is not None:
-            progress(rec["ticks"], rec["tasks_completed"])
-        return rec
-    ckpt = log.checkpoint(key) if log is not None else None
-    shift = _load(ckpt, scenario, rules) if ckpt is not None and ckpt.exists() else None
+    """One shift's record: from its ``checkpoint`` when one is there, else from the start;
+    saved there every ``CHECKPOINT_TICKS`` ticks, and the file removed once it is done.
+    ``progress(ticks, tasks)`` is told as it goes."""
+    shift = _load(checkpoint, scenario, rules) if checkpoint and checkpoint.exists() else None
     if shift is None:
         shift = Shift(scenario, rules, hours, seed)
-    reported = 0
+    reported = shift.tick
     while not shift.done:
         shift.run(STEP_TICKS)
         if progress is not None:
             progress(shift.tick - reported, shift.tasks_done)
             reported = shift.tick
-        if ckpt is not None and shift.tick % CHECKPOINT_TICKS == 0 and not shift.done:
-            _save(shift, ckpt)
+        if checkpoint is not None and shift.tick % CHECKPOINT_TICKS == 0 and not shift.done:
+            _save(shift, checkpoint)
     rec = shift.summary()
-    if log is not None:
-        log.add(rec)
-        if ckpt is not None and ckpt.exists():
-            ckpt.unlink()
+    if checkpoint is not None and checkpoint.exists():
+        checkpoint.unlink()
     return rec
 
 
@@ -173,35 +164,55 @@ def aggregate(records: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def _shift_task(task: tuple[str, int, str, float, int, str | None]) -> dict[str, Any]:
+    """One shift, by file paths and numbers (what a worker process is sent)."""
+    from sa_rules.rules import load_rules
+    from sim.scenario import load_site
+    from sim.studies.campaign import load_once
+
+    site, n, rules, hours, seed, ckpt = task
+    scenario = load_once(f"{site}#{n}", lambda _: load_site(site, n))
+    rs = load_once(rules, load_rules)
+    path = None if ckpt is None else Path(ckpt)
+    return run_shift(scenario, rs, hours, seed, checkpoint=path, progress=PROGRESS[0])
+
+
+PROGRESS: list[Callable[[int, int], None] | None] = [None]
+"""Told ``(ticks, tasks)`` as a shift run in this process goes (the CLI's bar)."""
+
+
 def campaign(
-    site: Callable[[int], Scenario],
+    site: Path,
     rule_sets: list[RuleSet],
     fleets: list[int],
     seeds: list[int],
     hours: float,
     log: ShiftLog | None = None,
-    progress: Callable[[int, int], None] | None = None,
-) -> Iterator[dict[str, Any]]:
-    """Every (fleet size, rule set)'s entry, in that order, each over every seed."""
-    for n in fleets:
-        scenario = site(n)
-        for rules in rule_sets:
-            recs = [run_shift(scenario, rules, hours, s, log, progress) for s in seeds]
-            yield aggregate(recs)
+    workers: int = 1,
+    done: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Every (fleet size, rule set)'s entry, in that order, each over every seed: the shifts
+    not in the log run on ``workers`` processes (``done`` is told of each shift's record)."""
+    from sim.parallel import imap
 
-
-def ticks_of(scenario: Scenario, hours: float) -> int:
-    return round(hours * 3600.0 / scenario.spec.dt_s)
-
-
-def heat(records: list[dict[str, Any]]) -> dict[tuple[int, int], int]:
-    """The waiting heat maps of shifts, summed: (row, column) → ticks."""
-    out: dict[tuple[int, int], int] = {}
-    for r in records:
-        for j, i, n in r.get("heat", []):
-            out[(j, i)] = out.get((j, i), 0) + n
-    return out
-
-
-def finite(x: float) -> float | None:
-    return x if math.isfinite(x) else None
+    keys = [(n, rs, seed) for n in fleets for rs in rule_sets for seed in seeds]
+    recs: dict[tuple[str, int, int], dict[str, Any]] = {}
+    todo = []
+    for n, rs, seed in keys:
+        key = (rs.name, n, seed)
+        if log is not None and key in log.done:
+            recs[key] = log.done[key]
+            if done is not None:
+                done(recs[key])
+            continue
+        ckpt = None if log is None else str(log.checkpoint(key))
+        todo.append((str(site), n, rs.source, hours, seed, ckpt))
+    for rec in imap(_shift_task, todo, min(workers, len(todo))):
+        recs[(rec["rules"], rec["robots"], rec["seed"])] = rec
+        if log is not None:
+            log.add(rec)
+        if done is not None:
+            done(rec)
+    return [
+        aggregate([recs[(rs.name, n, seed)] for seed in seeds]) for n in fleets for rs in rule_sets
+    ]
