@@ -20,8 +20,8 @@ def _fleets(ctx, param, value: str) -> list[int]:
         raise click.BadParameter(
             f"expected fleet sizes such as 2 or 2,4,8 (got '{value}')"
         ) from None
-    if not sizes or any(n < 1 for n in sizes):
-        raise click.BadParameter(f"expected fleet sizes of at least 1 robot (got '{value}')")
+    if not sizes or any(n < 2 for n in sizes):
+        raise click.BadParameter(f"expected fleet sizes of at least 2 robots (got '{value}')")
     return sorted(set(sizes))
 
 
@@ -143,6 +143,8 @@ def shift(site, rules, hours, fleets, seed, seeds, out, curve, heatmap, workers,
     n_ticks = round(hours * 3600.0 / scenario.spec.dt_s)
     entries = _run(path, rss, fleets, list(range(seed, seed + seeds)), hours, log, n_ticks, workers)
     console = Console()
+    if not console.is_terminal:  # (a file or a pipe: no wrapping)
+        console = Console(width=200)
     _print(console, entries, fleets, [r.name for r in rss])
     if out is not None:
         tmp = out.with_name(out.name + ".tmp")
@@ -252,7 +254,7 @@ def _print(console, entries, fleets, names) -> None:
             )
         console.print(t)
     if len(fleets) > 1:
-        t = Table(title="tasks per hour against fleet size")
+        t = Table(title="tasks/h by fleet size")
         t.add_column("robots", justify="right")
         for name in names:
             t.add_column(name, justify="right")

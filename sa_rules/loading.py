@@ -283,7 +283,7 @@ def kind_of(data: Any) -> str | None:
         return "rule test"
     if "rules" in data:
         return "rule set"
-    if "robots" in data:
+    if "robots" in data or "depots" in data:  # (a shift site gives depots, not robots)
         return "scenario"
     return None
 

@@ -8,7 +8,7 @@ from sa_rules.errors import SaRulesError, UnreadableFile
 from sa_rules.loading import kind_of, read_yaml, validate_all
 from sa_rules.rules import compile_all, lint_rules
 from sa_rules.ruletests import RuleTestFile
-from sim.scenario import ScenarioFile, assemble, geometry_problems, prepare
+from sim.scenario import ScenarioFile, assemble, geometry_problems, prepare, with_fleet
 from sim.studies.families import CHECK_SAMPLES, Family, FamilyFile
 
 
@@ -78,6 +78,13 @@ def site_problems(spec: ScenarioFile, doc) -> list[SaRulesError]:
                 exc.message, file=exc.file, line=exc.line, field=exc.field
             ) from None
         return [exc]
+    if not spec.robots:  # a shift site: its largest fleet
+        try:
+            spec = with_fleet(spec, doc, len(spec.depots))
+        except SaRulesError as exc:
+            return [exc]
+    elif len(spec.robots) < 2:
+        return [doc.error(("robots",), f"give at least 2 robots (got {len(spec.robots)})")]
     problems = geometry_problems(spec, doc, occupancy)
     if not problems:
         try:

@@ -25,7 +25,7 @@ from sa_rules.perception import PARKING_MARGIN_M
 from sa_rules.site_map import OccupancyMap, load_map
 from sa_rules.state import Site, SiteZone
 from sa_rules.text import Description, RobotId, ScenarioName, Title, ZoneId
-from sim.stations import Depot, Lanes, Station, Tasks, depot_id, robot_id
+from sim.stations import Depot, Graph, Lanes, Station, Tasks, depot_id, robot_id
 
 Point = tuple[float, float]
 
@@ -775,6 +775,11 @@ def _station_problems(
                             )
                         )
 
+    if spec.lanes is not None and not any(
+        p.field and p.field.startswith("lanes") for p in problems
+    ):
+        problems.extend(_unreachable(spec, doc))
+
     def station(where: Path_, sid: str, want: str | None = None) -> None:
         if sid not in phase:
             problems.append(
@@ -812,6 +817,22 @@ def _station_problems(
                 for v, sid in enumerate(visit):
                     station(("tasks", "fixed", rid, t, v), sid)
     return problems
+
+
+def _unreachable(spec: ScenarioFile, doc: Located) -> list[SaRulesError]:
+    """The first station or depot the lanes give no way to from another one."""
+    assert spec.lanes is not None
+    depots = {depot_id(k): d.at for k, d in enumerate(spec.depots)}
+    ends = {s.id: s.at for s in spec.stations}
+    ends.update({k: p for k, p in list(depots.items())[: len(spec.robots)]})  # the fleet's
+    edges = [*spec.lanes.edges, *spec.lanes.two_way, *((b, a) for a, b in spec.lanes.two_way)]
+    graph = Graph({**ends, **depots, **spec.lanes.nodes}, list(edges))
+    for a in ends:
+        reached = graph.reachable(a)
+        for b in ends:
+            if b not in reached:
+                return [doc.error(("lanes",), f"the lanes give no way from '{a}' to '{b}'")]
+    return []
 
 
 def _robot_number(rid: str) -> int | None:

@@ -181,8 +181,8 @@ class ShiftBody(Body):
         """The node it last left or stands at."""
         self.nodes: list[str] = [self.node]
         """The node of each waypoint of ``path`` ('' for a planned corner)."""
-        self.phase_ticks = 0
-        """Ticks since its phase (driving, working, resting) last changed."""
+        self.phase_since = 0
+        """The tick its phase (driving, working, waiting for a station) last changed."""
         self.tasks_done = 0
         self.held: list[str] = []
         """The stations its task holds (see :class:`Executive`)."""
@@ -284,10 +284,7 @@ class Executive:
     ) -> None:
         """Arrivals up to ``t``; robots waiting for their next station sent on when it is free;
         tasks handed to idle robots."""
-        if self.generator is not None:
-            while self.next_arrival <= t:
-                self._arrive()
-                self.next_arrival += self._gap()
+        self.arrivals(t)
         for b in bodies:
             w = b.work
             if w is not None and not w.working and not w.going and self._take(b, w.visits[0]):
@@ -325,6 +322,13 @@ class Executive:
             self.queue.remove(entry)
             self._give(b, entry[0], list(entry[1]), coordinator, tick)
 
+    def arrivals(self, t: float) -> None:
+        """The tasks that arrive up to time ``t`` join the queue."""
+        if self.generator is not None:
+            while self.next_arrival <= t:
+                self._arrive()
+                self.next_arrival += self._gap()
+
     def _free(self, station: str) -> bool:
         return station not in self.held
 
@@ -358,14 +362,13 @@ class Executive:
             raise RuntimeError(f"no route from {start} to {target}")
         path, nodes = route
         b.drive(head + path, prefix + nodes, self.router.waits(here, head + path))
-        b.phase_ticks = 0
+        b.phase_since = tick
         coordinator.restart(b.id, tick)
 
     def after(self, bodies: list[ShiftBody], coordinator: Coordinator, tick: int) -> None:
         """After the world's step: arrivals at stations, work done, stations released."""
         tol = self.scenario.spec.controller.goal_tolerance_m
         for b in bodies:
-            b.phase_ticks += 1
             if b.arrived_s is not None and b.nodes:
                 b.node = b.nodes[-1]
             if b.held:
@@ -386,7 +389,7 @@ class Executive:
             elif w.going and b.arrived_s is not None and b.node == w.visits[0]:
                 w.working, w.going = True, False
                 w.left = self._dwell(self.stations[w.visits[0]])
-                b.phase_ticks = 0
+                b.phase_since = tick
                 self._onward(b, w, 1, coordinator, tick)  # the rules must hold it meanwhile
 
     def _onward(self, b: ShiftBody, w: Work, k: int, coordinator: Coordinator, tick: int) -> None:
@@ -411,7 +414,7 @@ class Executive:
             b._load = 0
         w.working = False
         w.going, w.onward = w.onward, False  # on its way to the next visit, if it had its leg
-        b.phase_ticks = 0
+        b.phase_since = tick
         if not w.visits:
             b.work = None
             b.tasks_done += 1
@@ -472,17 +475,19 @@ class ShiftMetrics:
         verdicts: dict[str, Verdict],
         bodies: list[ShiftBody],
         tick: int,
+        ticks: int = 1,
     ) -> None:
-        self.ticks += 1
+        """Account for the tick ``tick``, or for ``ticks`` identical ones from it on."""
+        self.ticks += ticks
         for b in bodies:
             rid = b.id
             d = evals[rid].decision
-            self.rule_ticks[d.rule or "(default)"] += 1
+            self.rule_ticks[d.rule or "(default)"] += ticks
             if b.work is not None:
-                self.busy[rid] += 1
+                self.busy[rid] += ticks
             v = verdicts[rid]
             if v.command != STOP:
-                self.driving[rid] += 1
+                self.driving[rid] += ticks
             if v.intervened and rid not in self.stopping:
                 self.stops += 1
                 self.stopping.add(rid)
@@ -498,11 +503,11 @@ class ShiftMetrics:
                 i = int((b.pose.x - self.heat_origin[0]) / HEAT_CELL_M)
                 j = int((b.pose.y - self.heat_origin[1]) / HEAT_CELL_M)
                 if 0 <= j < self.heat.shape[0] and 0 <= i < self.heat.shape[1]:
-                    self.heat[j, i] += 1
+                    self.heat[j, i] += ticks
         zones = (state.zone,) if state.zones is None else tuple(state.zones.values())
         for z in zones:
             if z.inside:
-                self.zone_busy[z.id] += 1
+                self.zone_busy[z.id] += ticks
             over = len(z.inside) > z.capacity
             if not over and len(z.inside) + len(z.approaching) > z.capacity:
                 admitted = [
@@ -618,11 +623,18 @@ class Shift:
     def tasks_done(self) -> int:
         return sum(b.tasks_done for b in self.bodies)
 
-    def run(self, ticks: int) -> None:
-        """Run up to ``ticks`` more ticks (not past the shift's end)."""
+    def run(self, ticks: int, fast_forward: bool = True) -> None:
+        """Run up to ``ticks`` more ticks (not past the shift's end).
+
+        As a trial does (:func:`sim.trial.run_trial`), a tick in which no robot moves and that
+        leaves the shift's dynamic state as it found it repeats until something outside the
+        tick changes it: here, the next task's arrival while a robot is idle (without one, a
+        task only joins the queue). With ``fast_forward`` those ticks are counted in one go;
+        the record is the same either way (tested)."""
         dt = self.scenario.spec.dt_s
         bodies, coordinator, ex, m = self.bodies, self.coordinator, self.executive, self.metrics
         end = min(self.n_ticks, self.tick + ticks)
+        before = None
         while self.tick < end:
             tick = self.tick
             t = tick * dt
@@ -635,15 +647,63 @@ class Shift:
             self.world.step(commands, actions, (tick + 1) * dt)
             ex.after(bodies, coordinator, tick + 1)
             m.distances(bodies)
-            coordinator.progress(
-                tick + 1,
-                {
-                    (b.id, b.on_recovery): b.remaining_m()
-                    for b in bodies
-                    if b.arrived_s is None and not b.working
-                },
-            )
-            self.tick = tick + 1
+            coordinator.progress(tick + 1, self._remaining())
+            self.tick = tick = tick + 1
+            if not fast_forward or set(commands.values()) != {STOP}:
+                before = None
+                continue
+            after = self._dynamic(tick)
+            if after == before:
+                target = self._horizon(end)
+                if target > tick:
+                    m.update(state, evals, verdicts, bodies, tick, ticks=target - tick)
+                    ex.arrivals((target - 1) * dt)  # (only queued meanwhile: none was idle)
+                    self.tick = target
+                    coordinator.progress(target, self._remaining())
+            before = after
+
+    def _remaining(self) -> dict[tuple[str, bool], float]:
+        """The remaining route of each robot driving (not resting, not working)."""
+        return {
+            (b.id, b.on_recovery): b.remaining_m()
+            for b in self.bodies
+            if b.arrived_s is None and not b.working
+        }
+
+    def _dynamic(self, tick: int) -> tuple:
+        """Everything a tick reads that can change from one tick to the next."""
+        ex, m = self.executive, self.metrics
+        return (
+            [
+                (
+                    b.pose, b.command, b.action, b.wp, b.on_recovery, b.arrived_s is None,
+                    b.hold, b.node, b._load, tuple(b.held), b.back_turn,
+                    None if b.work is None else (
+                        tuple(b.work.visits), b.work.working, b.work.left, b.work.going,
+                        b.work.onward,
+                    ),
+                )
+                for b in self.bodies
+            ],
+            self.coordinator.latches,
+            self.coordinator.key(tick),
+            sorted(ex.held.items()),
+            sorted(m.stopping),
+            sorted(m.in_conflict),
+        )  # fmt: skip
+
+    def _horizon(self, end: int) -> int:
+        """The tick until which a fixed point lasts: the next arrival a robot is idle for."""
+        ex = self.executive
+        if ex.generator is None or all(b.work is not None for b in self.bodies):
+            return end
+        dt = self.scenario.spec.dt_s
+        k = math.ceil(ex.next_arrival / dt)
+        while k > 0 and (k - 1) * dt >= ex.next_arrival:  # the first tick that sees it
+            k -= 1
+        while k * dt < ex.next_arrival:
+            k += 1
+        return min(end, k)
 
     def summary(self) -> dict[str, Any]:
         """The shift's record."""

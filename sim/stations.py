@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import heapq
 import math
-from typing import Literal
+from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PositiveFloat, field_validator, model_validator
 
 from sa_rules.text import RobotId, ZoneId
 
@@ -52,6 +52,27 @@ class Station(_Strict):
     dwell_s: PositiveFloat | Uniform = Field(
         description="How long the arm works here, in seconds: a number, or {uniform: [a, b]}."
     )
+
+    @field_validator("dwell_s", mode="before")
+    @classmethod
+    def _dwell(cls, value: Any) -> Any:
+        """One message for either form (a union's errors name pydantic's internals)."""
+        if isinstance(value, dict) and set(value) == {"uniform"}:
+            u = value["uniform"]
+            if not (isinstance(u, list) and len(u) == 2 and all(_seconds(v) for v in u)):
+                raise ValueError(f"uniform: [a, b] needs two numbers > 0 (got {u!r})")
+            if not u[0] < u[1]:
+                raise ValueError(f"uniform: [a, b] needs a < b (got [{u[0]:g}, {u[1]:g}])")
+            return Uniform(uniform=(float(u[0]), float(u[1])))
+        if not _seconds(value):
+            raise ValueError(
+                f"expected seconds (a number > 0) or {{uniform: [a, b]}} (got {value!r})"
+            )
+        return float(value)
+
+
+def _seconds(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool) and v > 0 and v < float("inf")
 
 
 class Depot(_Strict):
@@ -135,6 +156,16 @@ class Graph:
         self.succ: dict[str, list[tuple[str, float]]] = {n: [] for n in points}
         for a, b in edges:
             self.succ[a].append((b, math.dist(points[a], points[b])))
+
+    def reachable(self, a: str) -> set[str]:
+        """Every node some way from ``a`` leads to (``a`` too)."""
+        seen, todo = {a}, [a]
+        while todo:
+            for m, _ in self.succ[todo.pop()]:
+                if m not in seen:
+                    seen.add(m)
+                    todo.append(m)
+        return seen
 
     def nodes_between(self, a: str, b: str) -> list[str] | None:
         """The nodes from ``a`` (excluded) to ``b`` (included) on the shortest way, or None."""

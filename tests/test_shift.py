@@ -1,0 +1,428 @@
+"""Shifts: stations, task streams, arm phases, the shift campaign and its command."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+import pytest
+import yaml
+from click.testing import CliRunner
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cli.main import main
+from sa_rules.common import ArmState
+from sa_rules.errors import SaRulesError
+from sa_rules.geometry import Rect, TouchMemo, _clip_segment, polyline_hits_rect
+from sa_rules.rules import load_rules
+from sim.scenario import load_scenario, load_site
+from sim.shift import RELEASE_M, Shift, spell_stats
+from sim.stations import Graph
+from sim.studies.shifts import _load, _save, run_shift, saturation
+
+ROOT = Path(__file__).resolve().parents[1]
+LAB = ROOT / "scenarios" / "sites" / "lab.yaml"
+WAREHOUSE = ROOT / "scenarios" / "sites" / "warehouse.yaml"
+
+
+def rules(name: str):
+    return load_rules(ROOT / "rules" / f"{name}.yaml")
+
+
+@pytest.fixture(scope="module")
+def lab():
+    return load_site(LAB, 2)
+
+
+def test_sensing_robots_never_move_and_the_rule_holds_them(lab):
+    """Tick by tick through a lab shift: a robot whose arm worked when the tick began
+    stands exactly where it stood, and hold-while-sensing is what held it."""
+    shift = Shift(lab, rules("situation_aware"), 0.1, 0)
+    working_ticks = 0
+    while not shift.done:
+        before = {b.id: b.pose for b in shift.bodies if b.working}
+        shift.run(1)
+        for b in shift.bodies:
+            if b.id in before:
+                working_ticks += 1
+                assert b.pose == before[b.id], f"{b.id} moved at tick {shift.tick}"
+    rec = shift.summary()
+    assert working_ticks > 0
+    assert rec["rule_ticks"]["hold-while-sensing"] > 0
+    assert rec["arm_violations"] == 0
+    assert rec["tasks_completed"] > 0
+    assert rec["conflicts"] == rec["collisions"] == rec["d_min_breaches"] == 0
+
+
+def test_a_rule_set_that_ignores_the_arm_spoils_the_work(lab):
+    """independent drives off while the arm works: each such tick is an arm violation and the
+    work starts again, so it never finishes a task."""
+    rec = run_shift(lab, rules("independent"), 0.1, 0)
+    assert rec["arm_violations"] > 0
+    assert rec["tasks_completed"] == 0
+
+
+def test_load_and_arm_follow_the_phases(lab):
+    """Between a pick and its place the robot is loaded (arm loaded_transport); while it
+    works at a station its arm is sensing; otherwise stowed and unloaded."""
+    shift = Shift(lab, rules("situation_aware"), 0.2, 0)
+    seen = Counter()
+    while not shift.done:
+        shift.run(5)
+        for b in shift.bodies:
+            obs = b.observe()
+            if b.working:
+                assert obs.arm is ArmState.SENSING
+            elif obs.arm is not ArmState.WAITING:
+                visits = b.work.visits if b.work is not None else []
+                carrying = bool(visits) and shift.executive.stations[visits[0]].phase == "place"
+                assert obs.load == int(carrying)
+                want = ArmState.LOADED_TRANSPORT if carrying else ArmState.SAFE_LOCOMOTION
+                assert obs.arm is want
+            seen[obs.arm] += 1
+    assert seen[ArmState.LOADED_TRANSPORT] and seen[ArmState.SENSING]
+
+
+def test_a_station_is_free_again_once_its_robot_has_left():
+    """Stations are held from the leg that goes to them until the robot is RELEASE_M away."""
+    scenario = load_site(LAB, 2)
+    shift = Shift(scenario, rules("situation_aware"), 0.1, 0)
+    while not shift.done:
+        shift.run(1)
+        for sid, rid in shift.executive.held.items():
+            b = next(b for b in shift.bodies if b.id == rid)
+            x, y = shift.executive.stations[sid].at
+            mine = b.work is not None and sid in b.work.visits
+            assert mine or math.hypot(b.pose.x - x, b.pose.y - y) < RELEASE_M
+
+
+@pytest.mark.parametrize("name", ["situation_aware", "independent"])
+def test_fast_forward_leaves_the_record_as_it_is(lab, name):
+    records = []
+    for ff in (True, False):
+        shift = Shift(lab, rules(name), 0.15, 1)
+        while not shift.done:
+            shift.run(600, fast_forward=ff)
+        records.append(shift.summary())
+    assert records[0] == records[1]
+
+
+def test_fast_forward_on_the_warehouse_counts_arrivals_it_skips():
+    """independent deadlocks early; the skipped ticks still queue their tasks."""
+    scenario = load_site(WAREHOUSE, 4)
+    records = []
+    for ff in (True, False):
+        shift = Shift(scenario, rules("independent"), 0.05, 0)
+        shift.run(10**6, fast_forward=ff)
+        records.append(shift.summary())
+    assert records[0] == records[1]
+    assert records[0]["tasks_arrived"] > 20
+
+
+def test_a_checkpointed_shift_resumes_to_the_same_record(lab, tmp_path):
+    rs = rules("situation_aware")
+    whole = run_shift(lab, rs, 0.2, 3)
+    shift = Shift(lab, rs, 0.2, 3)
+    shift.run(2345)
+    ckpt = tmp_path / "s.ckpt"
+    _save(shift, ckpt)
+    again = _load(ckpt, lab, rs)
+    assert again is not None and again.tick == 2345
+    assert run_shift(lab, rs, 0.2, 3, checkpoint=ckpt) == whole
+    assert not ckpt.exists()  # done: the checkpoint goes
+
+
+def test_a_damaged_checkpoint_starts_the_shift_again(lab, tmp_path):
+    ckpt = tmp_path / "s.ckpt"
+    ckpt.write_bytes(b"not a pickle")
+    assert _load(ckpt, lab, rules("situation_aware")) is None
+
+
+def test_generator_gives_the_oldest_task_to_the_nearest_idle_robot():
+    scenario = load_site(WAREHOUSE, 4)
+    shift = Shift(scenario, rules("situation_aware"), 0.01, 0)
+    ex = shift.executive
+    first = list(ex.queue[0][1])
+    x, y = ex.stations[first[0]].at
+    nearest = min(shift.bodies, key=lambda b: (math.hypot(b.pose.x - x, b.pose.y - y), b.index))
+    shift.run(1)
+    assert nearest.work is not None and nearest.work.task == 0
+    assert nearest.work.visits == first
+    assert ex.held[first[0]] == nearest.id
+
+
+def test_round_robin_gives_task_k_to_robot_k_mod_n(tmp_path):
+    text = WAREHOUSE.read_text().replace("assign: nearest", "assign: round_robin")
+    text = text.replace("map: maps/", f"map: {WAREHOUSE.parent}/maps/")
+    path = tmp_path / "rr.yaml"
+    path.write_text(text)
+    shift = Shift(load_site(path, 3), rules("situation_aware"), 0.01, 0)
+    shift.run(1)
+    given = {b.work.task: b.index for b in shift.bodies if b.work is not None}
+    assert given and all(b == k % 3 + 1 for k, b in given.items())
+
+
+def test_spell_stats_are_exact_from_counts():
+    spells = Counter({10: 18, 20: 1, 300: 1})  # 20 spells of 1 s, 2 s and 30 s, at 0.1 s
+    s = spell_stats(spells, 0.1)
+    assert s == {
+        "spells": 20,
+        "mean_s": round((180 + 20 + 300) / 20 * 0.1, 3),
+        "p95_s": 2.0,
+        "max_s": 30.0,
+    }
+    assert spell_stats(Counter(), 0.1)["spells"] == 0
+
+
+def test_saturation_is_where_the_next_size_adds_under_five_percent():
+    assert saturation([(2, 40.0), (4, 80.0), (8, 83.0), (16, 60.0)]) == 4
+    assert saturation([(2, 40.0), (4, 80.0), (8, 160.0)]) is None
+    assert saturation([(2, 40.0), (4, 41.9)]) == 2
+    assert saturation([(2, 40.0), (4, 42.0)]) is None  # exactly 5 %: still rising
+
+
+def test_graph_routes_are_shortest_and_one_way():
+    g = Graph(
+        {"a": (0.0, 0.0), "b": (1.0, 0.0), "c": (1.0, 1.0), "d": (0.0, 1.0)},
+        [("a", "b"), ("b", "c"), ("a", "d"), ("d", "c"), ("c", "a")],
+    )
+    assert g.nodes_between("a", "c") == ["b", "c"]  # (a tie: the first found)
+    assert g.nodes_between("c", "b") == ["a", "b"]
+    assert g.nodes_between("a", "a") == ["a"]
+    assert g.reachable("b") == {"a", "b", "c", "d"}
+    assert Graph({"a": (0.0, 0.0), "b": (1.0, 0.0)}, [("a", "b")]).nodes_between("b", "a") is None
+
+
+coord = st.floats(-3.0, 3.0, allow_nan=False)
+point = st.tuples(coord, coord)
+
+
+@st.composite
+def rect(draw):
+    x0, y0 = draw(coord), draw(coord)
+    return Rect(x0, y0, x0 + draw(st.floats(0.0, 2.0)), y0 + draw(st.floats(0.0, 2.0)))
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    rects=st.lists(rect(), min_size=1, max_size=5),
+    here=point,
+    waypoints=st.lists(point, max_size=5),
+    moves=st.lists(point, max_size=3),
+)
+def test_touch_memo_answers_as_the_tests_it_remembers(rects, here, waypoints, moves):
+    """Remembered or not, the same boxes as polyline_hits_rect, and the same zones as a clip
+    of some segment (span_along's test), over several positions on one waypoint list."""
+    rects = tuple(rects)
+    boxes, zones = TouchMemo(), TouchMemo(clip=True)
+    for h in [here, *moves]:
+        route = [h, *waypoints]
+        assert boxes.route(rects, h, waypoints) == [
+            i for i, r in enumerate(rects) if polyline_hits_rect(route, r)
+        ]
+        want = [
+            i
+            for i, r in enumerate(rects)
+            if (len(route) == 1 and polyline_hits_rect(route, r))
+            or any(_clip_segment(*a, *b, r) is not None for a, b in zip(route, route[1:]))
+        ]
+        assert zones.route(rects, h, waypoints) == want
+
+
+def test_the_warehouse_site_is_what_its_tool_writes():
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "tools" / "make_warehouse_site.py"), "--check"],
+        capture_output=True,
+        text=True,
+    )
+    assert done.returncode == 0, done.stderr
+
+
+# -- the command ---------------------------------------------------------------------------
+
+
+def test_shift_command_writes_entries_and_resumes_from_its_log(tmp_path):
+    out = tmp_path / "lab.json"
+    args = [
+        "shift",
+        "lab",
+        "-r",
+        "situation_aware",
+        "-r",
+        "independent",
+        "--hours",
+        "0.05",
+        "--seeds",
+        "2",
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+    ]
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 0, res.output
+    data = json.loads(out.read_text())
+    entries = {e["rules"]: e for e in data["entries"]}
+    for e in entries.values():
+        for key in (
+            "rules",
+            "robots",
+            "hours",
+            "tasks_completed",
+            "tasks_per_hour",
+            "conflicts",
+            "collisions",
+            "deadlocks_unresolved",
+        ):
+            assert key in e
+        assert e["robots"] == 2 and e["seeds"] == [0, 1] and len(e["shifts"]) == 2
+    assert entries["situation_aware"]["tasks_completed"] > 0
+    assert "tasks per hour" in res.output
+    log = out.with_suffix(".jsonl")
+    assert len(log.read_text().splitlines()) == 1 + 4
+    again = CliRunner().invoke(main, args)  # all four from the log
+    assert again.exit_code == 0 and json.loads(out.read_text()) == data
+    assert len(log.read_text().splitlines()) == 1 + 4
+
+
+def test_shift_command_sweeps_fleets_and_draws(tmp_path):
+    curve, heat = tmp_path / "c.png", tmp_path / "h.png"
+    res = CliRunner().invoke(
+        main,
+        [
+            "shift",
+            "warehouse",
+            "-r",
+            "situation_aware",
+            "--hours",
+            "0.02",
+            "--robots",
+            "2,3",
+            "--curve",
+            str(curve),
+            "--heatmap",
+            str(heat),
+            "--workers",
+            "1",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "tasks/h by fleet size" in res.output and "saturates" in res.output
+    assert curve.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and heat.stat().st_size > 1000
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--engine", "batch"], "--engine: the batch engine does not run shifts yet"),
+        (["--curve", "x.png"], "--curve: needs at least two fleet sizes"),
+        (["--robots", "30"], "a fleet of 30 robots needs 30 depots (the site has 2)"),
+        (["--out", "x.txt"], "--out: must end in .json"),
+        (["--robots", "1"], "expected fleet sizes of at least 2 robots"),
+        (["-r", "nope"], "unknown rule set 'nope'"),
+    ],
+)
+def test_shift_command_refuses_bad_options_in_one_line(args, message, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    res = CliRunner().invoke(main, ["shift", "lab", "--hours", "0.01", *args])
+    assert res.exit_code == 2
+    assert message in res.output and "Traceback" not in res.output
+
+
+def test_a_log_of_another_campaign_is_refused(tmp_path):
+    out = tmp_path / "x.json"
+    out.with_suffix(".jsonl").write_text('{"header": {"site": "other"}}\n')
+    res = CliRunner().invoke(main, ["shift", "lab", "--hours", "0.01", "--out", str(out)])
+    assert res.exit_code == 2 and "is the log of another shift campaign" in res.output
+
+
+# -- bad site files ------------------------------------------------------------------------
+
+
+def _site(tmp_path, edit) -> Path:
+    data = yaml.safe_load(LAB.read_text())
+    edit(data)
+    path = tmp_path / "site.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            lambda d: d["stations"][0].update(at=[3.0, 0.5]),
+            "stations[0].at: lies inside obstacles[0] inflated by the footprint",
+        ),
+        (
+            lambda d: d["tasks"]["fixed"]["r1"][0].append("nowhere"),
+            "tasks.fixed.r1[0][3]: no station has id 'nowhere'",
+        ),
+        (
+            lambda d: d.update(tasks={"generator": {"rate_per_h": 0}}),
+            "tasks.generator.rate_per_h: input should be greater than 0 (got 0)",
+        ),
+        (
+            lambda d: d.update(tasks={"generator": {"rate_per_h": 10, "picks": ["b_place"]}}),
+            "station 'b_place' is a place station, not a pick one",
+        ),
+        (
+            lambda d: d["tasks"]["fixed"].update(r3=[["a_scan"]]),
+            "tasks.fixed.r3: no robot 'r3': the fleet's robots are r1 to r2",
+        ),
+        (
+            lambda d: d["lanes"]["edges"].append(["west_in", "atlantis"]),
+            "no node, station or depot has id 'atlantis'",
+        ),
+        (lambda d: d["lanes"]["two_way"].pop(), "the lanes give no way from"),
+        (lambda d: d["stations"].append(dict(d["stations"][0])), "duplicate station id 'a_scan'"),
+        (
+            lambda d: d["stations"][0].update(dwell_s={"uniform": [5, 2]}),
+            "stations[0].dwell_s: uniform: [a, b] needs a < b (got [5, 2])",
+        ),
+        (lambda d: d.update(depots=[]), "depots: a shift needs depots"),
+        (
+            lambda d: d["stations"][0].update(dwell_s="long"),
+            "stations[0].dwell_s: expected seconds (a number > 0) or {uniform: [a, b]} (got 'long')",
+        ),
+        (
+            lambda d: d["stations"][0].update(dwell_s=-1),
+            "stations[0].dwell_s: expected seconds (a number > 0) or {uniform: [a, b]} (got -1)",
+        ),
+    ],
+)
+def test_bad_site_files_get_one_located_line(tmp_path, edit, message):
+    path = _site(tmp_path, edit)
+    with pytest.raises(SaRulesError) as exc:
+        load_site(path, 2)
+    assert message in str(exc.value)
+    assert str(exc.value).startswith(str(path))
+
+
+def test_a_station_in_an_occupied_map_cell_is_refused(tmp_path):
+    text = WAREHOUSE.read_text().replace("map: maps/", f"map: {WAREHOUSE.parent}/maps/")
+    text = text.replace("{id: pack1, at: [4, 0.6]", "{id: pack1, at: [4.5, 5]")  # a shelf
+    path = tmp_path / "w.yaml"
+    path.write_text(text)
+    with pytest.raises(SaRulesError, match=r"stations\[24\]\.at: lies in an occupied"):
+        load_site(path, 2)
+
+
+def test_a_shift_site_is_not_a_trial_scenario():
+    with pytest.raises(
+        SaRulesError, match="give at least 2 robots .a shift site: run it with sa-rules shift"
+    ):
+        load_scenario(LAB)
+
+
+def test_check_reads_a_shift_site(tmp_path):
+    res = CliRunner().invoke(main, ["check", str(LAB), str(WAREHOUSE)])
+    assert res.exit_code == 0, res.output
+    bad = _site(tmp_path, lambda d: d["tasks"]["fixed"]["r1"][0].append("nowhere"))
+    res = CliRunner().invoke(main, ["check", str(bad)])
+    assert res.exit_code != 0 and "no station has id 'nowhere'" in res.output
