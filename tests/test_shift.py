@@ -229,7 +229,9 @@ def test_touch_memo_answers_as_the_tests_it_remembers(rects, here, waypoints, mo
             i
             for i, r in enumerate(rects)
             if (len(route) == 1 and polyline_hits_rect(route, r))
-            or any(_clip_segment(*a, *b, r) is not None for a, b in zip(route, route[1:]))
+            or any(
+                _clip_segment(*a, *b, r) is not None for a, b in zip(route, route[1:], strict=False)
+            )
         ]
         assert zones.route(rects, h, waypoints) == want
 

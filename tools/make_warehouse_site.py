@@ -59,12 +59,14 @@ def layout():
     picks = [(sid, (x, y), "pick", (lane_x, y)) for sid, x, y, lane_x, _lo, _hi in bays()]
     places = []
     for xa, xb in zip(AISLES, AISLES[1:], strict=False):
-        for n, x in enumerate((xa + HALF + 1.0, xb - HALF - 1.0)):
+        for x in (xa + HALF + 1.0, xb - HALF - 1.0):
             places.append((f"pack{len(places) + 1}", (x, 0.6), "place", (x, ROWS[0] - LANE)))
     depots = []
     for xa, xb in zip(AISLES, AISLES[1:], strict=False):
         for x in np.linspace(xa + HALF + 0.6, xb - HALF - 0.6, 3):
-            depots.append(((round(float(x), 3), 15.4), 270.0, (round(float(x), 3), ROWS[-1] + LANE)))
+            depots.append(
+                ((round(float(x), 3), 15.4), 270.0, (round(float(x), 3), ROWS[-1] + LANE))
+            )
     for ya, yb in zip(ROWS, ROWS[1:], strict=False):
         for y in np.linspace(ya + HALF + 1.0, yb - HALF - 1.0, 3):
             y = round(float(y), 3)
