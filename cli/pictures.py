@@ -715,6 +715,7 @@ def save_png(fig: Figure, path: Path) -> None:
 def shift_curve(entries: list[dict[str, Any]], path: Path) -> None:
     """Tasks per hour against fleet size, one line per rule set; hollow markers: entries with
     zone conflicts or collisions."""
+    entries = [e for e in entries if e.get("faults") is None]
     fig = Figure(figsize=(6.4, 4.2), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
@@ -745,7 +746,7 @@ def shift_heatmap(entries: list[dict[str, Any]], scenario: Scenario, path: Path)
     """Where the robots of the largest fleet waited (a wait, or a yield on the way), summed over
     the seeds, one panel per rule set, over the site's layout."""
     n = max(e["robots"] for e in entries)
-    mine = [e for e in entries if e["robots"] == n]
+    mine = [e for e in entries if e["robots"] == n and e.get("faults") is None]
     ws = scenario.spec.workspace.rect
     aspect = (ws.ymax - ws.ymin) / (ws.xmax - ws.xmin)
     fig = Figure(figsize=(4.2 * len(mine), 4.2 * aspect + 0.8), dpi=100)

@@ -77,6 +77,13 @@ def _fleets(ctx, param, value: str) -> list[int]:
     help="Plot where robots waited, per rule set, for the largest fleet (PNG).",
 )
 @click.option(
+    "--faults",
+    "faults_file",
+    type=click.Path(path_type=Path, dir_okay=False),
+    help="A faults file (a faults: section): each shift runs with and without them, and the "
+    "summary gives their cost. Default: the site's own faults: section, if any.",
+)
+@click.option(
     "--workers",
     default=None,
     type=click.IntRange(min=1),
@@ -89,7 +96,9 @@ def _fleets(ctx, param, value: str) -> list[int]:
     show_default=True,
     help="Shifts run on the scalar engine (the batch engine does not run them yet): auto says so once; batch refuses.",
 )
-def shift(site, rules, hours, fleets, seed, seeds, out, curve, heatmap, workers, engine) -> None:
+def shift(
+    site, rules, hours, fleets, seed, seeds, out, curve, heatmap, faults_file, workers, engine
+) -> None:
     """Run SITE's fleet through a shift of tasks, per rule set, and summarise it.
 
     SITE is a shift site (shipped: lab, warehouse; or a path): a scenario with stations,
@@ -119,6 +128,7 @@ def shift(site, rules, hours, fleets, seed, seeds, out, curve, heatmap, workers,
     path = resolve("sites", site)
     scenario = load_site(path, max(fleets))  # every problem of the file, at the largest fleet
     rss = distinct([open_rules(r) for r in rules or DEFAULT_RULES], "rule set")
+    faults = _faults(faults_file, scenario, min(fleets))
     if engine == "auto":
         click.echo(
             "shifts run on the scalar engine (the batch engine does not run task legs yet)",
@@ -138,14 +148,18 @@ def shift(site, rules, hours, fleets, seed, seeds, out, curve, heatmap, workers,
             "site_sha256": scenario.sha256,
             "rules": {r.name: r.sha256 for r in rss},
             "hours": hours,
+            "faults": None if faults is None else faults.model_dump(),
         }
         log = ShiftLog(out.with_suffix(".jsonl"), header)
     n_ticks = round(hours * 3600.0 / scenario.spec.dt_s)
-    entries = _run(path, rss, fleets, list(range(seed, seed + seeds)), hours, log, n_ticks, workers)
+    entries = _run(
+        path, rss, fleets, list(range(seed, seed + seeds)), hours, log, n_ticks, workers, faults
+    )
     console = Console()
     if not console.is_terminal:  # (a file or a pipe: no wrapping)
         console = Console(width=200)
-    _print(console, entries, fleets, [r.name for r in rss])
+    variants = [None] if faults is None else [None, faults.name]
+    _print(console, entries, fleets, [(r.name, f) for r in rss for f in variants])
     if out is not None:
         tmp = out.with_name(out.name + ".tmp")
         tmp.write_text(
@@ -164,7 +178,34 @@ def shift(site, rules, hours, fleets, seed, seeds, out, curve, heatmap, workers,
             click.echo(f"wrote {heatmap}", err=True)
 
 
-def _run(path, rss, fleets, seeds, hours, log, n_ticks, workers):
+def _faults(path: Path | None, scenario, fleet: int):
+    """The faults a campaign runs: the file's, else the site's; every robot they name in the
+    smallest fleet."""
+    from sa_rules.loading import read_yaml, validate
+    from sim.faults import FaultsFile
+
+    if path is not None:
+        doc = read_yaml(path)
+        faults = validate(FaultsFile, doc).faults
+        where = lambda k: doc.error(("faults", "breakdowns", k, "robot"), "")  # noqa: E731
+    else:
+        faults = scenario.spec.faults
+        file = scenario.source
+        where = lambda k: SaRulesError("", file=file, field=f"faults.breakdowns[{k}].robot")  # noqa: E731
+    if faults is None:
+        return None
+    ids = {f"r{k + 1}" for k in range(fleet)}
+    for k, b in enumerate(faults.breakdowns):
+        if b.robot not in ids:
+            at = where(k)
+            raise SaRulesError(
+                f"no robot '{b.robot}' in a fleet of {fleet} (r1 to r{fleet})",
+                file=at.file, line=at.line, field=at.field,
+            )  # fmt: skip
+    return faults
+
+
+def _run(path, rss, fleets, seeds, hours, log, n_ticks, workers, faults=None):
     """Every entry, with a progress bar: simulated hours and tasks, live for the shift this
     process runs, shift by shift for those run on workers."""
     import os
@@ -179,7 +220,7 @@ def _run(path, rss, fleets, seeds, hours, log, n_ticks, workers):
         TextColumn("[bold]shifts"), BarColumn(), TextColumn("{task.fields[hours]} h simulated, {task.fields[tasks]} tasks"), TimeElapsedColumn(),
         console=console, transient=True, disable=not console.is_terminal,
     )  # fmt: skip
-    n_shifts = len(fleets) * len(rss) * len(seeds)
+    n_shifts = len(fleets) * len(rss) * len(seeds) * (1 if faults is None else 2)
     workers = workers or os.cpu_count() or 1
     with bar:
         job = bar.add_task("shifts", total=n_ticks * n_shifts, hours="0.0", tasks=0)
@@ -204,7 +245,7 @@ def _run(path, rss, fleets, seeds, hours, log, n_ticks, workers):
 
         shifts.PROGRESS[0] = progress if workers == 1 or n_shifts == 1 else None
         try:
-            return shifts.campaign(path, rss, fleets, seeds, hours, log, workers, finished)
+            return shifts.campaign(path, rss, fleets, seeds, hours, log, workers, finished, faults)
         finally:
             shifts.PROGRESS[0] = None
 
@@ -214,15 +255,15 @@ def _print(console, entries, fleets, names) -> None:
 
     from sim.studies.shifts import saturation
 
-    by = {(e["robots"], e["rules"]): e for e in entries}
+    by = {(e["robots"], e["rules"], e["faults"]): e for e in entries}
     for n in fleets:
-        first = by[(n, names[0])]
+        first = by[(n, *names[0])]
         t = Table(
             title=f"{first['site']}: {n} robots, {first['hours']:g} h × {len(first['seeds'])} seed(s)"
         )
         t.add_column("")
         for name in names:
-            t.add_column(name, justify="right")
+            t.add_column(_label(name), justify="right")
         rows = [
             ("tasks completed", lambda e: str(e["tasks_completed"])),
             ("tasks per hour", lambda e: f"{e['tasks_per_hour']:.1f}"),
@@ -236,33 +277,42 @@ def _print(console, entries, fleets, names) -> None:
             ("unresolved deadlocks", lambda e: str(e["deadlocks_unresolved"])),
             ("arm violations", lambda e: str(e["arm_violations"])),
         ]
+        if any(f is not None for _, f in names):
+            rows.append(
+                (
+                    "fault cost (tasks/h)",
+                    lambda e: (
+                        f"{e.get('fault_cost_tasks_per_hour', 0.0):.1f}" if e["faults"] else ""
+                    ),
+                )
+            )
         for label, cell in rows:
-            t.add_row(label, *(cell(by[(n, name)]) for name in names))
+            t.add_row(label, *(cell(by[(n, *name)]) for name in names))
         for z in first["zones"]:
             t.add_row(
                 f"zone {z}: wait mean / p95 / max (s)",
                 *(
                     "{wait_mean_s:.1f} / {wait_p95_s:.1f} / {wait_max_s:.1f}".format(
-                        **by[(n, name)]["zones"][z]
+                        **by[(n, *name)]["zones"][z]
                     )
                     for name in names
                 ),
             )
             t.add_row(
                 f"zone {z}: utilisation",
-                *(f"{100 * by[(n, name)]['zones'][z]['utilisation']:.0f} %" for name in names),
+                *(f"{100 * by[(n, *name)]['zones'][z]['utilisation']:.0f} %" for name in names),
             )
         console.print(t)
     if len(fleets) > 1:
         t = Table(title="tasks/h by fleet size")
         t.add_column("robots", justify="right")
         for name in names:
-            t.add_column(name, justify="right")
+            t.add_column(_label(name), justify="right")
         for n in fleets:
-            t.add_row(str(n), *(_flagged(by[(n, name)]) for name in names))
+            t.add_row(str(n), *(_flagged(by[(n, *name)]) for name in names))
         sat = []
         for name in names:
-            s = saturation([(n, by[(n, name)]["tasks_per_hour"]) for n in fleets])
+            s = saturation([(n, by[(n, *name)]["tasks_per_hour"]) for n in fleets])
             sat.append(f"at {s}" if s is not None else f"not by {fleets[-1]}")
         t.add_row("saturates", *sat)
         console.print(t)
@@ -270,6 +320,11 @@ def _print(console, entries, fleets, names) -> None:
             "saturates at N: the next fleet size adds less than 5 % tasks per hour; "
             "* marks an entry with zone conflicts or collisions"
         )
+
+
+def _label(name: tuple[str, str | None]) -> str:
+    rules, faults = name
+    return rules if faults is None else f"{rules} + {faults}"
 
 
 def _flagged(e) -> str:

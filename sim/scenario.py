@@ -25,6 +25,7 @@ from sa_rules.perception import PARKING_MARGIN_M
 from sa_rules.site_map import OccupancyMap, load_map
 from sa_rules.state import Site, SiteZone
 from sa_rules.text import Description, RobotId, ScenarioName, Title, ZoneId
+from sim.faults import Faults
 from sim.stations import Depot, Graph, Lanes, Station, Tasks, depot_id, robot_id
 
 Point = tuple[float, float]
@@ -224,6 +225,11 @@ class ScenarioFile(_Strict):
         "obstacles, or straight).",
     )
     tasks: Tasks | None = Field(None, description="A shift site's task stream.")
+    faults: Faults | None = Field(
+        None,
+        description="A shift site's faults (breakdowns, a late and lossy view, noisy poses): "
+        "sa-rules shift runs each shift with and without them.",
+    )
 
     @property
     def zone_list(self) -> list[tuple[str, Zone]]:

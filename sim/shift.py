@@ -33,12 +33,13 @@ import numpy as np
 from sa_rules.common import Action, ArmState
 from sa_rules.geometry import inside, polyline_hits_rect
 from sa_rules.liveness import Coordinator
-from sa_rules.motion import STOP
+from sa_rules.motion import STOP, Command
 from sa_rules.planning import plan_detour
 from sa_rules.rules import RuleSet
 from sa_rules.safety import Verdict
-from sa_rules.state import SituationState
+from sa_rules.state import Site, SituationState
 from sim.controller import advance
+from sim.faults import Faults, View, broken, filter_site, latency_ticks
 from sim.scenario import Scenario, _from_entry, _hold_before, obstacle_rects
 from sim.stations import Graph, Station, Uniform, depot_id
 from sim.trial import control
@@ -365,8 +366,15 @@ class Executive:
         b.phase_since = tick
         coordinator.restart(b.id, tick)
 
-    def after(self, bodies: list[ShiftBody], coordinator: Coordinator, tick: int) -> None:
-        """After the world's step: arrivals at stations, work done, stations released."""
+    def after(
+        self,
+        bodies: list[ShiftBody],
+        coordinator: Coordinator,
+        tick: int,
+        down: set[str] | frozenset[str] = frozenset(),
+    ) -> None:
+        """After the world's step: arrivals at stations, work done, stations released
+        (``down``: the robots broken down, whose arm stops too)."""
         tol = self.scenario.spec.controller.goal_tolerance_m
         for b in bodies:
             if b.arrived_s is not None and b.nodes:
@@ -375,6 +383,8 @@ class Executive:
                 self._release(b)
             w = b.work
             if w is None:
+                continue
+            if w.working and b.id in down:
                 continue
             if w.working:
                 x, y = self.stations[w.visits[0]].at
@@ -476,8 +486,10 @@ class ShiftMetrics:
         bodies: list[ShiftBody],
         tick: int,
         ticks: int = 1,
+        commands: dict[str, Command] | None = None,
     ) -> None:
-        """Account for the tick ``tick``, or for ``ticks`` identical ones from it on."""
+        """Account for the tick ``tick``, or for ``ticks`` identical ones from it on
+        (``commands``: what the robots executed, when not what the filter let through)."""
         self.ticks += ticks
         for b in bodies:
             rid = b.id
@@ -486,7 +498,7 @@ class ShiftMetrics:
             if b.work is not None:
                 self.busy[rid] += ticks
             v = verdicts[rid]
-            if v.command != STOP:
+            if (v.command if commands is None else commands[rid]) != STOP:
                 self.driving[rid] += ticks
             if v.intervened and rid not in self.stopping:
                 self.stops += 1
@@ -577,9 +589,23 @@ def spell_stats(spells: Counter, dt: float) -> dict[str, float | int]:
 class Shift:
     """One shift of one fleet under one rule set, tick by tick (resumable: it pickles)."""
 
-    def __init__(self, scenario: Scenario, rules: RuleSet, hours: float, seed: int) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        rules: RuleSet,
+        hours: float,
+        seed: int,
+        faults: Faults | None = None,
+    ) -> None:
         spec = scenario.spec
         self.scenario, self.rules, self.hours, self.seed = scenario, rules, hours, seed
+        self.faults = faults
+        self.view = (
+            View(faults, latency_ticks(faults, spec.dt_s), np.random.default_rng([seed, 7]))
+            if faults is not None and faults.sees_late
+            else None
+        )
+        self._filter_sites: dict[float, Site] = {}
         self.world = ShiftWorld(scenario, np.random.default_rng([seed, 0]))
         self.bodies: list[ShiftBody] = self.world.bodies  # type: ignore[assignment]
         ids = [b.id for b in self.bodies]
@@ -635,17 +661,36 @@ class Shift:
         bodies, coordinator, ex, m = self.bodies, self.coordinator, self.executive, self.metrics
         end = min(self.n_ticks, self.tick + ticks)
         before = None
+        faults, view = self.faults, self.view
+        fast_forward = fast_forward and faults is None  # (faults change with time)
+        v_max = self.scenario.spec.controller.v_max_mps
         while self.tick < end:
             tick = self.tick
             t = tick * dt
             ex.before(t, bodies, coordinator, tick)
-            state, _nominal, evals, _requested, verdicts = control(coordinator, bodies, t)
-            m.update(state, evals, verdicts, bodies, tick)
+            fsite, truth = None, None
+            if view is not None:  # the coordinator decides on what it has received
+                truth = [(b.pose, b.command) for b in bodies]
+                view.update(tick, [(b.id, b.pose, b.command) for b in bodies])
+                for b in bodies:
+                    b.pose, b.command = view.pose(b.id)
+                assert faults is not None
+                age_s = view.age(tick) * dt
+                fsite = filter_site(self.scenario.site, faults, age_s, v_max, self._filter_sites)
+            state, _nominal, evals, _requested, verdicts = control(
+                coordinator, bodies, t, filter_site=fsite
+            )
+            if truth is not None:
+                for b, (pose, cmd) in zip(bodies, truth, strict=True):
+                    b.pose, b.command = pose, cmd
+            down = {b.id for b in bodies if broken(faults, b.id, t)} if faults else set()
             commands, actions = {}, {}
             for b in bodies:
-                commands[b.id], actions[b.id] = verdicts[b.id].command, evals[b.id].decision.action
+                commands[b.id] = STOP if b.id in down else verdicts[b.id].command
+                actions[b.id] = evals[b.id].decision.action
+            m.update(state, evals, verdicts, bodies, tick, commands=commands)
             self.world.step(commands, actions, (tick + 1) * dt)
-            ex.after(bodies, coordinator, tick + 1)
+            ex.after(bodies, coordinator, tick + 1, down)
             m.distances(bodies)
             coordinator.progress(tick + 1, self._remaining())
             self.tick = tick = tick + 1
@@ -656,7 +701,9 @@ class Shift:
             if after == before:
                 target = self._horizon(end)
                 if target > tick:
-                    m.update(state, evals, verdicts, bodies, tick, ticks=target - tick)
+                    m.update(
+                        state, evals, verdicts, bodies, tick, ticks=target - tick, commands=commands
+                    )
                     ex.arrivals((target - 1) * dt)  # (only queued meanwhile: none was idle)
                     self.tick = target
                     coordinator.progress(target, self._remaining())
@@ -717,6 +764,7 @@ class Shift:
         return {
             "site": self.scenario.name,
             "rules": self.rules.name,
+            "faults": None if self.faults is None else self.faults.name,
             "robots": len(self.bodies),
             "seed": self.seed,
             "hours": round(hours, 6),

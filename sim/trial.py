@@ -18,7 +18,7 @@ from sa_rules.perception import route_of
 from sa_rules.planning import Plan
 from sa_rules.rules import RuleSet
 from sa_rules.safety import Verdict, filter_command
-from sa_rules.state import Deadlock, RobotObservation, SituationState, WaitEdge
+from sa_rules.state import Deadlock, RobotObservation, Site, SituationState, WaitEdge
 from sim.metrics import Metrics
 from sim.scenario import Scenario
 from sim.world import Body, World
@@ -58,6 +58,7 @@ def control(
     observations: list[RobotObservation] | None = None,
     *,
     explain: bool = False,
+    filter_site: Site | None = None,
 ) -> tuple[
     SituationState,
     dict[str, Command],
@@ -67,8 +68,11 @@ def control(
 ]:
     """The deciding half of a tick, for the simulator and for a robot link alike: observe,
     perceive, project, evaluate, turn decisions into commands, filter them, and settle the
-    wait-for graph. Returns (state, nominal, evaluations, requested, verdicts)."""
+    wait-for graph. Returns (state, nominal, evaluations, requested, verdicts). ``filter_site``:
+    the site the safety filter reasons on, when it needs a larger margin than the engine's
+    (a coordinator that sees the world late, :mod:`sim.faults`)."""
     site = coordinator.site
+    fsite = site if filter_site is None else filter_site
     obs = [b.observe() for b in bodies] if observations is None else observations
     nominal: dict[str, Command] = {}
     intended: dict[str, Command] = {}
@@ -102,14 +106,14 @@ def control(
         # only of a move: a robot waiting where it waits requests a stop).
         def free(pose: Pose, cmd: Command, b: Body = b) -> bool:
             others = [(o.id, o.pose, intended[o.id]) for o in bodies if o is not b]
-            return not filter_command(pose, cmd, others, site).intervened
+            return not filter_command(pose, cmd, others, fsite).intervened
 
         cmd = b.command_for(action, nominal[b.id], away, clear_of, free)
         requested[b.id] = cmd if cmd == STOP or free(b.pose, cmd) else STOP
     verdicts = {}
     for b in bodies:
         others = [(o.id, o.pose, requested[o.id]) for o in bodies if o is not b]
-        verdicts[b.id] = filter_command(b.pose, requested[b.id], others, site)
+        verdicts[b.id] = filter_command(b.pose, requested[b.id], others, fsite)
     coordinator.settle(t_s, state, evals, verdicts)
     return state, nominal, evals, requested, verdicts
 

@@ -19,6 +19,7 @@ from typing import Any
 
 from sa_rules.errors import SaRulesError
 from sa_rules.rules import RuleSet
+from sim.faults import Faults
 from sim.scenario import Scenario
 from sim.shift import Shift
 
@@ -35,7 +36,7 @@ class ShiftLog:
 
     def __init__(self, path: Path, header: dict[str, Any]) -> None:
         self.path, self.header = path, header
-        self.done: dict[tuple[str, int, int], dict[str, Any]] = {}
+        self.done: dict[Key, dict[str, Any]] = {}
         if path.exists():
             lines = path.read_text().splitlines()
             try:
@@ -53,7 +54,7 @@ class ShiftLog:
                     rec = json.loads(line)
                 except json.JSONDecodeError:  # a line cut short by a kill: rerun that shift
                     continue
-                self.done[(rec["rules"], rec["robots"], rec["seed"])] = rec
+                self.done[key_of(rec)] = rec
         else:
             path.write_text(json.dumps({"header": header}) + "\n")
 
@@ -62,11 +63,20 @@ class ShiftLog:
             f.write(json.dumps(rec) + "\n")
             f.flush()
             os.fsync(f.fileno())
-        self.done[(rec["rules"], rec["robots"], rec["seed"])] = rec
+        self.done[key_of(rec)] = rec
 
-    def checkpoint(self, key: tuple[str, int, int]) -> Path:
-        rules, robots, seed = key
-        return self.path.with_name(f"{self.path.name}.{rules}-{robots}-{seed}.ckpt")
+    def checkpoint(self, key: Key) -> Path:
+        rules, robots, seed, faults = key
+        tail = "" if faults is None else f"-{faults}"
+        return self.path.with_name(f"{self.path.name}.{rules}-{robots}-{seed}{tail}.ckpt")
+
+
+Key = tuple[str, int, int, str | None]
+"""A shift: (rule set, fleet size, seed, faults' name or None)."""
+
+
+def key_of(rec: dict[str, Any]) -> Key:
+    return (rec["rules"], rec["robots"], rec["seed"], rec["faults"])
 
 
 def _save(shift: Shift, path: Path) -> None:
@@ -92,13 +102,14 @@ def run_shift(
     seed: int,
     checkpoint: Path | None = None,
     progress: Callable[[int, int], None] | None = None,
+    faults: Faults | None = None,
 ) -> dict[str, Any]:
     """One shift's record: from its ``checkpoint`` when one is there, else from the start;
     saved there every ``CHECKPOINT_TICKS`` ticks, and the file removed once it is done.
     ``progress(ticks, tasks)`` is told as it goes."""
     shift = _load(checkpoint, scenario, rules) if checkpoint and checkpoint.exists() else None
     if shift is None:
-        shift = Shift(scenario, rules, hours, seed)
+        shift = Shift(scenario, rules, hours, seed, faults)
     reported = shift.tick
     while not shift.done:
         shift.run(STEP_TICKS)
@@ -144,6 +155,7 @@ def aggregate(records: list[dict[str, Any]]) -> dict[str, Any]:
     return {
         "site": first["site"],
         "rules": first["rules"],
+        "faults": first["faults"],
         "robots": first["robots"],
         "hours": first["hours"],
         "seeds": [r["seed"] for r in records],
@@ -164,17 +176,18 @@ def aggregate(records: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def _shift_task(task: tuple[str, int, str, float, int, str | None]) -> dict[str, Any]:
-    """One shift, by file paths and numbers (what a worker process is sent)."""
+def _shift_task(task: tuple[str, int, str, float, int, str | None, str | None]) -> dict[str, Any]:
+    """One shift, by file paths, numbers and the faults' JSON (what a worker is sent)."""
     from sa_rules.rules import load_rules
     from sim.scenario import load_site
     from sim.studies.campaign import load_once
 
-    site, n, rules, hours, seed, ckpt = task
+    site, n, rules, hours, seed, ckpt, faults = task
     scenario = load_once(f"{site}#{n}", lambda _: load_site(site, n))
     rs = load_once(rules, load_rules)
     path = None if ckpt is None else Path(ckpt)
-    return run_shift(scenario, rs, hours, seed, checkpoint=path, progress=PROGRESS[0])
+    f = None if faults is None else Faults.model_validate_json(faults)
+    return run_shift(scenario, rs, hours, seed, path, PROGRESS[0], f)
 
 
 PROGRESS: list[Callable[[int, int], None] | None] = [None]
@@ -190,29 +203,45 @@ def campaign(
     log: ShiftLog | None = None,
     workers: int = 1,
     done: Callable[[dict[str, Any]], None] | None = None,
+    faults: Faults | None = None,
 ) -> list[dict[str, Any]]:
-    """Every (fleet size, rule set)'s entry, in that order, each over every seed: the shifts
+    """Every (fleet size, rule set)'s entry, in that order, each over every seed, and with
+    ``faults`` that entry again under them (with its cost: tasks per hour lost). The shifts
     not in the log run on ``workers`` processes (``done`` is told of each shift's record)."""
     from sim.parallel import imap
 
-    keys = [(n, rs, seed) for n in fleets for rs in rule_sets for seed in seeds]
-    recs: dict[tuple[str, int, int], dict[str, Any]] = {}
+    variants = [None] if faults is None else [None, faults]
+    recs: dict[Key, dict[str, Any]] = {}
     todo = []
-    for n, rs, seed in keys:
-        key = (rs.name, n, seed)
-        if log is not None and key in log.done:
-            recs[key] = log.done[key]
-            if done is not None:
-                done(recs[key])
-            continue
-        ckpt = None if log is None else str(log.checkpoint(key))
-        todo.append((str(site), n, rs.source, hours, seed, ckpt))
+    for n in fleets:
+        for rs in rule_sets:
+            for f in variants:
+                for seed in seeds:
+                    key = (rs.name, n, seed, None if f is None else f.name)
+                    if log is not None and key in log.done:
+                        recs[key] = log.done[key]
+                        if done is not None:
+                            done(recs[key])
+                        continue
+                    ckpt = None if log is None else str(log.checkpoint(key))
+                    text = None if f is None else f.model_dump_json()
+                    todo.append((str(site), n, rs.source, hours, seed, ckpt, text))
     for rec in imap(_shift_task, todo, min(workers, len(todo))):
-        recs[(rec["rules"], rec["robots"], rec["seed"])] = rec
+        recs[key_of(rec)] = rec
         if log is not None:
             log.add(rec)
         if done is not None:
             done(rec)
-    return [
-        aggregate([recs[(rs.name, n, seed)] for seed in seeds]) for n in fleets for rs in rule_sets
-    ]
+    out = []
+    for n in fleets:
+        for rs in rule_sets:
+            clean = aggregate([recs[(rs.name, n, seed, None)] for seed in seeds])
+            out.append(clean)
+            if faults is not None:
+                hit = aggregate([recs[(rs.name, n, seed, faults.name)] for seed in seeds])
+                hit["tasks_per_hour_without_faults"] = clean["tasks_per_hour"]
+                hit["fault_cost_tasks_per_hour"] = round(
+                    clean["tasks_per_hour"] - hit["tasks_per_hour"], 3
+                )
+                out.append(hit)
+    return out
