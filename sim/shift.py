@@ -472,6 +472,8 @@ class ShiftMetrics:
     stops: int = 0
     stopping: set = field(default_factory=set)
     rule_ticks: Counter = field(default_factory=Counter)
+    load_decided: int = 0
+    """Robot-ticks a robot was held for one whose priority beat its own by the load term alone."""
     heat: np.ndarray = field(default_factory=lambda: np.zeros((1, 1)))
 
     def __post_init__(self) -> None:
@@ -506,6 +508,14 @@ class ShiftMetrics:
             elif not v.intervened:
                 self.stopping.discard(rid)
             waiting = d.action is _WAIT
+            if waiting or d.action is _YIELD:
+                mine = evals[rid].score
+                for h in evals[rid].held_by:  # held for a robot that beat it by its load alone
+                    theirs = evals[h].score
+                    gap = theirs.load - mine.load
+                    if gap > 0.0 and mine.total < theirs.total <= mine.total + gap:
+                        self.load_decided += ticks
+                        break
             if waiting and rid not in self.waiting_since:
                 self.waiting_since[rid] = (b.zone_id, tick)
             elif not waiting and rid in self.waiting_since:
@@ -795,6 +805,7 @@ class Shift:
             "deadlocks_per_hour": round(c.detected / hours, 3) if hours else 0.0,
             "arm_violations": ex.violations,
             "rule_ticks": dict(sorted(m.rule_ticks.items())),
+            "load_decided_ticks": m.load_decided,
             "ticks": self.tick,
             "heat_cell_m": HEAT_CELL_M,
             "heat_origin": list(m.heat_origin),

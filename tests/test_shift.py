@@ -9,6 +9,7 @@ import sys
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from click.testing import CliRunner
@@ -19,7 +20,9 @@ from cli.main import main
 from sa_rules.common import ArmState
 from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, TouchMemo, _clip_segment, polyline_hits_rect
+from sa_rules.motion import Command, Pose
 from sa_rules.rules import load_rules
+from sim.faults import Breakdown, Faults, View, filter_site, latency_ticks
 from sim.scenario import load_scenario, load_site
 from sim.shift import RELEASE_M, Shift, spell_stats
 from sim.stations import Graph
@@ -428,3 +431,117 @@ def test_check_reads_a_shift_site(tmp_path):
     bad = _site(tmp_path, lambda d: d["tasks"]["fixed"]["r1"][0].append("nowhere"))
     res = CliRunner().invoke(main, ["check", str(bad)])
     assert res.exit_code != 0 and "no station has id 'nowhere'" in res.output
+
+
+def test_the_load_term_decides_in_every_lab_shift(lab):
+    """Over each seed, an unloaded robot waits for a loaded one that beat it by the load term
+    alone (the paper's loaded priority), and hold-while-sensing decides."""
+    for seed in range(3):
+        rec = run_shift(lab, rules("situation_aware"), 0.1, seed)
+        assert rec["load_decided_ticks"] > 0
+        assert rec["rule_ticks"]["hold-while-sensing"] > 0
+
+
+# -- faults ----------------------------------------------------------------------------------
+
+
+def test_a_broken_robot_stands_and_its_arm_stops(lab):
+    faults = Faults(breakdowns=[Breakdown(robot="r1", at_s=20.0, for_s=30.0)])
+    shift = Shift(lab, rules("situation_aware"), 0.05, 0, faults)
+    shift.run(200)
+    r1 = shift.bodies[0]
+    pose, work = r1.pose, None if r1.work is None else (list(r1.work.visits), r1.work.left)
+    shift.run(300 - 1)  # up to t = 49.9 s: still broken
+    assert r1.pose == pose
+    assert (None if r1.work is None else (list(r1.work.visits), r1.work.left)) == work
+    shift.run(10**6)
+    rec = shift.summary()
+    assert rec["faults"] == "faults" and rec["collisions"] == 0 and rec["tasks_completed"] > 0
+
+
+def test_a_breakdown_in_the_passage_is_survived_and_costs_tasks(lab):
+    """r1 breaks down in the passage for five minutes: r2 waits (no collision, no conflict),
+    and both go on once it is repaired."""
+    shift = Shift(lab, rules("situation_aware"), 0.25, 0)
+    while (
+        not shift.done
+        and shift.scenario.site.zone_at(shift.bodies[0].pose.x, shift.bodies[0].pose.y) < 0
+    ):
+        shift.run(1)
+    at = shift.tick * 0.1
+    faults = Faults(name="down", breakdowns=[Breakdown(robot="r1", at_s=at, for_s=300.0)])
+    hit = run_shift(lab, rules("situation_aware"), 0.25, 0, faults=faults)
+    clean = run_shift(lab, rules("situation_aware"), 0.25, 0)
+    assert hit["collisions"] == hit["conflicts"] == 0
+    assert hit["tasks_completed"] < clean["tasks_completed"]
+    assert hit["tasks_by_robot"]["r1"] > 0 and hit["tasks_by_robot"]["r2"] > 0  # both resumed
+
+
+def test_a_late_lossy_view_gets_a_margin_that_grows_with_its_age(lab):
+    faults = Faults(latency_s=0.3, dropout=0.2)
+    view = View(faults, latency_ticks(faults, 0.1), np.random.default_rng(0))
+    poses = {"r1": Pose(0.0, 0.0, 0.0), "r2": Pose(1.0, 0.0, 0.0)}
+    for tick in range(50):
+        view.update(
+            tick,
+            [(r, Pose(p.x + 0.01 * tick, p.y, 0.0), Command(0.1, 0.0)) for r, p in poses.items()],
+        )
+        assert view.age(tick) >= min(tick, 3)  # never fresher than the latency
+        for r in poses:
+            sent = view.seen[r][0]
+            assert view.pose(r)[0].x == pytest.approx(poses[r].x + 0.01 * sent)
+    cache: dict = {}
+    site = lab.site
+    a = filter_site(site, faults, 0.3, 0.25, cache)
+    b = filter_site(site, faults, 0.6, 0.25, cache)
+    assert a.d_min_m == pytest.approx(site.d_min_m + 0.15) and b.d_min_m == pytest.approx(
+        site.d_min_m + 0.3
+    )
+    assert filter_site(site, faults, 0.3, 0.25, cache) is a
+
+
+def test_latency_with_dropouts_keeps_the_lab_safe(lab):
+    faults = Faults(name="late", latency_s=0.3, dropout=0.1, pose_noise_m=0.01)
+    for seed in range(2):
+        rec = run_shift(lab, rules("situation_aware"), 0.1, seed, faults=faults)
+        assert rec["collisions"] == rec["d_min_breaches"] == rec["conflicts"] == 0
+        assert rec["tasks_completed"] > 0
+
+
+def test_shift_command_reports_the_cost_of_faults(tmp_path):
+    faults = tmp_path / "f.yaml"
+    faults.write_text(
+        "faults:\n  name: late\n  latency_s: 0.2\n  breakdowns:\n    - {robot: r2, at_s: 10, for_s: 100}\n"
+    )
+    out = tmp_path / "o.json"
+    res = CliRunner().invoke(
+        main,
+        [
+            "shift",
+            "lab",
+            "-r",
+            "situation_aware",
+            "--hours",
+            "0.05",
+            "--faults",
+            str(faults),
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+        ],
+    )
+    assert res.exit_code == 0, res.output
+    assert "situation_aware + late" in res.output and "fault cost (tasks/h)" in res.output
+    entries = json.loads(out.read_text())["entries"]
+    assert [e["faults"] for e in entries] == [None, "late"]
+    hit = entries[1]
+    assert hit["fault_cost_tasks_per_hour"] == pytest.approx(
+        entries[0]["tasks_per_hour"] - hit["tasks_per_hour"]
+    )
+    faults.write_text("faults:\n  breakdowns:\n    - {robot: r7, at_s: 10, for_s: 100}\n")
+    res = CliRunner().invoke(main, ["shift", "lab", "--hours", "0.05", "--faults", str(faults)])
+    assert (
+        res.exit_code == 2
+        and "faults.breakdowns[0].robot: no robot 'r7' in a fleet of 2" in res.output
+    )
