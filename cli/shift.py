@@ -143,13 +143,7 @@ def shift(
 
     log = None
     if out is not None:
-        header = {
-            "site": scenario.name,
-            "site_sha256": scenario.sha256,
-            "rules": {r.name: r.sha256 for r in rss},
-            "hours": hours,
-            "faults": None if faults is None else faults.model_dump(),
-        }
+        header = {"site": scenario.name, "site_sha256": scenario.sha256, "hours": hours}
         log = ShiftLog(out.with_suffix(".jsonl"), header)
     n_ticks = round(hours * 3600.0 / scenario.spec.dt_s)
     entries = _run(

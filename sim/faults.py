@@ -21,6 +21,7 @@ the oldest report it reasons from (two robots closing at full speed for that lon
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 from collections import deque
 from dataclasses import dataclass, field
@@ -62,6 +63,12 @@ class Faults(_Strict):
     noise_margin: NonNegativeFloat = Field(
         6.0, description="The filter's extra margin, in pose_noise_m (default: 3 deviations each)."
     )
+
+    @property
+    def key(self) -> str:
+        """The name and a digest of the whole section: a campaign's log tells faults apart."""
+        digest = hashlib.sha256(self.model_dump_json().encode()).hexdigest()[:8]
+        return f"{self.name}-{digest}"
 
     @property
     def sees_late(self) -> bool:

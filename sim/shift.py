@@ -775,6 +775,8 @@ class Shift:
             "site": self.scenario.name,
             "rules": self.rules.name,
             "faults": None if self.faults is None else self.faults.name,
+            "faults_key": None if self.faults is None else self.faults.key,
+            "rules_sha256": self.rules.sha256,
             "robots": len(self.bodies),
             "seed": self.seed,
             "hours": round(hours, 6),

@@ -45,8 +45,8 @@ class ShiftLog:
                 first = None
             if first != {"header": header}:
                 raise SaRulesError(
-                    "is the log of another shift campaign (site, rules, hours or faults "
-                    "differ): delete it or choose another --out",
+                    "is the log of another shift campaign (another site, or shifts of "
+                    "other hours): delete it or choose another --out",
                     file=str(path),
                 )
             for line in lines[1:]:
@@ -65,18 +65,25 @@ class ShiftLog:
             os.fsync(f.fileno())
         self.done[key_of(rec)] = rec
 
-    def checkpoint(self, key: Key) -> Path:
+    def record(self, key: Key, rules_sha256: str) -> dict[str, Any] | None:
+        """The newest record of shift ``key`` by these very rules, if the log has one."""
+        rec = self.done.get(key)
+        return rec if rec is not None and rec["rules_sha256"] == rules_sha256 else None
+
+    def checkpoint(self, key: Key, rules_sha256: str) -> Path:
         rules, robots, seed, faults = key
         tail = "" if faults is None else f"-{faults}"
-        return self.path.with_name(f"{self.path.name}.{rules}-{robots}-{seed}{tail}.ckpt")
+        name = f"{self.path.name}.{rules}-{rules_sha256[:8]}-{robots}-{seed}{tail}.ckpt"
+        return self.path.with_name(name)
 
 
 Key = tuple[str, int, int, str | None]
-"""A shift: (rule set, fleet size, seed, faults' name or None)."""
+"""A shift: (rule set's name, fleet size, seed, faults' key or None); a log holds shifts of
+several rule sets, fleets and faults, the newest of each by the rule file's digest."""
 
 
 def key_of(rec: dict[str, Any]) -> Key:
-    return (rec["rules"], rec["robots"], rec["seed"], rec["faults"])
+    return (rec["rules"], rec["robots"], rec["seed"], rec["faults_key"])
 
 
 def _save(shift: Shift, path: Path) -> None:
@@ -217,13 +224,14 @@ def campaign(
         for rs in rule_sets:
             for f in variants:
                 for seed in seeds:
-                    key = (rs.name, n, seed, None if f is None else f.name)
-                    if log is not None and key in log.done:
-                        recs[key] = log.done[key]
+                    key = (rs.name, n, seed, None if f is None else f.key)
+                    old = None if log is None else log.record(key, rs.sha256)
+                    if old is not None:
+                        recs[key] = old
                         if done is not None:
-                            done(recs[key])
+                            done(old)
                         continue
-                    ckpt = None if log is None else str(log.checkpoint(key))
+                    ckpt = None if log is None else str(log.checkpoint(key, rs.sha256))
                     text = None if f is None else f.model_dump_json()
                     todo.append((str(site), n, rs.source, hours, seed, ckpt, text))
     for rec in imap(_shift_task, todo, min(workers, len(todo))):
@@ -238,7 +246,7 @@ def campaign(
             clean = aggregate([recs[(rs.name, n, seed, None)] for seed in seeds])
             out.append(clean)
             if faults is not None:
-                hit = aggregate([recs[(rs.name, n, seed, faults.name)] for seed in seeds])
+                hit = aggregate([recs[(rs.name, n, seed, faults.key)] for seed in seeds])
                 hit["tasks_per_hour_without_faults"] = clean["tasks_per_hour"]
                 hit["fault_cost_tasks_per_hour"] = round(
                     clean["tasks_per_hour"] - hit["tasks_per_hour"], 3
