@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from sa_rules.common import Action, ArmState
-from sa_rules.geometry import inside, polyline_hits_rect
+from sa_rules.geometry import Rect, inside, polyline_hits_rect, segment_hits_rect
 from sa_rules.liveness import Coordinator
 from sa_rules.motion import STOP, Command
 from sa_rules.planning import plan_detour
@@ -87,7 +87,9 @@ class Router:
         self._rects = [z.rect for _, z in spec.zone_list]
         self._routes: dict[tuple[str, str], tuple[list[Point], list[str]] | None] = {}
         self._waits: dict[tuple[Point, ...], dict[str, Point]] = {}
-        self._through: dict[str, list[list[Point]]] | None = None
+        self._through: (
+            dict[str, list[tuple[list[Point], frozenset[tuple[Point, Point]]]]] | None
+        ) = None
 
     def route(self, a: str, b: str) -> tuple[list[Point], list[str]] | None:
         """The waypoints from node ``a`` (excluded) to node ``b``, with the node each is (a
@@ -112,9 +114,11 @@ class Router:
             return None
         return [goal], [b]
 
-    def through(self, zid: str) -> list[list[Point]]:
+    def through(self, zid: str) -> list[tuple[list[Point], frozenset[tuple[Point, Point]]]]:
         """Every route between two stations or depots that crosses zone ``zid``, from where it
-        enters it on (what a robot waiting for it must keep d_min from)."""
+        enters it on (what a robot waiting for it must keep d_min from), with its segments
+        that come within approach + d_min of the zone: a waiting point is within the approach
+        distance, so no other segment can be within d_min of it."""
         if self._through is None:
             self._through = {z: [] for z, _ in self.spec.zone_list}
             seen: set[tuple[Point, ...]] = set()
@@ -129,7 +133,8 @@ class Router:
                             part = _from_entry(route, zone.rect)
                             if tuple(part) not in seen:
                                 seen.add(tuple(part))
-                                self._through[z].append(part)
+                                reach = zone.approach_m + self.spec.d_min_m
+                                self._through[z].append((part, _near(part, zone.rect, reach)))
         return self._through[zid]
 
     def waits(self, start: Point, path: list[Point]) -> dict[str, Point]:
@@ -141,7 +146,11 @@ class Router:
             for zid, z in self.spec.zone_list:
                 if polyline_hits_rect(route, z.rect) and not inside(*start, z.rect):
                     mine = _from_entry(route, z.rect)
-                    others = [o for o in self.through(zid) if o != mine]
+                    segments: set[tuple[Point, Point]] = set()
+                    for part, near in self.through(zid):
+                        if part != mine:
+                            segments |= near
+                    others = [list(seg) for seg in sorted(segments)]
                     p = _hold_before(
                         route, z.rect, others, self._rects, self._boxes, self.spec.d_min_m,
                         z.approach_m,
@@ -150,6 +159,18 @@ class Router:
                         out[zid] = p
             self._waits[key] = out
         return self._waits[key]
+
+
+def _near(part: list[Point], rect: Rect, reach: float) -> frozenset[tuple[Point, Point]]:
+    """The segments of ``part`` that come within ``reach`` of ``rect`` (a point: itself)."""
+    if len(part) == 1:
+        return frozenset({(part[0], part[0])})
+    box = rect.inflated(reach)
+    return frozenset(
+        (a, b)
+        for a, b in zip(part, part[1:], strict=False)
+        if segment_hits_rect(a[0], a[1], b[0], b[1], box)
+    )
 
 
 # -- the robots ---------------------------------------------------------------------------
