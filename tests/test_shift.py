@@ -545,3 +545,36 @@ def test_shift_command_reports_the_cost_of_faults(tmp_path):
         res.exit_code == 2
         and "faults.breakdowns[0].robot: no robot 'r7' in a fleet of 2" in res.output
     )
+
+
+@pytest.mark.parametrize("site", [LAB, WAREHOUSE])
+def test_leg_waiting_points_are_those_of_every_whole_route(site):
+    """Testing only the segments near a zone finds the same waiting points as testing every
+    route of the site through it, whole (what _hold_before was written for)."""
+    from sim.scenario import _from_entry, _hold_before
+    from sim.shift import Router
+
+    scenario = load_site(site, 2)
+    router = Router(scenario)
+    spec = scenario.spec
+    names = list(router.points)[:: max(1, len(router.points) // 8)]
+    checked = 0
+    for a in names:
+        for b in names:
+            r = router.route(a, b) if a != b else None
+            if r is None:
+                continue
+            start, path = router.points[a], r[0]
+            route = [start, *path]
+            got = router.waits(start, path)
+            for zid, z in spec.zone_list:
+                if not polyline_hits_rect(route, z.rect):
+                    continue
+                mine = _from_entry(route, z.rect)
+                whole = [part for part, _ in router.through(zid) if part != mine]
+                want = _hold_before(
+                    route, z.rect, whole, router._rects, router._boxes, spec.d_min_m, z.approach_m
+                )
+                assert got.get(zid) == want
+                checked += 1
+    assert checked > 3
