@@ -199,9 +199,8 @@ def _hex(rgb: tuple[int, int, int]) -> str:
     return "#" + "".join(f"{v:02x}" for v in rgb)
 
 
-def draw_layout(ax, scenario: Scenario, *, labels: bool = True) -> list:
-    """The map (if any), workspace, shared zones, obstacles, and every robot's planned routes
-    and waiting points; returns legend handles."""
+def draw_site(ax, scenario: Scenario) -> tuple[SiteZone, ...]:
+    """The map (if any), workspace, shared zones and obstacles; returns the zones."""
     spec = scenario.spec
     ws = spec.workspace.rect
     ax.add_patch(_rect(ws, fill=False, lw=1.5, ec="black"))
@@ -230,6 +229,15 @@ def draw_layout(ax, scenario: Scenario, *, labels: bool = True) -> list:
         ax.add_patch(
             _rect(o.rect.inflated(spec.footprint_radius_m), fill=False, ls="--", ec="black", lw=1)
         )
+    return zones
+
+
+def draw_layout(ax, scenario: Scenario, *, labels: bool = True) -> list:
+    """The map (if any), workspace, shared zones, obstacles, and every robot's planned routes
+    and waiting points; returns legend handles."""
+    spec = scenario.spec
+    ws = spec.workspace.rect
+    zones = draw_site(ax, scenario)
     for i, r in enumerate(spec.robots):
         c = ROBOT_COLORS[i % len(ROBOT_COLORS)]
         start = (r.start.x_m, r.start.y_m)
@@ -753,7 +761,8 @@ def shift_heatmap(entries: list[dict[str, Any]], scenario: Scenario, path: Path)
     FigureCanvasAgg(fig)
     for k, e in enumerate(mine):
         ax = fig.add_subplot(1, len(mine), k + 1)
-        draw_layout(ax, scenario, labels=False)
+        draw_site(ax, scenario)
+        _draw_work(ax, scenario)
         first = e["shifts"][0]
         cell, (x0, y0) = first["heat_cell_m"], first["heat_origin"]
         shape = (math.ceil((ws.ymax - ws.ymin) / cell), math.ceil((ws.xmax - ws.xmin) / cell))
@@ -766,7 +775,8 @@ def shift_heatmap(entries: list[dict[str, Any]], scenario: Scenario, path: Path)
             masked, origin="lower", extent=(x0, x0 + shape[1] * cell, y0, y0 + shape[0] * cell),
             cmap="magma_r", alpha=0.85, zorder=3, interpolation="nearest",
         )  # fmt: skip
-        fig.colorbar(im, ax=ax, shrink=0.7, label="robot-seconds waiting")
+        if grid.any():
+            fig.colorbar(im, ax=ax, shrink=0.7, label="robot-seconds waiting")
         ax.set_xlim(ws.xmin, ws.xmax)
         ax.set_ylim(ws.ymin, ws.ymax)
         ax.set_aspect("equal")
@@ -774,3 +784,22 @@ def shift_heatmap(entries: list[dict[str, Any]], scenario: Scenario, path: Path)
     fig.suptitle(f"{scenario.name}: where {n} robots waited ({mine[0]['hours']:g} h)", fontsize=10)
     fig.tight_layout()
     save_png(fig, path)
+
+
+PHASE_MARKERS = {"sensing": ("D", "#1f77b4"), "pick": ("^", "#2ca02c"), "place": ("v", "#d62728")}
+
+
+def _draw_work(ax, scenario: Scenario) -> None:
+    """A shift site's lanes (grey), stations (by phase) and depots (squares)."""
+    spec = scenario.spec
+    points = {s.id: s.at for s in spec.stations}
+    points.update({f"depot{k + 1}": d.at for k, d in enumerate(spec.depots)})
+    if spec.lanes is not None:
+        points.update(spec.lanes.nodes)
+        segs = [(points[a], points[b]) for a, b in [*spec.lanes.edges, *spec.lanes.two_way]]
+        ax.add_collection(LineCollection(segs, colors="#9a9a9a", linewidths=0.6, zorder=2))
+    for st in spec.stations:
+        marker, color = PHASE_MARKERS[st.phase]
+        ax.plot(*st.at, marker=marker, ms=5, color=color, ls="none", zorder=4)
+    for d in spec.depots:
+        ax.plot(*d.at, marker="s", ms=4, mfc="white", mec="#555555", ls="none", zorder=4)
