@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from sa_rules.common import Action, ArmState
+from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, inside, polyline_hits_rect, segment_hits_rect
 from sa_rules.liveness import Coordinator
 from sa_rules.motion import STOP, Command
@@ -203,8 +204,6 @@ class ShiftBody(Body):
         """The node it last left or stands at."""
         self.nodes: list[str] = [self.node]
         """The node of each waypoint of ``path`` ('' for a planned corner)."""
-        self.phase_since = 0
-        """The tick its phase (driving, working, waiting for a station) last changed."""
         self.tasks_done = 0
         self.held: list[str] = []
         """The stations its task holds (see :class:`Executive`)."""
@@ -380,11 +379,13 @@ class Executive:
         else:  # on the way: on to the next node first
             start, head, prefix = b.nodes[b.wp], [b.path[b.wp]], [b.nodes[b.wp]]
         route = self.router.route(start, target)
-        if route is None:  # (every station is reached from every other: checked on loading)
-            raise RuntimeError(f"no route from {start} to {target}")
+        if route is None:  # (on lanes, checked when the site was loaded)
+            raise SaRulesError(
+                f"no way from '{start}' to '{target}' around the obstacles: give the site lanes",
+                file=self.scenario.source,
+            )
         path, nodes = route
         b.drive(head + path, prefix + nodes, self.router.waits(here, head + path))
-        b.phase_since = tick
         coordinator.restart(b.id, tick)
 
     def after(
@@ -416,11 +417,10 @@ class Executive:
                     continue
                 w.left -= 1
                 if w.left <= 0:
-                    self._done(b, w, coordinator, tick)
+                    self._done(b, w)
             elif w.going and b.arrived_s is not None and b.node == w.visits[0]:
                 w.working, w.going = True, False
                 w.left = self._dwell(self.stations[w.visits[0]])
-                b.phase_since = tick
                 self._onward(b, w, 1, coordinator, tick)  # the rules must hold it meanwhile
 
     def _onward(self, b: ShiftBody, w: Work, k: int, coordinator: Coordinator, tick: int) -> None:
@@ -437,7 +437,7 @@ class Executive:
         secs = float(self.rng.uniform(*d.uniform)) if isinstance(d, Uniform) else float(d)
         return max(1, round(secs / self.dt))
 
-    def _done(self, b: ShiftBody, w: Work, coordinator: Coordinator, tick: int) -> None:
+    def _done(self, b: ShiftBody, w: Work) -> None:
         phase = self.stations[w.visits.pop(0)].phase
         if phase == "pick":
             b._load = 1
@@ -445,7 +445,6 @@ class Executive:
             b._load = 0
         w.working = False
         w.going, w.onward = w.onward, False  # on its way to the next visit, if it had its leg
-        b.phase_since = tick
         if not w.visits:
             b.work = None
             b.tasks_done += 1
