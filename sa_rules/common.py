@@ -21,6 +21,19 @@ class Action(StrEnum):
     is not free), and give up any claim on the shared zone (a way out of a deadlock)."""
 
 
+class TaskPhase(StrEnum):
+    """Where a robot is in its task (a shift's; in a trial always ``none``)."""
+
+    NONE = "none"
+    """No task: a trial's robot, or a shift's robot resting or on its way home."""
+    DRIVING = "driving"
+    """On its way to its task's next station."""
+    WORKING = "working"
+    """At a station, its arm working (the arm is out: ``sensing``)."""
+    WAITING = "waiting"
+    """At a station, done there, waiting for its next station to be free."""
+
+
 class ArmState(StrEnum):
     """Manipulator posture, used as situation state (the paper's A_i)."""
 

@@ -23,7 +23,7 @@ from typing import Any, NamedTuple
 
 from pydantic import BaseModel, Field
 
-from sa_rules.common import Action, ArmState
+from sa_rules.common import Action, ArmState, TaskPhase
 from sa_rules.errors import did_you_mean
 from sa_rules.geometry import distance_to_polyline, polyline_length
 from sa_rules.motion import new_tuple
@@ -79,6 +79,17 @@ class RouteFacts(BaseModel):
     waypoints_left: int = Field(ge=0, description="Waypoints left in the active sequence.")
 
 
+class TaskFacts(BaseModel):
+    """The robot's task: a shift's (sim.shift); in a trial, phase ``none`` and zeros."""
+
+    phase: TaskPhase = Field(
+        description="none (no task), driving (to its next station), working (its arm works "
+        "at a station: arm sensing) or waiting (done at a station, its next one not free)."
+    )
+    time_in_phase_s: float = Field(ge=0, description="How long it has been in that phase.")
+    tasks_done: int = Field(ge=0, description="Tasks it has completed in the shift so far.")
+
+
 class RobotFacts(BaseModel):
     index: int = Field(ge=1, description="1-based order in the scenario: robot 1, robot 2, ...")
     x_m: float
@@ -122,6 +133,7 @@ class RobotFacts(BaseModel):
     )
     zone: RobotZoneFacts
     route: RouteFacts
+    task: TaskFacts
 
 
 class ProjectionFacts(BaseModel):
@@ -579,6 +591,9 @@ ROBOT_FACTS: dict[str, str] = {
     "route.goal_in_way": "len(c.defers.get({ID}, ()))",
     "route.remaining_m": "polyline_length(route_of({R}))",
     "route.waypoints_left": "len({R}.waypoints)",
+    "task.phase": "{R}.task.phase",
+    "task.time_in_phase_s": "{R}.task.time_in_phase_s",
+    "task.tasks_done": "{R}.task.tasks_done",
 }
 """How each ``self.*`` / ``other.*`` fact is read off S_t: an expression over the robot's
 observation ``R`` and its id ``ID``, the tick's :class:`Context` ``c``, the zone state ``z``
@@ -693,7 +708,11 @@ def default_facts(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
     Rule unit tests give only the facts that matter: ``default_facts({"self.loaded": True})``.
     """
     base: dict[str, Any] = {}
-    enums: dict[type[Enum], Enum] = {ArmState: ArmState.SAFE_LOCOMOTION, Action: Action.PROCEED}
+    enums: dict[type[Enum], Enum] = {
+        ArmState: ArmState.SAFE_LOCOMOTION,
+        Action: Action.PROCEED,
+        TaskPhase: TaskPhase.NONE,
+    }
     for path, (t, _) in FIELDS.items():
         if t is bool:
             base[path] = False

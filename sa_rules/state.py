@@ -13,7 +13,7 @@ from typing import Any, NamedTuple, Self
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from sa_rules.common import Action, ArmState
+from sa_rules.common import Action, ArmState, TaskPhase
 from sa_rules.geometry import Rect
 from sa_rules.motion import Command, Pose
 
@@ -53,6 +53,18 @@ _set_private = vars(BaseModel)["__pydantic_private__"].__set__
 _EVERY_FIELD: dict[type, set[str]] = {}
 
 
+class TaskState(_Model):
+    """A robot's task, as a shift's task executive reports it (none in a trial)."""
+
+    phase: TaskPhase = Field(description="Where it is in its task.")
+    time_in_phase_s: float = Field(ge=0, description="How long it has been in that phase.")
+    tasks_done: int = Field(ge=0, description="Tasks it has completed so far.")
+
+
+NO_TASK = TaskState.build({"phase": TaskPhase.NONE, "time_in_phase_s": 0.0, "tasks_done": 0})
+"""The task state of a robot that has none (every trial's)."""
+
+
 class RobotObservation(_Model):
     """O_i = {R_i, V_i, L_i, A_i, G_i, P_i} plus the task facts a rule needs."""
 
@@ -72,6 +84,14 @@ class RobotObservation(_Model):
     )
     at_goal: bool
     action: Action = Field(description="The action the robot executed last tick.")
+    task: TaskState = Field(NO_TASK, description="Its task (a shift's; none in a trial).")
+
+    @classmethod
+    def build(cls, values: dict[str, Any]) -> Self:
+        """As :meth:`_Model.build`; ``task`` may be left out (a trial's robot has none)."""
+        if "task" not in values:
+            values["task"] = NO_TASK
+        return super().build(values)
 
 
 class ZoneState(_Model):

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from sa_rules.common import Action, ArmState
+from sa_rules.common import Action, ArmState, TaskPhase
 from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, inside, polyline_hits_rect, segment_hits_rect
 from sa_rules.liveness import Coordinator
@@ -38,7 +38,7 @@ from sa_rules.motion import STOP, Command
 from sa_rules.planning import plan_detour
 from sa_rules.rules import RuleSet
 from sa_rules.safety import Verdict
-from sa_rules.state import Site, SituationState
+from sa_rules.state import Site, SituationState, TaskState
 from sim.controller import advance
 from sim.faults import Faults, View, broken, filter_site, latency_ticks
 from sim.scenario import Scenario, _from_entry, _hold_before, obstacle_rects
@@ -48,6 +48,7 @@ from sim.world import Body, World, start_poses
 
 Point = tuple[float, float]
 _WAIT, _YIELD = Action.WAIT, Action.YIELD
+_TIME_IN_PHASE = frozenset({"self.task.time_in_phase_s", "other.task.time_in_phase_s"})
 RELEASE_M = 1.0
 """A station a robot is done with is free again once the robot is this far from it."""
 HEAT_CELL_M = 0.25
@@ -207,6 +208,39 @@ class ShiftBody(Body):
         self.tasks_done = 0
         self.held: list[str] = []
         """The stations its task holds (see :class:`Executive`)."""
+        self.phase = TaskPhase.NONE
+        self.phase_since = 0
+        """The tick its task phase became what it is."""
+        self.tick = 0
+        """This tick (the executive sets it), for the time in phase."""
+
+    def task_phase(self) -> TaskPhase:
+        """Where it is in its task, from its work."""
+        w = self.work
+        if w is None:
+            return TaskPhase.NONE
+        if w.working:
+            return TaskPhase.WORKING
+        return TaskPhase.DRIVING if w.going else TaskPhase.WAITING
+
+    def note_phase(self, tick: int) -> None:
+        """After the executive has moved it on: the phase's clock starts when it changes."""
+        phase = self.task_phase()
+        if phase is not self.phase:
+            self.phase, self.phase_since = phase, tick
+
+    def _observed(self) -> dict:
+        values = super()._observed()
+        values["task"] = TaskState.build(
+            {
+                "phase": self.phase,
+                "time_in_phase_s": (self.tick - self.phase_since) * self.site.dt_s  # type: ignore[union-attr]
+                if self.phase is not TaskPhase.NONE
+                else 0.0,
+                "tasks_done": self.tasks_done,
+            }
+        )
+        return values
 
     @property
     def arm(self) -> ArmState:
@@ -305,6 +339,13 @@ class Executive:
     ) -> None:
         """Arrivals up to ``t``; robots waiting for their next station sent on when it is free;
         tasks handed to idle robots."""
+        self._hand_out(bodies, coordinator, tick)
+        for b in bodies:
+            b.tick = tick
+            b.note_phase(tick)
+
+    def _hand_out(self, bodies: list[ShiftBody], coordinator: Coordinator, tick: int) -> None:
+        t = tick * self.dt
         self.arrivals(t)
         for b in bodies:
             w = b.work
@@ -397,6 +438,17 @@ class Executive:
     ) -> None:
         """After the world's step: arrivals at stations, work done, stations released
         (``down``: the robots broken down, whose arm stops too)."""
+        self._move_on(bodies, coordinator, tick, down)
+        for b in bodies:
+            b.note_phase(tick)
+
+    def _move_on(
+        self,
+        bodies: list[ShiftBody],
+        coordinator: Coordinator,
+        tick: int,
+        down: set[str] | frozenset[str],
+    ) -> None:
         tol = self.scenario.spec.controller.goal_tolerance_m
         for b in bodies:
             if b.arrived_s is not None and b.nodes:
@@ -764,6 +816,7 @@ class Shift:
             ],
             self.coordinator.latches,
             self.coordinator.key(tick),
+            tick if _TIME_IN_PHASE & self.rules.reads else None,  # (a fact that changes as time passes)
             sorted(ex.held.items()),
             sorted(m.stopping),
             sorted(m.in_conflict),

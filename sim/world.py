@@ -78,23 +78,25 @@ class Body:
         return _ARM_WAITING if self.action is _WAIT else self.spec.arm
 
     def observe(self) -> RobotObservation:
-        return RobotObservation.build(
-            {
-                "id": self.id,
-                "index": self.index,
-                "pose": self.pose,
-                "velocity": self.command,
-                "load": self._load,
-                "arm": self.arm,
-                "urgency": self._urgency,
-                "goal": self._goal,
-                "waypoints": self.path[self.wp :],
-                "on_recovery": self.on_recovery,
-                "has_recovery": self.has_recovery(),
-                "at_goal": self.arrived_s is not None,  # at_goal, inlined (each tick)
-                "action": self.action,
-            }
-        )
+        return RobotObservation.build(self._observed())
+
+    def _observed(self) -> dict:
+        """The observation's values (a shift's body adds its task)."""
+        return {
+            "id": self.id,
+            "index": self.index,
+            "pose": self.pose,
+            "velocity": self.command,
+            "load": self._load,
+            "arm": self.arm,
+            "urgency": self._urgency,
+            "goal": self._goal,
+            "waypoints": self.path[self.wp :],
+            "on_recovery": self.on_recovery,
+            "has_recovery": self.has_recovery(),
+            "at_goal": self.arrived_s is not None,  # at_goal, inlined (each tick)
+            "action": self.action,
+        }
 
     def has_recovery(self) -> bool:
         """A recovery path is drawn, or one is planned around what blocks the default route."""

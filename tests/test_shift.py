@@ -578,3 +578,92 @@ def test_leg_waiting_points_are_those_of_every_whole_route(site):
                 assert got.get(zid) == want
                 checked += 1
     assert checked > 3
+
+
+# -- task facts ------------------------------------------------------------------------------
+
+HOLD_WHILE_WORKING = """\
+name: hold_while_working
+description: Hold while the arm works (read off the task), wait for the zone, else drive.
+priority:
+  weights: {alpha: 10.0, beta: 2.0, gamma: 0.5, delta: 1.0}
+rules:
+  - id: hold-while-working
+    description: The task says the arm works, so the base holds.
+    when: self.task.phase == 'working'
+    action: yield
+  - id: wait-for-zone
+    description: Wait outside the zone until it admits this robot.
+    when: self.zone.approaching and not self.zone.admitted
+    action: wait
+    hold_until: self.zone.admitted
+  - id: yield-to-conflict
+    description: Stop for a predicted conflict with a higher-ranked robot, or a standing one.
+    when: (projection.robot_conflict and other.rank < self.rank) or projection.standing_conflict
+    action: yield
+  - id: drive
+    description: Otherwise drive on.
+    when: not self.at_goal
+    action: proceed
+default_action: yield
+"""
+
+
+def test_a_rule_on_the_task_phase_holds_the_base(lab, tmp_path):
+    """A rule set of its own that reads self.task.phase (not the arm) holds a working robot:
+    no arm violation, tasks done, the rule decides."""
+    path = tmp_path / "hold_while_working.yaml"
+    path.write_text(HOLD_WHILE_WORKING)
+    rec = run_shift(lab, load_rules(path), 0.1, 0)
+    assert rec["arm_violations"] == 0 and rec["tasks_completed"] > 0
+    assert rec["rule_ticks"]["hold-while-working"] > 0
+
+
+def test_task_facts_follow_the_executive(lab):
+    """self.task.phase is working while the arm works, driving on a leg to a station; the time
+    in phase counts up from the tick it began; tasks_done counts."""
+    shift = Shift(lab, rules("situation_aware"), 0.05, 0)
+    seen = Counter()
+    last: dict[str, tuple] = {}
+    while not shift.done:
+        shift.run(1)
+        for b in shift.bodies:
+            b.tick = shift.tick  # (as the executive sets it before the next decision)
+            task = b.observe().task
+            want = b.task_phase()
+            assert task.phase is want
+            assert task.tasks_done == b.tasks_done
+            before = last.get(b.id)
+            if before is not None and before[0] is task.phase:
+                assert task.time_in_phase_s == pytest.approx(before[1] + 0.1)
+            last[b.id] = (task.phase, task.time_in_phase_s)
+            seen[task.phase.value] += 1
+    assert seen["working"] and seen["driving"]
+
+
+def test_a_trial_robot_has_no_task():
+    from sa_rules.facts import default_facts
+    from sim.catalog import resolve
+
+    scenario = load_scenario(resolve("scenarios", "s1"))
+    from sim.world import World
+
+    obs = World(scenario, np.random.default_rng(0)).bodies[0].observe()
+    assert obs.task.phase.value == "none" and obs.task.tasks_done == 0
+    assert default_facts()["self.task.phase"].value == "none"
+
+
+def test_fast_forward_keeps_a_rule_on_the_time_in_phase_exact(lab, tmp_path):
+    text = HOLD_WHILE_WORKING.replace(
+        "when: self.task.phase == 'working'",
+        "when: self.task.phase == 'working' and self.task.time_in_phase_s < 30",
+    )
+    path = tmp_path / "timed.yaml"
+    path.write_text(text)
+    rs = load_rules(path)
+    records = []
+    for ff in (True, False):
+        shift = Shift(lab, rs, 0.05, 0)
+        shift.run(10**6, fast_forward=ff)
+        records.append(shift.summary())
+    assert records[0] == records[1]

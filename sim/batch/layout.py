@@ -88,7 +88,10 @@ class R(IntEnum):
     ROUTE_GOAL_IN_WAY = 31
     ROUTE_REMAINING_M = 32
     ROUTE_WAYPOINTS_LEFT = 33
-    COUNT = 34
+    TASK_PHASE = 34
+    TASK_TIME_IN_PHASE_S = 35
+    TASK_TASKS_DONE = 36
+    COUNT = 37
 
 
 class S(IntEnum):
