@@ -92,8 +92,12 @@ def main() -> int:
     wall = time.perf_counter() - t0
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     ticks = rec["ticks"]
-    print(f"sa-rules shift: {wall:.1f} s wall for {ticks} ticks ({wall / ticks * 1e6:.0f} µs per tick)")
-    print(f"  {rec['tasks_completed']} tasks, {rec['collisions']} collisions, {rec['conflicts']} zone conflicts")
+    print(
+        f"sa-rules shift: {wall:.1f} s wall for {ticks} ticks ({wall / ticks * 1e6:.0f} µs per tick)"
+    )
+    print(
+        f"  {rec['tasks_completed']} tasks, {rec['collisions']} collisions, {rec['conflicts']} zone conflicts"
+    )
     print(f"  peak RSS {rss_mb:.1f} MB")
     step = irsim_step_s(scenario.spec, args.robots, args.irsim_steps)
     if step is None:
