@@ -667,3 +667,29 @@ def test_fast_forward_keeps_a_rule_on_the_time_in_phase_exact(lab, tmp_path):
         shift.run(10**6, fast_forward=ff)
         records.append(shift.summary())
     assert records[0] == records[1]
+
+
+def test_a_station_inside_a_zone_holds_the_zone_while_its_robot_works(tmp_path):
+    """As S1's inspection station stands in the aisle: r1 senses inside the passage; while it
+    works there it holds the zone, and r2 never enters it."""
+
+    def edit(d):
+        d["stations"].append({"id": "inspect", "at": [3.0, 1.8], "phase": "sensing", "dwell_s": 8})
+        d["lanes"]["edges"].remove(["east_in", "east_out"])
+        d["lanes"]["edges"] += [["east_in", "inspect"], ["inspect", "east_out"]]
+        d["tasks"]["fixed"]["r1"] = [["a_scan", "a_pick", "inspect", "b_place"]]
+
+    scenario = load_site(_site(tmp_path, edit), 2)
+    shift = Shift(scenario, rules("situation_aware"), 0.15, 0)
+    site = scenario.site
+    inspected = 0
+    while not shift.done:
+        shift.run(1)
+        r1, r2 = shift.bodies
+        if r1.working and r1.work.visits[0] == "inspect":
+            inspected += 1
+            assert site.zone_at(r1.pose.x, r1.pose.y) >= 0
+            assert site.zone_at(r2.pose.x, r2.pose.y) < 0
+    rec = shift.summary()
+    assert inspected > 0 and rec["tasks_completed"] > 0
+    assert rec["conflicts"] == rec["collisions"] == 0
