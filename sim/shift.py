@@ -469,7 +469,7 @@ class Executive:
                     continue
                 w.left -= 1
                 if w.left <= 0:
-                    self._done(b, w)
+                    self._done(b, w, coordinator, tick)
             elif w.going and b.arrived_s is not None and b.node == w.visits[0]:
                 w.working, w.going = True, False
                 w.left = self._dwell(self.stations[w.visits[0]])
@@ -489,7 +489,9 @@ class Executive:
         secs = float(self.rng.uniform(*d.uniform)) if isinstance(d, Uniform) else float(d)
         return max(1, round(secs / self.dt))
 
-    def _done(self, b: ShiftBody, w: Work) -> None:
+    def _done(self, b: ShiftBody, w: Work, coordinator: Coordinator, tick: int) -> None:
+        """The arm's work at the station is done: the robot drives on now, so its progress is
+        counted from here (its leg was given when it arrived, before the work)."""
         phase = self.stations[w.visits.pop(0)].phase
         if phase == "pick":
             b._load = 1
@@ -500,6 +502,7 @@ class Executive:
         if not w.visits:
             b.work = None
             b.tasks_done += 1
+        coordinator.restart(b.id, tick)
 
     def _release(self, b: ShiftBody) -> None:
         keep = []
