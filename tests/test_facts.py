@@ -97,6 +97,9 @@ def plainly(state, rid: str, ctx) -> dict:
             "route.goal_in_way": len(ctx.defers.get(who, [])),
             "route.remaining_m": polyline_length([(r.pose.x, r.pose.y), *r.waypoints]),
             "route.waypoints_left": len(r.waypoints),
+            "task.phase": r.task.phase,
+            "task.time_in_phase_s": r.task.time_in_phase_s,
+            "task.tasks_done": r.task.tasks_done,
         }
         out.update({f"{role}.{k}": v for k, v in values.items()})
     me = state.robots[rid]

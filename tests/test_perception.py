@@ -12,7 +12,7 @@ from strategies import make_site, observation, observation_values, points, rects
 from sa_rules.geometry import Rect, distance_to_rect, inside
 from sa_rules.motion import Pose
 from sa_rules.perception import perceive, route_of
-from sa_rules.state import RobotObservation, Site
+from sa_rules.state import NO_TASK, RobotObservation, Site
 
 ZONE = Rect(1.5, 1.5, 2.5, 2.5)  # the S2 intersection: centre (2, 2), 1 m x 1 m
 SITE = make_site(zone=ZONE, approach_m=1.0)
@@ -202,12 +202,15 @@ def test_perceive_keeps_time_and_robots_and_leaves_conflicts_empty():
 @given(observation_values())
 def test_build_equals_model_validate(values):
     """RobotObservation.build(v) == RobotObservation.model_validate(v) for valid values."""
+    values = {**values, "task": NO_TASK}
     built = RobotObservation.build(dict(values))
     validated = RobotObservation.model_validate(values)
     assert built == validated
     assert validated == built
     assert built.model_dump() == validated.model_dump()
     assert built.model_fields_set == validated.model_fields_set
+    untasked = {k: v for k, v in values.items() if k != "task"}  # a trial's robot: none given
+    assert RobotObservation.build(dict(untasked)).model_dump() == validated.model_dump()
 
 
 def test_build_is_frozen():
