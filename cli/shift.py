@@ -113,6 +113,7 @@ def shift(
 
     from sim.catalog import resolve
     from sim.scenario import load_site
+    from sim.studies.results import write_atomic
     from sim.studies.shifts import ShiftLog
 
     out = output_path(out, (".json",), "--out")
@@ -146,20 +147,22 @@ def shift(
         header = {"site": scenario.name, "site_sha256": scenario.sha256, "hours": hours}
         log = ShiftLog(out.with_suffix(".jsonl"), header)
     n_ticks = round(hours * 3600.0 / scenario.spec.dt_s)
-    entries = _run(
-        path, rss, fleets, list(range(seed, seed + seeds)), hours, log, n_ticks, workers, faults
-    )
+    try:
+        entries = _run(
+            path, rss, fleets, list(range(seed, seed + seeds)), hours, log, n_ticks, workers,
+            faults,
+        )  # fmt: skip
+    finally:
+        if log is not None:
+            log.close()
     console = Console()
     if not console.is_terminal:  # (a file or a pipe: no wrapping)
         console = Console(width=200)
     variants = [None] if faults is None else [None, faults.name]
     _print(console, entries, fleets, [(r.name, f) for r in rss for f in variants])
     if out is not None:
-        tmp = out.with_name(out.name + ".tmp")
-        tmp.write_text(
-            json.dumps({"site": scenario.name, "hours": hours, "entries": entries}, indent=1) + "\n"
-        )
-        tmp.replace(out)
+        doc = {"site": scenario.name, "hours": hours, "entries": entries}
+        write_atomic(out, json.dumps(doc, indent=1) + "\n")
         click.echo(f"wrote {out} (log: {out.with_suffix('.jsonl')})", err=True)
     if curve is not None or heatmap is not None:
         from cli.pictures import shift_curve, shift_heatmap

@@ -293,6 +293,13 @@ def test_shift_command_writes_entries_and_resumes_from_its_log(tmp_path):
     again = CliRunner().invoke(main, args)  # all four from the log
     assert again.exit_code == 0 and json.loads(out.read_text()) == data
     assert len(log.read_text().splitlines()) == 1 + 4
+    with log.open("a") as f:  # a line cut short by a kill: dropped, the log stays whole
+        f.write('{"rules": "situation_aw')
+    again = CliRunner().invoke(main, args)
+    assert again.exit_code == 0 and json.loads(out.read_text()) == data
+    lines = log.read_text().splitlines()
+    assert [json.loads(line)["rules"] for line in lines[1:]].count("situation_aware") == 2
+    assert len(log.read_text().splitlines()) == 1 + 4
 
 
 def test_shift_command_sweeps_fleets_and_draws(tmp_path):
@@ -341,9 +348,10 @@ def test_shift_command_refuses_bad_options_in_one_line(args, message, tmp_path, 
 
 def test_a_log_of_another_campaign_is_refused(tmp_path):
     out = tmp_path / "x.json"
-    out.with_suffix(".jsonl").write_text('{"header": {"site": "other"}}\n')
+    out.with_suffix(".jsonl").write_text('{"type": "header", "protocol": {"site": "other"}}\n')
     res = CliRunner().invoke(main, ["shift", "lab", "--hours", "0.01", "--out", str(out)])
-    assert res.exit_code == 2 and "is the log of another shift campaign" in res.output
+    assert res.exit_code == 2
+    assert "was written by another protocol (differs in site, site_sha256, hours)" in res.output
 
 
 # -- bad site files ------------------------------------------------------------------------

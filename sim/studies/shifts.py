@@ -9,7 +9,6 @@ is done and goes on from the last checkpoint, to the same records as an uninterr
 
 from __future__ import annotations
 
-import json
 import os
 import pickle
 from collections.abc import Callable
@@ -17,11 +16,11 @@ from pathlib import Path
 from statistics import mean
 from typing import Any
 
-from sa_rules.errors import SaRulesError
 from sa_rules.rules import RuleSet
 from sim.faults import Faults
 from sim.scenario import Scenario
 from sim.shift import Shift
+from sim.studies.results import TrialLog
 
 CHECKPOINT_TICKS = 6000
 """A shift under way is saved every this many ticks (10 simulated minutes at 0.1 s)."""
@@ -31,39 +30,13 @@ STEP_TICKS = 600
 """Ticks between progress reports (a simulated minute)."""
 
 
-class ShiftLog:
-    """The campaign's ``.jsonl``: a header line, then one line per finished shift."""
+class ShiftLog(TrialLog):
+    """The campaign's ``.jsonl`` (a :class:`~sim.studies.results.TrialLog`, resumed whenever it
+    exists): a header naming the site and the shift length, then one line per finished shift,
+    the newest of each :data:`Key` counting."""
 
     def __init__(self, path: Path, header: dict[str, Any]) -> None:
-        self.path, self.header = path, header
-        self.done: dict[Key, dict[str, Any]] = {}
-        if path.exists():
-            lines = path.read_text().splitlines()
-            try:
-                first = json.loads(lines[0]) if lines else None
-            except json.JSONDecodeError:
-                first = None
-            if first != {"header": header}:
-                raise SaRulesError(
-                    "is the log of another shift campaign (another site, or shifts of "
-                    "other hours): delete it or choose another --out",
-                    file=str(path),
-                )
-            for line in lines[1:]:
-                try:
-                    rec = json.loads(line)
-                except json.JSONDecodeError:  # a line cut short by a kill: rerun that shift
-                    continue
-                self.done[key_of(rec)] = rec
-        else:
-            path.write_text(json.dumps({"header": header}) + "\n")
-
-    def add(self, rec: dict[str, Any]) -> None:
-        with self.path.open("a") as f:
-            f.write(json.dumps(rec) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-        self.done[key_of(rec)] = rec
+        super().__init__(path, header, resume=True, key=key_of)
 
     def record(self, key: Key, rules_sha256: str) -> dict[str, Any] | None:
         """The newest record of shift ``key`` by these very rules, if the log has one."""
@@ -237,7 +210,7 @@ def campaign(
     for rec in imap(_shift_task, todo, min(workers, len(todo))):
         recs[key_of(rec)] = rec
         if log is not None:
-            log.add(rec)
+            log.append(rec)
         if done is not None:
             done(rec)
     out = []
