@@ -26,7 +26,7 @@ from sa_rules.site_map import OccupancyMap, load_map
 from sa_rules.state import Site, SiteZone
 from sa_rules.text import Description, RobotId, ScenarioName, Title, ZoneId
 from sim.faults import Faults
-from sim.stations import Depot, Graph, Lanes, Station, Tasks, depot_id, robot_id
+from sim.stations import Depot, Lanes, Station, Tasks, depot_id, ends, lane_graph, robot_id
 
 Point = tuple[float, float]
 
@@ -828,14 +828,13 @@ def _station_problems(
 def _unreachable(spec: ScenarioFile, doc: Located) -> list[SaRulesError]:
     """The first station or depot the lanes give no way to from another one."""
     assert spec.lanes is not None
-    depots = {depot_id(k): d.at for k, d in enumerate(spec.depots)}
-    ends = {s.id: s.at for s in spec.stations}
-    ends.update({k: p for k, p in list(depots.items())[: len(spec.robots)]})  # the fleet's
-    edges = [*spec.lanes.edges, *spec.lanes.two_way, *((b, a) for a, b in spec.lanes.two_way)]
-    graph = Graph({**ends, **depots, **spec.lanes.nodes}, list(edges))
-    for a in ends:
+    points = ends(spec.stations, spec.depots)
+    graph = lane_graph(spec.lanes, points)
+    spare = {depot_id(k) for k in range(len(spec.robots), len(spec.depots))}  # beyond the fleet
+    checked = [e for e in points if e not in spare]  # the stations and the fleet's depots
+    for a in checked:
         reached = graph.reachable(a)
-        for b in ends:
+        for b in checked:
             if b not in reached:
                 return [doc.error(("lanes",), f"the lanes give no way from '{a}' to '{b}'")]
     return []

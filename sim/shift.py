@@ -42,7 +42,7 @@ from sa_rules.state import Site, SituationState, TaskState
 from sim.controller import advance
 from sim.faults import Faults, View, broken, filter_site, latency_ticks
 from sim.scenario import Scenario, _from_entry, _hold_before, obstacle_rects
-from sim.stations import Graph, Station, Uniform, depot_id
+from sim.stations import Station, Uniform, depot_id, ends, lane_graph
 from sim.trial import control
 from sim.world import Body, World, start_poses
 
@@ -72,17 +72,8 @@ class Router:
         spec = scenario.spec
         self.site = scenario.site
         self.spec = spec
-        self.points: dict[str, Point] = {s.id: s.at for s in spec.stations}
-        for k, d in enumerate(spec.depots):
-            self.points[depot_id(k)] = d.at
-        self.graph: Graph | None = None
-        if spec.lanes is not None:
-            pts = {**self.points, **spec.lanes.nodes}
-            edges = list(spec.lanes.edges)
-            edges += [(a, b) for a, b in spec.lanes.two_way] + [
-                (b, a) for a, b in spec.lanes.two_way
-            ]
-            self.graph = Graph(pts, edges)
+        self.points = ends(spec.stations, spec.depots)
+        self.graph = None if spec.lanes is None else lane_graph(spec.lanes, self.points)
         self._boxes = [
             o.inflated(spec.footprint_radius_m) for o in obstacle_rects(spec, scenario.map)
         ]

@@ -148,6 +148,20 @@ def robot_id(k: int) -> str:
     return f"r{k + 1}"
 
 
+def ends(stations: list[Station], depots: list[Depot]) -> dict[str, Point]:
+    """Where each station and depot stands, by node id (a depot's: ``depot1``, ...)."""
+    out = {s.id: s.at for s in stations}
+    out.update({depot_id(k): d.at for k, d in enumerate(depots)})
+    return out
+
+
+def lane_graph(lanes: Lanes, ends: dict[str, Point]) -> Graph:
+    """The lanes as a graph over their nodes and ``ends`` (stations and depots), each two-way
+    lane an edge each way."""
+    edges = [*lanes.edges, *lanes.two_way, *((b, a) for a, b in lanes.two_way)]
+    return Graph({**ends, **lanes.nodes}, edges)
+
+
 class Graph:
     """The lanes as a directed graph with Euclidean edge lengths; shortest routes by Dijkstra."""
 
