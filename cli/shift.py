@@ -135,13 +135,6 @@ def shift(
             "shifts run on the scalar engine (the batch engine does not run task legs yet)",
             err=True,
         )
-    sites = {max(fleets): scenario}
-
-    def site_of(n: int):
-        if n not in sites:
-            sites[n] = load_site(path, n)
-        return sites[n]
-
     log = None
     if out is not None:
         header = {"site": scenario.name, "site_sha256": scenario.sha256, "hours": hours}
@@ -171,34 +164,33 @@ def shift(
             shift_curve(entries, curve)
             click.echo(f"wrote {curve}", err=True)
         if heatmap is not None:
-            shift_heatmap(entries, site_of(max(fleets)), heatmap)
+            shift_heatmap(entries, scenario, heatmap)  # (the largest fleet's)
             click.echo(f"wrote {heatmap}", err=True)
 
 
 def _faults(path: Path | None, scenario, fleet: int):
     """The faults a campaign runs: the file's, else the site's; every robot they name in the
     smallest fleet."""
-    from sa_rules.loading import read_yaml, validate
+    from sa_rules.loading import format_path, read_yaml, validate
     from sim.faults import FaultsFile
+    from sim.stations import robot_id
 
+    doc = None
     if path is not None:
         doc = read_yaml(path)
         faults = validate(FaultsFile, doc).faults
-        where = lambda k: doc.error(("faults", "breakdowns", k, "robot"), "")  # noqa: E731
     else:
         faults = scenario.spec.faults
-        file = scenario.source
-        where = lambda k: SaRulesError("", file=file, field=f"faults.breakdowns[{k}].robot")  # noqa: E731
     if faults is None:
         return None
-    ids = {f"r{k + 1}" for k in range(fleet)}
+    ids = {robot_id(k) for k in range(fleet)}
     for k, b in enumerate(faults.breakdowns):
         if b.robot not in ids:
-            at = where(k)
-            raise SaRulesError(
-                f"no robot '{b.robot}' in a fleet of {fleet} (r1 to r{fleet})",
-                file=at.file, line=at.line, field=at.field,
-            )  # fmt: skip
+            where = ("faults", "breakdowns", k, "robot")
+            message = f"no robot '{b.robot}' in a fleet of {fleet} (r1 to r{fleet})"
+            if doc is not None:
+                raise doc.error(where, message)
+            raise SaRulesError(message, file=scenario.source, field=format_path(where))
     return faults
 
 

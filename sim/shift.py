@@ -12,8 +12,9 @@ runs each robot's arm:
   and spoils the work: the robot drives back to the station and starts it again.
 * After a ``pick`` the robot carries its load (load 1, arm ``loaded_transport``) until its
   ``place``; otherwise its arm is stowed (``safe_locomotion``).
-* A task holds its stations from the moment it is handed out until its robot, done there, is
-  ``RELEASE_M`` away from each: a task is handed out only when none of its stations is held.
+* A station is held from the leg that goes to it until its robot, done there, is ``RELEASE_M``
+  away: a task is handed out only when its first station is free, and a robot done at a
+  station whose next one is held waits where it is until it is free.
 * A robot with no task drives to its depot and rests there; it may be given a task on the way.
 
 Metrics are streamed (:class:`ShiftMetrics`): counters and one fixed-size heat map, nothing per
@@ -235,7 +236,7 @@ class ShiftBody(Body):
 
     @property
     def arm(self) -> ArmState:
-        if self.work is not None and self.work.working:
+        if self.working:
             return ArmState.SENSING
         if self.action is _WAIT:
             return ArmState.WAITING
