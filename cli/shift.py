@@ -267,6 +267,17 @@ def _print(console, entries, fleets, names) -> None:
             ("arm violations", lambda e: str(e["arm_violations"])),
         ]
         if any(f is not None for _, f in names):
+            rows.insert(
+                4,
+                (
+                    "zone conflicts, true poses",
+                    lambda e: (
+                        ""
+                        if e.get("occupancy_conflicts") is None
+                        else str(e["occupancy_conflicts"])
+                    ),
+                ),
+            )
             rows.append(
                 (
                     "fault cost (tasks/h)",

@@ -205,6 +205,8 @@ class ShiftBody(Body):
         """The tick its task phase became what it is."""
         self.tick = 0
         """This tick (the executive sets it), for the time in phase."""
+        self.uncertainty = 0.0
+        """How far from its pose the coordinator knows it to be (a late view, :mod:`sim.faults`)."""
 
     def task_phase(self) -> TaskPhase:
         """Where it is in its task, from its work."""
@@ -232,6 +234,7 @@ class ShiftBody(Body):
                 "tasks_done": self.tasks_done,
             }
         )
+        values["uncertainty_m"] = self.uncertainty
         return values
 
     @property
@@ -532,6 +535,8 @@ class ShiftMetrics:
     waiting_since: dict[str, tuple[str, int]] = field(default_factory=dict)
     conflicts: Counter = field(default_factory=Counter)
     in_conflict: set = field(default_factory=set)
+    occupancy_conflicts: int = 0
+    truly_over: set = field(default_factory=set)
     collisions: int = 0
     breaches: int = 0
     close: set = field(default_factory=set)
@@ -610,6 +615,19 @@ class ShiftMetrics:
             elif not over:
                 self.in_conflict.discard(z.id)
 
+    def occupancy(self, site: Site, bodies: list[ShiftBody]) -> None:
+        """Count the spells in which more robots truly stand in a zone than it holds (with
+        faults the coordinator decides on what it has been told, which is not where they are)."""
+        zones = site.shared_zones
+        inside = Counter(k for b in bodies if (k := site.zone_at(b.pose.x, b.pose.y)) >= 0)
+        for k, z in enumerate(zones):
+            if inside[k] > z.capacity:
+                if z.id not in self.truly_over:
+                    self.occupancy_conflicts += 1
+                    self.truly_over.add(z.id)
+            else:
+                self.truly_over.discard(z.id)
+
     def distances(self, bodies: list[ShiftBody]) -> None:
         for i in range(len(bodies)):
             a = bodies[i].pose
@@ -678,7 +696,12 @@ class Shift:
         self.scenario, self.rules, self.hours, self.seed = scenario, rules, hours, seed
         self.faults = faults
         self.view = (
-            View(faults, latency_ticks(faults, spec.dt_s), np.random.default_rng([seed, 7]))
+            View(
+                faults,
+                latency_ticks(faults, spec.dt_s),
+                np.random.default_rng([seed, 7]),
+                spec.dt_s,
+            )  # fmt: skip
             if faults is not None and faults.sees_late
             else None
         )
@@ -751,6 +774,7 @@ class Shift:
                 view.update(tick, [(b.id, b.pose, b.command) for b in bodies])
                 for b in bodies:
                     b.pose, b.command = view.pose(b.id)
+                    b.uncertainty = view.uncertainty(b.id)
                 assert faults is not None
                 age_s = view.age(tick) * dt
                 fsite = filter_site(self.scenario.site, faults, age_s, v_max, self._filter_sites)
@@ -759,7 +783,9 @@ class Shift:
             )
             if truth is not None:
                 for b, (pose, cmd) in zip(bodies, truth, strict=True):
-                    b.pose, b.command = pose, cmd
+                    b.pose, b.command, b.uncertainty = pose, cmd, 0.0
+            if faults is not None:
+                m.occupancy(self.scenario.site, bodies)
             down = {b.id for b in bodies if broken(faults, b.id, t)} if faults else set()
             commands, actions = {}, {}
             for b in bodies:
@@ -864,6 +890,7 @@ class Shift:
             },
             "conflicts": sum(m.conflicts.values()),
             "conflicts_by_zone": dict(sorted(m.conflicts.items())),
+            **({"occupancy_conflicts": m.occupancy_conflicts} if self.faults is not None else {}),
             "collisions": m.collisions,
             "d_min_breaches": m.breaches,
             "min_distance_m": round(m.min_distance, 6),

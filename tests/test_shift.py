@@ -20,7 +20,7 @@ from cli.main import main
 from sa_rules.common import ArmState
 from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, TouchMemo, _clip_segment, polyline_hits_rect
-from sa_rules.motion import Command, Pose
+from sa_rules.motion import STOP, Command, Pose
 from sa_rules.rules import load_rules
 from sim.faults import Breakdown, Faults, View, filter_site, latency_ticks
 from sim.scenario import load_scenario, load_site
@@ -480,7 +480,8 @@ def test_a_breakdown_in_the_passage_is_survived_and_costs_tasks(lab):
     faults = Faults(name="down", breakdowns=[Breakdown(robot="r1", at_s=at, for_s=300.0)])
     hit = run_shift(lab, rules("situation_aware"), 0.25, 0, faults=faults)
     clean = run_shift(lab, rules("situation_aware"), 0.25, 0)
-    assert hit["collisions"] == hit["conflicts"] == 0
+    assert hit["collisions"] == hit["conflicts"] == hit["occupancy_conflicts"] == 0
+    assert "occupancy_conflicts" not in clean  # (the poses it decides on are the true ones)
     assert hit["tasks_completed"] < clean["tasks_completed"]
     assert hit["tasks_by_robot"]["r1"] > 0 and hit["tasks_by_robot"]["r2"] > 0  # both resumed
 
@@ -508,11 +509,42 @@ def test_a_late_lossy_view_gets_a_margin_that_grows_with_its_age(lab):
     assert filter_site(site, faults, 0.3, 0.25, cache) is a
 
 
+def test_a_late_view_knows_how_far_each_robot_may_have_driven_since():
+    """A robot's uncertainty is the distance driven since the report the coordinator holds
+    (what it commanded), plus three deviations of the pose noise; a standing robot's is the
+    noise alone."""
+    faults = Faults(latency_s=0.3, pose_noise_m=0.01)
+    view = View(faults, latency_ticks(faults, 0.1), np.random.default_rng(0), 0.1)
+    for tick in range(20):
+        moving = Command(0.2 if tick < 10 else 0.0, 0.0)  # executed from tick - 1 to tick
+        view.update(tick, [("a", Pose(0.0, 0.0, 0.0), moving), ("b", Pose(1.0, 0.0, 0.0), STOP)])
+        sent = view.seen["a"][0]
+        assert sent == max(0, tick - 3)
+        driven = sum(0.2 * 0.1 for k in range(sent + 1, tick + 1) if k < 10)  # (sent: k - 1)
+        assert view.uncertainty("a") == pytest.approx(driven + 0.03)
+        assert view.uncertainty("b") == pytest.approx(0.03)
+
+
+def test_occupancy_conflicts_count_spells_of_true_poses(lab):
+    """Two robots truly in the lab's passage at once is one spell until one leaves."""
+    shift = Shift(lab, rules("situation_aware"), 0.1, 0)
+    m, site, (a, b) = shift.metrics, lab.site, shift.bodies
+    zone = site.shared_zones[0].rect
+    mid = Pose((zone.xmin + zone.xmax) / 2, (zone.ymin + zone.ymax) / 2, 0.0)
+    away = a.pose
+    for poses, total in [((mid, away), 0), ((mid, mid), 1), ((mid, mid), 1), ((away, mid), 1),
+                         ((mid, mid), 2)]:  # fmt: skip
+        a.pose, b.pose = poses
+        m.occupancy(site, shift.bodies)
+        assert m.occupancy_conflicts == total
+
+
 def test_latency_with_dropouts_keeps_the_lab_safe(lab):
     faults = Faults(name="late", latency_s=0.3, dropout=0.1, pose_noise_m=0.01)
     for seed in range(2):
         rec = run_shift(lab, rules("situation_aware"), 0.1, seed, faults=faults)
         assert rec["collisions"] == rec["d_min_breaches"] == rec["conflicts"] == 0
+        assert rec["occupancy_conflicts"] == 0
         assert rec["tasks_completed"] > 0
 
 

@@ -144,6 +144,9 @@ def aggregate(records: list[dict[str, Any]]) -> dict[str, Any]:
         "utilisation": round(mean(util), 4),
         "zones": zones,
         "conflicts": sum(r["conflicts"] for r in records),
+        "occupancy_conflicts": sum(r["occupancy_conflicts"] for r in records)
+        if all("occupancy_conflicts" in r for r in records)
+        else None,
         "collisions": sum(r["collisions"] for r in records),
         "d_min_breaches": sum(r["d_min_breaches"] for r in records),
         "min_distance_m": min(r["min_distance_m"] for r in records),
