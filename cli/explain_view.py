@@ -45,6 +45,15 @@ def entry(e: dict[str, Any]) -> Group:
             f"{' [recovery]' if r['on_recovery'] else ''}"
         )
     )
+    if "task" in s:  # a shift's robot
+        t = s["task"]
+        lines.append(
+            Text(
+                f"  task {t['phase']} for {t['time_in_phase_s']:.1f} s, {t['tasks_done']} done"
+                + ("  BROKEN DOWN (its motors stand)" if e["broken"] else ""),
+                style="red" if e["broken"] else "",
+            )
+        )
     if r.get("detour"):
         lines.append(Text(f"  detour {_detour(r['detour'])}", style="magenta"))
     flags = [k for k in ("robot_conflict", "zone_conflict", "obstacle_conflict") if p[k]]
@@ -147,11 +156,19 @@ def _undefined(found: list[dict[str, Any]]) -> str:
 
 
 def header(console: Console, h: dict[str, Any]) -> None:
+    if "shift" in h:
+        lo, hi = h["shift"]["ticks"]
+        faults = h["shift"]["faults"]
+        which = f"a shift of {len(h['robots'])} robots, seed {h['seed']}, ticks {lo}–{hi}" + (
+            f", faults {faults}" if faults else ""
+        )
+    else:
+        which = f"seed {h['seed']} trial {h['trial']}"
     console.print(
         f"[bold]{h['scenario']}[/bold] under [bold]{h['rules']}[/bold] ({h['rules_file']}, "
-        f"sha256 {h['rules_sha256'][:12]}), seed {h['seed']} trial {h['trial']}, Δt {h['dt_s']} s"
+        f"sha256 {h['rules_sha256'][:12]}), {which}, Δt {h['dt_s']} s"
     )
-    if "zones" in h:  # a site: its zones, and where each robot waits for each
+    if "waiting_points" in h:  # a site: its zones, and where each robot waits for each
         console.print(f"zones {', '.join(h['zones'])}; waiting points:")
         for rid, points in h["waiting_points"].items():
             where = ", ".join(f"{z} ({p[0]:.2f}, {p[1]:.2f})" for z, p in points.items())
@@ -159,6 +176,12 @@ def header(console: Console, h: dict[str, Any]) -> None:
 
 
 def outcome(rec: dict[str, Any]) -> str:
+    if "tasks_completed" in rec:  # a shift, at the window's end
+        return (
+            f"{rec['rules']}: {rec['tasks_completed']} tasks in {rec['hours'] * 3600:.1f} s; "
+            f"{rec['safety_stops']} safety stops, {rec['conflicts']} zone conflicts, "
+            f"{rec['collisions']} collisions, min distance {rec['min_distance_m']:.2f} m"
+        )
     ok = "[green]success[/green]" if rec["success"] else "[red]failure[/red]"
     arrivals = ", ".join(
         f"{rid} {'at ' + format(r['arrival_s'], '.1f') + ' s' if r['arrived'] else 'not arrived'}"

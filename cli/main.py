@@ -412,19 +412,49 @@ def _window(text: str | None, option: str, cast: type) -> tuple | None:
     metavar="OTHER_RULES",
     help="Run the same trial under a second rule set and show where the decisions first diverge.",
 )
+@click.option(
+    "--robots",
+    "fleet",
+    type=click.IntRange(min=2),
+    help="SCENARIO is a shift site (lab, warehouse, or a path): explain a shift of this many "
+    "robots, in the window of --time or --ticks (default: its first minute). The ticks "
+    "before the window run untraced.",
+)
+@click.option(
+    "--faults",
+    "faults_file",
+    type=click.Path(path_type=Path),
+    help="With --robots: the shift's faults, a file with one faults: section (default: the site's).",
+)
 def explain(
-    scenario, rules, seed, trial, robot, ticks, time_window, changes, rule_id, fmt, other
-) -> None:
+    scenario, rules, seed, trial, robot, ticks, time_window, changes, rule_id, fmt, other,
+    fleet, faults_file,
+) -> None:  # fmt: skip
     """Show every decision of one trial, tick by tick: the situation each robot's rules read,
     its priority score term by term, every rule (for those that did not fire, the clause that
-    failed and the values that made it fail), the decision, and the safety filter's verdict."""
+    failed and the values that made it fail), the decision, and the safety filter's verdict.
+    With --robots, of a window of a shift instead (each robot's task, and whether it stood
+    broken down, too)."""
     from rich.console import Console
 
     from cli import explain_view as view
     from sa_rules.errors import did_you_mean
-    from sim.explain import first_divergence, select, trace_trial
+    from sim.explain import first_divergence, select, trace_shift, trace_trial
 
-    sc, rs = open_scenario(scenario), open_rules(rules)
+    if fleet is None and faults_file is not None:
+        raise SaRulesError("applies to a shift: give --robots N too", field="--faults")
+    if fleet is not None:
+        from cli.shift import _faults
+        from sim.catalog import resolve
+        from sim.scenario import load_site
+
+        if trial or other is not None:
+            field = "--trial" if trial else "--compare"
+            raise SaRulesError("a shift has no trials to compare or pick from", field=field)
+        sc = load_site(resolve("sites", scenario), fleet)
+    else:
+        sc = open_scenario(scenario)
+    rs = open_rules(rules)
     ids = [r.id for r in sc.spec.robots]
     if robot is not None and robot not in ids:
         raise SaRulesError(
@@ -446,6 +476,36 @@ def explain(
             field="--compare",
         )
     console = Console()
+    if fleet is not None:
+        dt = sc.spec.dt_s
+        span = window["ticks"] or (
+            None
+            if window["time"] is None
+            else (
+                None if window["time"][0] is None else math.ceil(window["time"][0] / dt - 1e-9),
+                None if window["time"][1] is None else math.floor(window["time"][1] / dt + 1e-9),
+            )
+        )
+        lo, hi = span if span is not None else (0, round(60.0 / dt) - 1)
+        if hi is None:
+            raise SaRulesError(
+                "a shift's window needs an end (e.g. 1200:1260)",
+                field="--time" if window["time"] else "--ticks",
+            )
+        lo = lo or 0
+        faults = _faults(faults_file, sc, fleet)
+        h, entries, rec = trace_shift(sc, rs, seed, (lo, hi), faults)
+        if changes is None:
+            changes = fmt == "rich" and not narrowed
+        shown = select(entries, robot=robot, changes=changes, rule=rule_id)
+        if fmt == "jsonl":
+            click.echo(json.dumps(h))
+            for e in shown:
+                click.echo(json.dumps(e))
+            click.echo(json.dumps({"type": "outcome", **rec}))
+        else:
+            view.trace(console, h, shown, rec, len(entries))
+        return
     if other is not None:
         ro = open_rules(other)
         ha, ea, ra = trace_trial(sc, rs, seed, trial)

@@ -45,9 +45,7 @@ def perceive(
 ) -> SituationState:
     """Build S_t: shared-zone occupancy and approach, obstacles on each remaining route and,
     with ``relations``, whose way each robot approaching the zone would be in, parked at its
-    goal (the zone's queue reads it; a rule set that does not read the queue goes without).
-    A robot counts inside a zone when its pose is, or, known only within its
-    ``uncertainty_m``, when the zone is that close (it may be inside)."""
+    goal (the zone's queue reads it; a rule set that does not read the queue goes without)."""
     if site.multi_zone:
         return _perceive_site(t_s, robots, site, relations, liveness)
     zone = site.zone
@@ -65,7 +63,7 @@ def perceive(
         route = routes[rid] = route_of(r)
         d = distance_to_rect(x, y, zone)
         dist[rid] = d
-        is_in = inside(x, y, zone) or (r.uncertainty_m > 0.0 and d <= r.uncertainty_m)
+        is_in = inside(x, y, zone)
         enters = not at_goal and polyline_hits_rect(route, zone)
         if is_in:
             inside_ids.append(rid)
@@ -160,9 +158,6 @@ def _perceive_site(
         x, y = r.pose.x, r.pose.y
         route = routes[rid] = route_of(r)
         k_in = site.zone_at(x, y)
-        if k_in < 0 and r.uncertainty_m > 0.0:  # seen late: it may be in the first zone near
-            u = r.uncertainty_m
-            k_in = next((k for k, z in enumerate(zones) if distance_to_rect(x, y, z.rect) <= u), -1)
         spans = []
         touched = () if at_goal else ZONES.route(site.zone_rects, route[0], r.waypoints)
         for k, z in enumerate(zones):

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, NamedTuple, Self
 
-from pydantic import BaseModel, ConfigDict, Field, NonNegativeFloat
+from pydantic import BaseModel, ConfigDict, Field
 
 from sa_rules.common import Action, ArmState, TaskPhase
 from sa_rules.geometry import Rect
@@ -85,21 +85,12 @@ class RobotObservation(_Model):
     at_goal: bool
     action: Action = Field(description="The action the robot executed last tick.")
     task: TaskState = Field(NO_TASK, description="Its task (a shift's; none in a trial).")
-    uncertainty_m: NonNegativeFloat = Field(
-        0.0,
-        description="How far from `pose` the robot may be: the coordinator knows it from a "
-        "late report (a shift's faults; 0 when it sees the robot this tick). Perception counts "
-        "it inside a zone this close to it.",
-    )
 
     @classmethod
     def build(cls, values: dict[str, Any]) -> Self:
-        """As :meth:`_Model.build`; ``task`` and ``uncertainty_m`` may be left out (a trial's
-        robot has no task, and is seen this tick)."""
+        """As :meth:`_Model.build`; ``task`` may be left out (a trial's robot has none)."""
         if "task" not in values:
             values["task"] = NO_TASK
-        if "uncertainty_m" not in values:
-            values["uncertainty_m"] = 0.0
         return super().build(values)
 
 

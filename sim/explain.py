@@ -18,7 +18,9 @@ from sa_rules.comprehension import RuleResult
 from sa_rules.conditions import WhyNot
 from sa_rules.planning import Plan
 from sa_rules.rules import Rule, RuleSet
+from sim.faults import Faults
 from sim.scenario import Scenario
+from sim.shift import Shift
 from sim.trial import Tick, run_trial
 
 
@@ -230,6 +232,45 @@ def trace_trial(
         scenario, rules, seed, trial, observer=lambda t: entries.extend(tick_entries(t, rules))
     )
     return header(scenario, rules, seed, trial), entries, record
+
+
+def trace_shift(
+    scenario: Scenario,
+    rules: RuleSet,
+    seed: int,
+    window: tuple[int, int],
+    faults: Faults | None = None,
+) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
+    """Run a shift of ``scenario``'s fleet to the end of ``window`` (ticks, inclusive),
+    tracing the ticks in it: (header, tick entries, the shift's record at the window's end).
+    Each entry also holds the robot's task (phase, time in phase, tasks done) and whether it
+    stood broken down. The ticks before the window run untraced, as in a shift."""
+    lo, hi = window
+    shift = Shift(scenario, rules, (hi + 1) * scenario.spec.dt_s / 3600.0, seed, faults)
+    shift.run(lo)
+    entries: list[dict[str, Any]] = []
+
+    def observe(t: Tick, down: frozenset[str]) -> None:
+        for e in tick_entries(t, rules):
+            task = t.state.robots[e["robot"]].task
+            e["situation"]["task"] = {
+                "phase": task.phase.value,
+                "time_in_phase_s": _r(task.time_in_phase_s),
+                "tasks_done": task.tasks_done,
+            }
+            e["broken"] = e["robot"] in down
+            if e["broken"]:  # its motors stand, whatever the filter let through
+                e["command"]["executed"] = [0.0, 0.0]
+            entries.append(e)
+
+    shift.run(hi + 1 - lo, observer=observe)
+    h = header(scenario, rules, seed, 0)
+    del h["trial"]
+    h.pop("waiting_points", None)  # (a shift's are per leg)
+    h["shift"] = {"faults": None if faults is None else faults.name, "ticks": [lo, hi]}
+    record = shift.summary()
+    del record["heat"]
+    return h, entries, record
 
 
 def select(

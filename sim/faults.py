@@ -89,39 +89,20 @@ class View:
     faults: Faults
     latency: int
     rng: np.random.Generator
-    dt: float = 0.1
     seen: dict[str, tuple[int, Pose, Command]] = field(default_factory=dict)
     flight: deque = field(default_factory=deque)
-    odometer: dict[str, deque] = field(default_factory=dict)
-    """Per robot, (tick, distance it was commanded to drive before that tick) back to the
-    tick of its report the coordinator holds."""
 
     def update(self, tick: int, truth: list[tuple[str, Pose, Command]]) -> None:
-        """The reports of ``tick`` are sent (each with the command executed last tick); those
-        due arrive."""
+        """The reports of ``tick`` are sent; those due arrive."""
         f = self.faults
         for rid, pose, cmd in truth:
             self.seen.setdefault(rid, (tick, pose, cmd))  # where the shift starts: known
-            log = self.odometer.setdefault(rid, deque([(tick, 0.0)]))
-            if log[-1][0] < tick:
-                log.append((tick, log[-1][1] + abs(cmd.v) * self.dt))
             lost = f.dropout > 0.0 and tick > 0 and float(self.rng.random()) < f.dropout
             if not lost:
                 self.flight.append((tick + self.latency, rid, tick, pose, cmd))
         while self.flight and self.flight[0][0] <= tick:
             _, rid, sent, pose, cmd = self.flight.popleft()
             self.seen[rid] = (sent, pose, cmd)
-            log = self.odometer[rid]
-            while len(log) > 1 and log[1][0] <= sent:
-                log.popleft()
-
-    def uncertainty(self, rid: str) -> float:
-        """How far ``rid`` may be from the pose last received: the distance the coordinator
-        has commanded it to drive since (what it commands drives the true robot), plus three
-        deviations of the pose noise."""
-        log = self.odometer[rid]
-        travelled = log[-1][1] - log[0][1]
-        return travelled + 0.5 * self.faults.noise_margin * self.faults.pose_noise_m
 
     def pose(self, rid: str) -> tuple[Pose, Command]:
         """The pose (with its noise) and command last received of ``rid``."""

@@ -26,6 +26,7 @@ from __future__ import annotations
 import copy
 import math
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -44,7 +45,7 @@ from sim.controller import advance
 from sim.faults import Faults, View, broken, filter_site, latency_ticks
 from sim.scenario import Scenario, _from_entry, _hold_before, obstacle_rects
 from sim.stations import Station, Uniform, depot_id, ends, lane_graph
-from sim.trial import control
+from sim.trial import Tick, control
 from sim.world import Body, World, start_poses
 
 Point = tuple[float, float]
@@ -205,8 +206,6 @@ class ShiftBody(Body):
         """The tick its task phase became what it is."""
         self.tick = 0
         """This tick (the executive sets it), for the time in phase."""
-        self.uncertainty = 0.0
-        """How far from its pose the coordinator knows it to be (a late view, :mod:`sim.faults`)."""
 
     def task_phase(self) -> TaskPhase:
         """Where it is in its task, from its work."""
@@ -234,7 +233,6 @@ class ShiftBody(Body):
                 "tasks_done": self.tasks_done,
             }
         )
-        values["uncertainty_m"] = self.uncertainty
         return values
 
     @property
@@ -696,12 +694,7 @@ class Shift:
         self.scenario, self.rules, self.hours, self.seed = scenario, rules, hours, seed
         self.faults = faults
         self.view = (
-            View(
-                faults,
-                latency_ticks(faults, spec.dt_s),
-                np.random.default_rng([seed, 7]),
-                spec.dt_s,
-            )  # fmt: skip
+            View(faults, latency_ticks(faults, spec.dt_s), np.random.default_rng([seed, 7]))
             if faults is not None and faults.sees_late
             else None
         )
@@ -749,20 +742,27 @@ class Shift:
     def tasks_done(self) -> int:
         return sum(b.tasks_done for b in self.bodies)
 
-    def run(self, ticks: int, fast_forward: bool = True) -> None:
+    def run(
+        self,
+        ticks: int,
+        fast_forward: bool = True,
+        observer: Callable[[Tick, frozenset[str]], None] | None = None,
+    ) -> None:
         """Run up to ``ticks`` more ticks (not past the shift's end).
 
         As a trial does (:func:`sim.trial.run_trial`), a tick in which no robot moves and that
         leaves the shift's dynamic state as it found it repeats until something outside the
         tick changes it: here, the next task's arrival while a robot is idle (without one, a
         task only joins the queue). With ``fast_forward`` those ticks are counted in one go;
-        the record is the same either way (tested)."""
+        the record is the same either way (tested). An ``observer`` sees every tick (as
+        :func:`sim.trial.run_trial`'s does), with the robots broken down in it."""
         dt = self.scenario.spec.dt_s
         bodies, coordinator, ex, m = self.bodies, self.coordinator, self.executive, self.metrics
         end = min(self.n_ticks, self.tick + ticks)
         before = None
         faults, view = self.faults, self.view
-        fast_forward = fast_forward and faults is None  # (faults change with time)
+        fast_forward = fast_forward and faults is None and observer is None  # (faults: time)
+        explain = observer is not None
         v_max = self.scenario.spec.controller.v_max_mps
         while self.tick < end:
             tick = self.tick
@@ -774,16 +774,16 @@ class Shift:
                 view.update(tick, [(b.id, b.pose, b.command) for b in bodies])
                 for b in bodies:
                     b.pose, b.command = view.pose(b.id)
-                    b.uncertainty = view.uncertainty(b.id)
                 assert faults is not None
                 age_s = view.age(tick) * dt
                 fsite = filter_site(self.scenario.site, faults, age_s, v_max, self._filter_sites)
-            state, _nominal, evals, _requested, verdicts = control(
-                coordinator, bodies, t, filter_site=fsite
+            state, nominal, evals, requested, verdicts = control(
+                coordinator, bodies, t, filter_site=fsite, explain=explain
             )
+            live = coordinator.liveness_state() if explain else None
             if truth is not None:
                 for b, (pose, cmd) in zip(bodies, truth, strict=True):
-                    b.pose, b.command, b.uncertainty = pose, cmd, 0.0
+                    b.pose, b.command = pose, cmd
             if faults is not None:
                 m.occupancy(self.scenario.site, bodies)
             down = {b.id for b in bodies if broken(faults, b.id, t)} if faults else set()
@@ -793,6 +793,16 @@ class Shift:
                 actions[b.id] = evals[b.id].decision.action
             m.update(state, evals, verdicts, bodies, tick, commands=commands)
             self.world.step(commands, actions, (tick + 1) * dt)
+            if observer is not None and live is not None:
+                poses = {b.id: b.pose for b in bodies}
+                detours = {b.id: b.detour for b in bodies if b.detour is not None}
+                observer(
+                    Tick(
+                        tick, state, nominal, evals, requested, verdicts, poses, detours,
+                        tuple(live.edges), tuple(live.deadlocks),
+                    ),
+                    frozenset(down),
+                )  # fmt: skip
             ex.after(bodies, coordinator, tick + 1, down)
             m.distances(bodies)
             coordinator.progress(tick + 1, self._remaining())

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -14,7 +12,7 @@ from strategies import make_site, observation, observation_values, points, rects
 from sa_rules.geometry import Rect, distance_to_rect, inside
 from sa_rules.motion import Pose
 from sa_rules.perception import perceive, route_of
-from sa_rules.state import NO_TASK, RobotObservation, Site, SiteZone
+from sa_rules.state import NO_TASK, RobotObservation, Site
 
 ZONE = Rect(1.5, 1.5, 2.5, 2.5)  # the S2 intersection: centre (2, 2), 1 m x 1 m
 SITE = make_site(zone=ZONE, approach_m=1.0)
@@ -204,42 +202,15 @@ def test_perceive_keeps_time_and_robots_and_leaves_conflicts_empty():
 @given(observation_values())
 def test_build_equals_model_validate(values):
     """RobotObservation.build(v) == RobotObservation.model_validate(v) for valid values."""
-    values = {**values, "task": NO_TASK, "uncertainty_m": 0.0}
+    values = {**values, "task": NO_TASK}
     built = RobotObservation.build(dict(values))
     validated = RobotObservation.model_validate(values)
     assert built == validated
     assert validated == built
     assert built.model_dump() == validated.model_dump()
     assert built.model_fields_set == validated.model_fields_set
-    untasked = {  # a trial's robot: neither given
-        k: v for k, v in values.items() if k not in ("task", "uncertainty_m")
-    }
+    untasked = {k: v for k, v in values.items() if k != "task"}  # a trial's robot: none given
     assert RobotObservation.build(dict(untasked)).model_dump() == validated.model_dump()
-
-
-def _uncertain(xy, u: float, rid: str = "a") -> RobotObservation:
-    o = observation(rid, (*xy, 0.0), goal=(3.6, 2.0))
-    return RobotObservation.build({**o.__dict__, "uncertainty_m": u})
-
-
-@pytest.mark.parametrize(("u", "inside_"), [(0.0, False), (0.24, False), (0.25, True), (0.5, True)])
-def test_a_robot_known_late_counts_inside_a_zone_it_may_be_in(u, inside_):
-    """0.25 m west of the zone: inside when it may be 0.25 m or more from where it was seen
-    (and then not approaching); its distance is the seen pose's."""
-    z = _zone(_uncertain((1.25, 2.0), u))
-    assert (z.inside == ["a"]) is inside_ and (z.approaching == []) is inside_
-    assert z.distance_m["a"] == 0.25
-
-
-def test_uncertainty_takes_the_first_zone_near_of_several():
-    """Of a site's zones, a robot seen between two counts inside the first within reach."""
-    west = Rect(0.0, 1.5, 1.0, 2.5)
-    zones = (SiteZone("west", west, 1.0, 1), SiteZone("zone", ZONE, 1.0, 1))
-    sites = dataclasses.replace(make_site(zone=west, approach_m=1.0), zones=zones)
-    s = perceive(0.0, [_uncertain((1.25, 2.0), 0.3)], sites)
-    assert s.zones is not None
-    assert s.zones["west"].inside == ["a"] and s.zones["zone"].inside == []
-    assert perceive(0.0, [_uncertain((1.25, 2.0), 0.2)], sites).zones["west"].inside == []
 
 
 def test_build_is_frozen():

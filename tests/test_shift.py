@@ -20,7 +20,7 @@ from cli.main import main
 from sa_rules.common import ArmState
 from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, TouchMemo, _clip_segment, polyline_hits_rect
-from sa_rules.motion import STOP, Command, Pose
+from sa_rules.motion import Command, Pose
 from sa_rules.rules import load_rules
 from sim.faults import Breakdown, Faults, View, filter_site, latency_ticks
 from sim.scenario import load_scenario, load_site
@@ -509,22 +509,6 @@ def test_a_late_lossy_view_gets_a_margin_that_grows_with_its_age(lab):
     assert filter_site(site, faults, 0.3, 0.25, cache) is a
 
 
-def test_a_late_view_knows_how_far_each_robot_may_have_driven_since():
-    """A robot's uncertainty is the distance driven since the report the coordinator holds
-    (what it commanded), plus three deviations of the pose noise; a standing robot's is the
-    noise alone."""
-    faults = Faults(latency_s=0.3, pose_noise_m=0.01)
-    view = View(faults, latency_ticks(faults, 0.1), np.random.default_rng(0), 0.1)
-    for tick in range(20):
-        moving = Command(0.2 if tick < 10 else 0.0, 0.0)  # executed from tick - 1 to tick
-        view.update(tick, [("a", Pose(0.0, 0.0, 0.0), moving), ("b", Pose(1.0, 0.0, 0.0), STOP)])
-        sent = view.seen["a"][0]
-        assert sent == max(0, tick - 3)
-        driven = sum(0.2 * 0.1 for k in range(sent + 1, tick + 1) if k < 10)  # (sent: k - 1)
-        assert view.uncertainty("a") == pytest.approx(driven + 0.03)
-        assert view.uncertainty("b") == pytest.approx(0.03)
-
-
 def test_occupancy_conflicts_count_spells_of_true_poses(lab):
     """Two robots truly in the lab's passage at once is one spell until one leaves."""
     shift = Shift(lab, rules("situation_aware"), 0.1, 0)
@@ -733,3 +717,65 @@ def test_a_station_inside_a_zone_holds_the_zone_while_its_robot_works(tmp_path):
     rec = shift.summary()
     assert inspected > 0 and rec["tasks_completed"] > 0
     assert rec["conflicts"] == rec["collisions"] == 0
+
+
+# -- explain ------------------------------------------------------------------------------
+
+
+def _explain(*args):
+    return CliRunner().invoke(main, ["explain", "lab", "-r", "situation_aware", *args])
+
+
+def test_explain_shows_a_window_of_a_shift_with_each_robots_task(tmp_path):
+    """The window's ticks only, each robot's task with them; a robot broken down executes
+    nothing (whatever the filter let through), and the entries say so."""
+    faults = tmp_path / "f.yaml"
+    faults.write_text(
+        "faults:\n  name: down\n  breakdowns:\n    - {robot: r2, at_s: 10, for_s: 5}\n"
+    )
+    res = _explain(
+        "--robots", "2", "--time", "9.5:10.5", "--faults", str(faults), "--format", "jsonl"
+    )
+    assert res.exit_code == 0, res.output
+    lines = [json.loads(line) for line in res.output.splitlines()]
+    head, entries, outcome = lines[0], lines[1:-1], lines[-1]
+    assert head["shift"] == {"faults": "down", "ticks": [95, 105]} and "trial" not in head
+    assert sorted({e["tick"] for e in entries}) == list(range(95, 106))
+    assert {e["situation"]["task"]["phase"] for e in entries} <= {
+        "driving",
+        "working",
+        "waiting",
+        "none",
+    }
+    broken = [e for e in entries if e["broken"]]
+    assert {e["robot"] for e in broken} == {"r2"} and {e["tick"] for e in broken} == set(
+        range(100, 106)
+    )
+    assert all(e["command"]["executed"] == [0.0, 0.0] for e in broken)
+    assert outcome["type"] == "outcome" and outcome["ticks"] == 106 and "heat" not in outcome
+    down = Faults(name="down", breakdowns=[Breakdown(robot="r2", at_s=10, for_s=5)])
+    plain = Shift(load_site(LAB, 2), rules("situation_aware"), 10.6 / 3600, 0, down)
+    plain.run(106)
+    untraced = plain.summary()
+    del untraced["heat"]
+    assert {k: v for k, v in outcome.items() if k != "type"} == untraced  # tracing only looks
+
+
+def test_explain_of_a_shift_reads_like_a_trials():
+    res = _explain("--robots", "2", "--ticks", "200:201", "--robot", "r1")
+    assert res.exit_code == 0, res.output
+    assert "a shift of 2 robots, seed 0, ticks 200–201" in " ".join(res.output.split())
+    assert "task working" in res.output and "hold-while-sensing" in res.output
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--robots", "2", "--time", "10:"], "--time: a shift's window needs an end"),
+        (["--robots", "2", "--trial", "1"], "--trial: a shift has no trials"),
+        (["--faults", "x.yaml"], "--faults: applies to a shift: give --robots N too"),
+    ],
+)
+def test_explain_of_a_shift_refuses_what_it_cannot_show(args, message):
+    res = _explain(*args)
+    assert res.exit_code == 2 and message in res.output
