@@ -274,7 +274,7 @@ def _model_at(model: type[BaseModel], loc: Path_) -> type[BaseModel] | None:
 
 def kind_of(data: Any) -> str | None:
     """What a parsed file is, told by its keys: 'rule set', 'rule test', 'scenario',
-    'scenario family' or None."""
+    'scenario family', 'faults' or None."""
     if not isinstance(data, dict):
         return None
     if "family" in data:
@@ -285,6 +285,8 @@ def kind_of(data: Any) -> str | None:
         return "rule set"
     if "robots" in data or "depots" in data:  # (a shift site gives depots, not robots)
         return "scenario"
+    if "faults" in data:  # (a shift's --faults file: one faults: section)
+        return "faults"
     return None
 
 

@@ -8,6 +8,7 @@ from sa_rules.errors import SaRulesError, UnreadableFile
 from sa_rules.loading import kind_of, read_yaml, validate_all
 from sa_rules.rules import compile_all, lint_rules
 from sa_rules.ruletests import RuleTestFile
+from sim.faults import FaultsFile
 from sim.scenario import ScenarioFile, assemble, geometry_problems, prepare, with_fleet
 from sim.studies.families import CHECK_SAMPLES, Family, FamilyFile
 
@@ -38,10 +39,12 @@ def check_file(path: str | Path) -> list[SaRulesError]:
         spec, problems = validate_all(ScenarioFile, doc)
         if spec is not None:
             problems = site_problems(spec, doc)
+    elif kind == "faults":
+        problems = validate_all(FaultsFile, doc)[1]
     else:
         problems = [
             SaRulesError(
-                "neither a rule set (no 'rules' key), a rule test ('rules' naming a file), a scenario (no 'robots' key) nor a scenario family (no 'family' key)",
+                "neither a rule set (no 'rules' key), a rule test ('rules' naming a file), a scenario (no 'robots' key), a scenario family (no 'family' key) nor a faults file (no 'faults' key)",
                 file=doc.file,
                 line=1,
             )

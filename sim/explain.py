@@ -294,6 +294,7 @@ def select(
             d["carried"],
             e["safety"]["intervened"],
             detour and (detour["why"], detour["origin"]),
+            e.get("broken"),  # (a shift's robot breaking down, or repaired)
         )
         changed = last.get(e["robot"]) != key
         last[e["robot"]] = key

@@ -346,8 +346,22 @@ def test_file_of_neither_kind_is_reported(here):
     assert res.exit_code == 1
     assert res.stdout.splitlines() == [
         "other.yaml:1: neither a rule set (no 'rules' key), a rule test ('rules' naming a file), "
-        "a scenario (no 'robots' key) nor a scenario family (no 'family' key)"
+        "a scenario (no 'robots' key), a scenario family (no 'family' key) nor a faults file "
+        "(no 'faults' key)"
     ]
+
+
+def test_a_faults_file_is_checked(here):
+    """A shift's --faults file: its fields, each problem on its line."""
+    Path("f.yaml").write_text("faults:\n  latency_s: -1\n  bogus: 2\n")
+    res = check("f.yaml")
+    assert res.exit_code == 1
+    assert res.stdout.splitlines() == [
+        "f.yaml:2: faults.latency_s: input should be greater than or equal to 0 (got -1)",
+        "f.yaml:3: faults.bogus: unknown key 'bogus'; expected one of: name, breakdowns, "
+        "latency_s, dropout, pose_noise_m, heading_noise_rad, margin_per_s, noise_margin",
+    ]
+    assert check(str(ROOT / "scenarios" / "examples" / "lab_breakdown.yaml")).exit_code == 0
 
 
 def test_no_traceback_on_any_problem(here):
