@@ -387,6 +387,25 @@ def _window(text: str | None, option: str, cast: type) -> tuple | None:
     return window
 
 
+def _shift_ticks(window: dict[str, tuple | None], dt: float) -> tuple[int, int]:
+    """The ticks of a shift's window, from ``--ticks`` or ``--time`` (default: the first
+    minute); its end is required (the shift runs to it)."""
+    ticks, time = window["ticks"], window["time"]
+    if ticks is None and time is not None:
+        lo, hi = time
+        ticks = (
+            None if lo is None else math.ceil(lo / dt - 1e-9),
+            None if hi is None else math.floor(hi / dt + 1e-9),
+        )
+    lo, hi = ticks if ticks is not None else (0, round(60.0 / dt) - 1)
+    if hi is None:
+        raise SaRulesError(
+            "a shift's window needs an end (e.g. 1200:1260)",
+            field="--time" if time is not None else "--ticks",
+        )
+    return lo or 0, hi
+
+
 @main.command()
 @one_trial
 @click.option("--robot", help="Only this robot.")
@@ -476,36 +495,6 @@ def explain(
             field="--compare",
         )
     console = Console()
-    if fleet is not None:
-        dt = sc.spec.dt_s
-        span = window["ticks"] or (
-            None
-            if window["time"] is None
-            else (
-                None if window["time"][0] is None else math.ceil(window["time"][0] / dt - 1e-9),
-                None if window["time"][1] is None else math.floor(window["time"][1] / dt + 1e-9),
-            )
-        )
-        lo, hi = span if span is not None else (0, round(60.0 / dt) - 1)
-        if hi is None:
-            raise SaRulesError(
-                "a shift's window needs an end (e.g. 1200:1260)",
-                field="--time" if window["time"] else "--ticks",
-            )
-        lo = lo or 0
-        faults = _faults(faults_file, sc, fleet)
-        h, entries, rec = trace_shift(sc, rs, seed, (lo, hi), faults)
-        if changes is None:
-            changes = fmt == "rich" and not narrowed
-        shown = select(entries, robot=robot, changes=changes, rule=rule_id)
-        if fmt == "jsonl":
-            click.echo(json.dumps(h))
-            for e in shown:
-                click.echo(json.dumps(e))
-            click.echo(json.dumps({"type": "outcome", **rec}))
-        else:
-            view.trace(console, h, shown, rec, len(entries))
-        return
     if other is not None:
         ro = open_rules(other)
         ha, ea, ra = trace_trial(sc, rs, seed, trial)
@@ -525,7 +514,12 @@ def explain(
         else:
             view.compare(console, ha, hb, tick, at_a, at_b, ra, rb)
         return
-    h, entries, rec = trace_trial(sc, rs, seed, trial)
+    if fleet is not None:
+        span = _shift_ticks(window, sc.spec.dt_s)
+        h, entries, rec = trace_shift(sc, rs, seed, span, _faults(faults_file, sc, fleet))
+        window = {}  # (the trace is the window)
+    else:
+        h, entries, rec = trace_trial(sc, rs, seed, trial)
     if changes is None:  # the terminal view shows changes only, unless a window or rule is asked
         changes = fmt == "rich" and not narrowed
     shown = select(entries, robot=robot, changes=changes, rule=rule_id, **window)
