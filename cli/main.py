@@ -387,6 +387,10 @@ def _window(text: str | None, option: str, cast: type) -> tuple | None:
     return window
 
 
+MAX_SHIFT_WINDOW_S = 600.0
+"""The longest window of a shift ``explain`` traces (ten minutes of 8 robots: ~50,000 entries)."""
+
+
 def _shift_ticks(window: dict[str, tuple | None], dt: float) -> tuple[int, int]:
     """The ticks of a shift's window, from ``--ticks`` or ``--time`` (default: the first
     minute); its end is required (the shift runs to it)."""
@@ -398,12 +402,17 @@ def _shift_ticks(window: dict[str, tuple | None], dt: float) -> tuple[int, int]:
             None if hi is None else math.floor(hi / dt + 1e-9),
         )
     lo, hi = ticks if ticks is not None else (0, round(60.0 / dt) - 1)
+    field = "--time" if time is not None else "--ticks"
     if hi is None:
+        raise SaRulesError("a shift's window needs an end (e.g. 1200:1260)", field=field)
+    lo = lo or 0
+    if (hi - lo + 1) * dt > MAX_SHIFT_WINDOW_S + 1e-9:
         raise SaRulesError(
-            "a shift's window needs an end (e.g. 1200:1260)",
-            field="--time" if time is not None else "--ticks",
+            f"a shift's window is at most {MAX_SHIFT_WINDOW_S:g} s (every tick of every robot "
+            f"is kept to show it; got {(hi - lo + 1) * dt:g} s)",
+            field=field,
         )
-    return lo or 0, hi
+    return lo, hi
 
 
 @main.command()

@@ -773,6 +773,8 @@ def test_explain_of_a_shift_reads_like_a_trials():
     [
         (["--robots", "2", "--time", "10:"], "--time: a shift's window needs an end"),
         (["--robots", "2", "--trial", "1"], "--trial: a shift has no trials"),
+        (["--robots", "2", "--time", "0:600.1"], "--time: a shift's window is at most 600 s"),
+        (["--robots", "2", "--ticks", "10:6010"], "--ticks: a shift's window is at most 600 s"),
         (["--faults", "x.yaml"], "--faults: applies to a shift: give --robots N too"),
     ],
 )
