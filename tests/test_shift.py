@@ -759,6 +759,10 @@ def test_explain_shows_a_window_of_a_shift_with_each_robots_task(tmp_path):
     untraced = plain.summary()
     del untraced["heat"]
     assert {k: v for k, v in outcome.items() if k != "type"} == untraced  # tracing only looks
+    changes = _explain("--robots", "2", "--time", "9.5:10.5", "--faults", str(faults), "--changes",
+                       "--format", "jsonl", "--robot", "r2")  # fmt: skip
+    ticks = [json.loads(line)["tick"] for line in changes.output.splitlines()[1:-1]]
+    assert ticks[0] == 95 and 100 in ticks  # breaking down is a change
 
 
 def test_explain_of_a_shift_reads_like_a_trials():
