@@ -445,8 +445,8 @@ def _shift_ticks(window: dict[str, tuple | None], dt: float) -> tuple[int, int]:
     "fleet",
     type=click.IntRange(min=2),
     help="SCENARIO is a shift site (lab, warehouse, or a path): explain a shift of this many "
-    "robots, in the window of --time or --ticks (default: its first minute). The ticks "
-    "before the window run untraced.",
+    "robots, in the window of --time or --ticks (default: its first minute; at most 600 s). "
+    "The ticks before the window run untraced.",
 )
 @click.option(
     "--faults",
@@ -481,6 +481,13 @@ def explain(
             raise SaRulesError("a shift has no trials to compare or pick from", field=field)
         sc = load_site(resolve("sites", scenario), fleet)
     else:
+        from sim.catalog import shipped
+
+        if scenario in shipped("sites") and scenario not in shipped("scenarios"):
+            raise SaRulesError(
+                f"'{scenario}' is a shift site: explain a window of its shift with --robots N",
+                field="SCENARIO",
+            )
         sc = open_scenario(scenario)
     rs = open_rules(rules)
     ids = [r.id for r in sc.spec.robots]

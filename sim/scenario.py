@@ -323,7 +323,11 @@ def _build(doc: Located, fleet: int | None = None) -> Scenario:
     if fleet is not None:
         spec = with_fleet(spec, doc, fleet)
     elif len(spec.robots) < 2:
-        shift = " (a shift site: run it with sa-rules shift)" if spec.depots else ""
+        shift = (
+            " (a shift site: run it with sa-rules shift; explain it with --robots N)"
+            if spec.depots
+            else ""
+        )
         raise doc.error(("robots",), f"give at least 2 robots{shift} (got {len(spec.robots)})")
     problems = geometry_problems(spec, doc, occupancy)
     if problems:

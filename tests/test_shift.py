@@ -428,7 +428,8 @@ def test_a_station_in_an_occupied_map_cell_is_refused(tmp_path):
 
 def test_a_shift_site_is_not_a_trial_scenario():
     with pytest.raises(
-        SaRulesError, match="give at least 2 robots .a shift site: run it with sa-rules shift"
+        SaRulesError,
+        match="give at least 2 robots .a shift site: run it with sa-rules shift; explain it",
     ):
         load_scenario(LAB)
 
@@ -780,6 +781,7 @@ def test_explain_of_a_shift_reads_like_a_trials():
         (["--robots", "2", "--time", "0:600.1"], "--time: a shift's window is at most 600 s"),
         (["--robots", "2", "--ticks", "10:6010"], "--ticks: a shift's window is at most 600 s"),
         (["--faults", "x.yaml"], "--faults: applies to a shift: give --robots N too"),
+        ([], "SCENARIO: 'lab' is a shift site: explain a window of its shift with --robots N"),
     ],
 )
 def test_explain_of_a_shift_refuses_what_it_cannot_show(args, message):
