@@ -21,6 +21,15 @@ class Action(StrEnum):
     is not free), and give up any claim on the shared zone (a way out of a deadlock)."""
 
 
+class StationKind(StrEnum):
+    """What a station is for: what the arm does there (none: no station, a trial's robot)."""
+
+    NONE = "none"
+    SENSING = "sensing"
+    PICK = "pick"
+    PLACE = "place"
+
+
 class TaskPhase(StrEnum):
     """Where a robot is in its task (a shift's; in a trial always ``none``)."""
 

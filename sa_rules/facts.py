@@ -23,7 +23,7 @@ from typing import Any, NamedTuple
 
 from pydantic import BaseModel, Field
 
-from sa_rules.common import Action, ArmState, TaskPhase
+from sa_rules.common import Action, ArmState, StationKind, TaskPhase
 from sa_rules.errors import did_you_mean
 from sa_rules.geometry import distance_to_polyline, polyline_length
 from sa_rules.motion import new_tuple
@@ -88,6 +88,10 @@ class TaskFacts(BaseModel):
     )
     time_in_phase_s: float = Field(ge=0, description="How long it has been in that phase.")
     tasks_done: int = Field(ge=0, description="Tasks it has completed in the shift so far.")
+    station: StationKind = Field(
+        description="What its task's next station is for (the one it drives to, works at or "
+        "waits for): sensing, pick or place; none without a task."
+    )
 
 
 class RobotFacts(BaseModel):
@@ -594,6 +598,7 @@ ROBOT_FACTS: dict[str, str] = {
     "task.phase": "{R}.task.phase",
     "task.time_in_phase_s": "{R}.task.time_in_phase_s",
     "task.tasks_done": "{R}.task.tasks_done",
+    "task.station": "{R}.task.station",
 }
 """How each ``self.*`` / ``other.*`` fact is read off S_t: an expression over the robot's
 observation ``R`` and its id ``ID``, the tick's :class:`Context` ``c``, the zone state ``z``
@@ -712,6 +717,7 @@ def default_facts(overrides: dict[str, Any] | None = None) -> dict[str, Any]:
         ArmState: ArmState.SAFE_LOCOMOTION,
         Action: Action.PROCEED,
         TaskPhase: TaskPhase.NONE,
+        StationKind: StationKind.NONE,
     }
     for path, (t, _) in FIELDS.items():
         if t is bool:

@@ -13,7 +13,7 @@ from typing import Any, NamedTuple, Self
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from sa_rules.common import Action, ArmState, TaskPhase
+from sa_rules.common import Action, ArmState, StationKind, TaskPhase
 from sa_rules.geometry import Rect
 from sa_rules.motion import Command, Pose
 
@@ -59,9 +59,15 @@ class TaskState(_Model):
     phase: TaskPhase = Field(description="Where it is in its task.")
     time_in_phase_s: float = Field(ge=0, description="How long it has been in that phase.")
     tasks_done: int = Field(ge=0, description="Tasks it has completed so far.")
+    station: StationKind = Field(
+        description="What its task's next station is for (the one it drives to, works at or "
+        "waits for): sensing, pick or place; none without a task."
+    )
 
 
-NO_TASK = TaskState.build({"phase": TaskPhase.NONE, "time_in_phase_s": 0.0, "tasks_done": 0})
+NO_TASK = TaskState.build(
+    {"phase": TaskPhase.NONE, "time_in_phase_s": 0.0, "tasks_done": 0, "station": StationKind.NONE}
+)
 """The task state of a robot that has none (every trial's)."""
 
 

@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from sa_rules.common import Action, ArmState, TaskPhase
+from sa_rules.common import Action, ArmState, StationKind, TaskPhase
 from sa_rules.errors import SaRulesError
 from sa_rules.geometry import Rect, inside, polyline_hits_rect, segment_hits_rect
 from sa_rules.liveness import Coordinator
@@ -206,6 +206,8 @@ class ShiftBody(Body):
         """The tick its task phase became what it is."""
         self.tick = 0
         """This tick (the executive sets it), for the time in phase."""
+        self.kinds: dict[str, StationKind] = {}
+        """What each station of the site is for (the shift's world sets it)."""
 
     def task_phase(self) -> TaskPhase:
         """Where it is in its task, from its work."""
@@ -231,9 +233,15 @@ class ShiftBody(Body):
                 if self.phase is not TaskPhase.NONE
                 else 0.0,
                 "tasks_done": self.tasks_done,
+                "station": self.station_kind(),
             }
         )
         return values
+
+    def station_kind(self) -> StationKind:
+        """What its task's next station is for."""
+        w = self.work
+        return StationKind.NONE if w is None or not w.visits else self.kinds[w.visits[0]]
 
     @property
     def arm(self) -> ArmState:
@@ -273,6 +281,13 @@ class ShiftWorld(World):
             )
             for i, (r, pose) in enumerate(zip(spec.robots, start_poses(scenario, rng), strict=True))
         ]  # fmt: skip
+        self.know_stations()
+
+    def know_stations(self) -> None:
+        """Tell each robot what the site's stations are for."""
+        kinds = {s.id: StationKind(s.phase) for s in self.scenario.spec.stations}
+        for b in self.bodies:
+            b.kinds = kinds  # type: ignore[attr-defined]
 
 
 # -- the task executive -------------------------------------------------------------------
@@ -733,6 +748,8 @@ class Shift:
         self.scenario, self.rules = scenario, rules
         self.coordinator.rules = rules
         self.executive.scenario, self.executive.router = scenario, Router(scenario)
+        self.world.scenario = scenario
+        self.world.know_stations()  # (a checkpoint of a shift before the station fact)
 
     @property
     def done(self) -> bool:

@@ -86,7 +86,7 @@ rules:
     action: yield
   - id: go
     description: otherwise
-    when: not self.at_goal and self.arm != 'sensing' and self.task.phase == 'none' and self.task.tasks_done == 0 and other.task.time_in_phase_s < 1
+    when: not self.at_goal and self.arm != 'sensing' and self.task.phase == 'none' and self.task.tasks_done == 0 and other.task.time_in_phase_s < 1 and self.task.station != 'pick'
     action: proceed
 default_action: yield
 """

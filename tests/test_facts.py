@@ -100,6 +100,7 @@ def plainly(state, rid: str, ctx) -> dict:
             "task.phase": r.task.phase,
             "task.time_in_phase_s": r.task.time_in_phase_s,
             "task.tasks_done": r.task.tasks_done,
+            "task.station": r.task.station,
         }
         out.update({f"{role}.{k}": v for k, v in values.items()})
     me = state.robots[rid]

@@ -646,9 +646,11 @@ def test_a_rule_on_the_task_phase_holds_the_base(lab, tmp_path):
 
 def test_task_facts_follow_the_executive(lab):
     """self.task.phase is working while the arm works, driving on a leg to a station; the time
-    in phase counts up from the tick it began; tasks_done counts."""
+    in phase counts up from the tick it began; tasks_done counts; self.task.station is what the
+    task's next station is for."""
     shift = Shift(lab, rules("situation_aware"), 0.05, 0)
-    seen = Counter()
+    seen, stations = Counter(), Counter()
+    kind = {st.id: st.phase for st in lab.spec.stations}
     last: dict[str, tuple] = {}
     while not shift.done:
         shift.run(1)
@@ -663,7 +665,17 @@ def test_task_facts_follow_the_executive(lab):
                 assert task.time_in_phase_s == pytest.approx(before[1] + 0.1)
             last[b.id] = (task.phase, task.time_in_phase_s)
             seen[task.phase.value] += 1
+            next_station = b.work.visits[0] if b.work is not None else None
+            assert task.station.value == kind.get(next_station, "none")
+            stations[task.phase.value, task.station.value] += 1
     assert seen["working"] and seen["driving"]
+    # the lab's cycle: sense, pick, place; self.task.station says which the robot is at
+    assert {k for k in stations if k[0] == "working"} == {
+        ("working", "sensing"),
+        ("working", "pick"),
+        ("working", "place"),
+    }
+    assert ("driving", "place") in stations
 
 
 def test_a_trial_robot_has_no_task():
@@ -675,7 +687,9 @@ def test_a_trial_robot_has_no_task():
 
     obs = World(scenario, np.random.default_rng(0)).bodies[0].observe()
     assert obs.task.phase.value == "none" and obs.task.tasks_done == 0
+    assert obs.task.station.value == "none"
     assert default_facts()["self.task.phase"].value == "none"
+    assert default_facts()["self.task.station"].value == "none"
 
 
 def test_fast_forward_keeps_a_rule_on_the_time_in_phase_exact(lab, tmp_path):

@@ -91,7 +91,8 @@ class R(IntEnum):
     TASK_PHASE = 34
     TASK_TIME_IN_PHASE_S = 35
     TASK_TASKS_DONE = 36
-    COUNT = 37
+    TASK_STATION = 37
+    COUNT = 38
 
 
 class S(IntEnum):
