@@ -206,8 +206,8 @@ class ShiftBody(Body):
         """The tick its task phase became what it is."""
         self.tick = 0
         """This tick (the executive sets it), for the time in phase."""
-        self.kinds: dict[str, StationKind] = {}
-        """What each station of the site is for (the shift's world sets it)."""
+        self.station = StationKind.NONE
+        """What its task's next station is for (the executive notes it with the phase)."""
 
     def task_phase(self) -> TaskPhase:
         """Where it is in its task, from its work."""
@@ -218,8 +218,10 @@ class ShiftBody(Body):
             return TaskPhase.WORKING
         return TaskPhase.DRIVING if w.going else TaskPhase.WAITING
 
-    def note_phase(self, tick: int) -> None:
-        """After the executive has moved it on: the phase's clock starts when it changes."""
+    def note_phase(self, tick: int, station: StationKind) -> None:
+        """After the executive has moved it on: its task's next ``station``; the phase's clock
+        starts when the phase changes."""
+        self.station = station
         phase = self.task_phase()
         if phase is not self.phase:
             self.phase, self.phase_since = phase, tick
@@ -233,15 +235,10 @@ class ShiftBody(Body):
                 if self.phase is not TaskPhase.NONE
                 else 0.0,
                 "tasks_done": self.tasks_done,
-                "station": self.station_kind(),
+                "station": self.station,
             }
         )
         return values
-
-    def station_kind(self) -> StationKind:
-        """What its task's next station is for."""
-        w = self.work
-        return StationKind.NONE if w is None or not w.visits else self.kinds[w.visits[0]]
 
     @property
     def arm(self) -> ArmState:
@@ -281,13 +278,6 @@ class ShiftWorld(World):
             )
             for i, (r, pose) in enumerate(zip(spec.robots, start_poses(scenario, rng), strict=True))
         ]  # fmt: skip
-        self.know_stations()
-
-    def know_stations(self) -> None:
-        """Tell each robot what the site's stations are for."""
-        kinds = {s.id: StationKind(s.phase) for s in self.scenario.spec.stations}
-        for b in self.bodies:
-            b.kinds = kinds  # type: ignore[attr-defined]
 
 
 # -- the task executive -------------------------------------------------------------------
@@ -315,6 +305,7 @@ class Executive:
     def __post_init__(self) -> None:
         spec = self.scenario.spec
         self.stations: dict[str, Station] = {s.id: s for s in spec.stations}
+        self.kinds = {s.id: StationKind(s.phase) for s in spec.stations}
         self.dt = spec.dt_s
         g = spec.tasks.generator if spec.tasks is not None else None
         self.generator = g
@@ -325,6 +316,11 @@ class Executive:
                 self._arrive()
             self.next_arrival = self._gap()
         self.fixed = spec.tasks.fixed if spec.tasks is not None and spec.tasks.fixed else {}
+
+    def _next_station(self, b: ShiftBody) -> StationKind:
+        """What ``b``'s task's next station (the one it drives to, works at or waits for) is for."""
+        w = b.work
+        return StationKind.NONE if w is None or not w.visits else self.kinds[w.visits[0]]
 
     # -- the stream --
 
@@ -350,7 +346,7 @@ class Executive:
         self._hand_out(bodies, coordinator, tick)
         for b in bodies:
             b.tick = tick
-            b.note_phase(tick)
+            b.note_phase(tick, self._next_station(b))
 
     def _hand_out(self, bodies: list[ShiftBody], coordinator: Coordinator, tick: int) -> None:
         t = tick * self.dt
@@ -448,7 +444,7 @@ class Executive:
         (``down``: the robots broken down, whose arm stops too)."""
         self._move_on(bodies, coordinator, tick, down)
         for b in bodies:
-            b.note_phase(tick)
+            b.note_phase(tick, self._next_station(b))
 
     def _move_on(
         self,
@@ -748,8 +744,6 @@ class Shift:
         self.scenario, self.rules = scenario, rules
         self.coordinator.rules = rules
         self.executive.scenario, self.executive.router = scenario, Router(scenario)
-        self.world.scenario = scenario
-        self.world.know_stations()  # (a checkpoint of a shift before the station fact)
 
     @property
     def done(self) -> bool:
